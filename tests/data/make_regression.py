@@ -1,0 +1,42 @@
+"""Write tests/data/regression.npz: summaries and time series of the reference runs.
+
+The file is a frozen reference recorded from the pure-Python model of commit
+9ed3acc, before the time loop was compiled; tests/test_regression.py requires
+every run to match it to 1e-9 relative.  Regenerate only on a deliberate
+change of the physics:
+
+    python tests/data/make_regression.py
+"""
+import json
+import pathlib
+
+import numpy as np
+
+import evtms
+
+CASES = {
+    "summer": dict(season="summer"),
+    "winter_s0": dict(season="winter"),
+    "winter_s1": dict(season="winter", whr="S1", temp_whr_on_celsius=63.2, temp_whr_off_celsius=11.4),
+    "winter_s2": dict(season="winter", whr="S2", q_whr_watts=402.6),
+    "off": dict(season="off"),
+    "parked_summer": dict(season="summer", cycle="parked", duration_seconds=1800.0),
+}
+
+
+def main() -> None:
+    arrays = {}
+    summaries = {}
+    for name, kw in CASES.items():
+        r = evtms.simulate(evtms.Scenario(**kw))
+        summaries[name] = r.summary
+        for col in r.timeseries.columns:
+            arrays[f"{name}/{col}"] = r.timeseries[col].to_numpy(dtype=float)
+    arrays["summaries_json"] = np.array(json.dumps({"cases": CASES, "summaries": summaries}, default=str))
+    out = pathlib.Path(__file__).with_name("regression.npz")
+    np.savez_compressed(out, **arrays)
+    print(f"wrote {out} ({out.stat().st_size / 1e6:.1f} MB)")
+
+
+if __name__ == "__main__":
+    main()
