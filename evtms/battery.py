@@ -15,8 +15,14 @@ Tesla Model 3 Standard Range pack: 2976 cylindrical 2170 cells (21 mm x
   ``Q_cool = eps m_dot c (T_in - T_bat)`` (heat into the pack).
 
 The coolant loop is massless: the pack sees the inlet temperature set by the
-chiller or the PTC heater directly.  All step functions take plain floats;
-read the parameters once with :meth:`BatteryParameters.constants`.
+chiller or the PTC heater directly.  All step functions are compiled
+(:mod:`evtms._jit`) and take plain floats; read the parameters once with
+:meth:`BatteryParameters.constants`.
+
+Control of the pack temperature also lives here: :func:`chiller_request`
+(summer: a PID sets the coolant flow through the chiller, Eq. 16) and
+:func:`ptc_heater_command` (winter: the PTC in the coolant loop preheats the
+pack to 20 °C with a restart hysteresis, paper "Operating mode definition").
 
 The electrical layout (cell count, series/parallel, nominal voltage, energy) is
 :class:`PackParameters`, shared with the powertrain; :class:`BatteryParameters`
@@ -28,12 +34,18 @@ import dataclasses
 import math
 from typing import NamedTuple
 
+from evtms._jit import njit
+from evtms.control import hysteresis
+from evtms.fluids import effectiveness
 from evtms.parameters import ParameterError, ParameterSet, param
 
 __all__ = [
     "PackParameters",
     "BatteryParameters",
     "BatteryConstants",
+    "BatteryStep",
+    "chiller_request",
+    "ptc_heater_command",
     "battery_heat_generation_watts",
     "battery_step",
     "battery_coolant_inlet_for_heat",
@@ -148,17 +160,30 @@ class BatteryConstants(NamedTuple):
     specific_heat_coolant: float  # J/(kg K)
 
 
+class BatteryStep(NamedTuple):
+    """Result of :func:`battery_step` (K and W; heat flows positive into the pack)."""
+
+    temp_battery_kelvin: float
+    q_generation_watts: float  # Eqs. (13)-(14)
+    q_air_watts: float  # Eq. (15)
+    q_coolant_watts: float  # Eq. (16)
+    temp_coolant_out_kelvin: float
+
+
+@njit
 def coolant_effectiveness(mass_flow_kgps, conductance_w_per_k, specific_heat):
     """Effectiveness of an isothermal wall heating/cooling a fluid stream.
 
-    ``eps = 1 - exp(-hA / (m_dot c))``; equivalent to the LMTD relation of
-    Eqs. (16) and (19).  Returns 0 for zero flow.
+    ``eps = 1 - exp(-hA / (m_dot c))`` (:func:`evtms.fluids.effectiveness`);
+    equivalent to the LMTD relation of Eqs. (16) and (19).  Returns 0 for
+    zero flow.
     """
     if mass_flow_kgps <= 0.0:
         return 0.0
-    return 1.0 - math.exp(-conductance_w_per_k / (mass_flow_kgps * specific_heat))
+    return effectiveness(conductance_w_per_k, mass_flow_kgps * specific_heat)
 
 
+@njit
 def battery_heat_generation_watts(pwr_battery_watts, temp_battery_k, const):
     """Bernardi heat generation of the pack, Eqs. (13)-(14).
 
@@ -179,6 +204,7 @@ def battery_heat_generation_watts(pwr_battery_watts, temp_battery_k, const):
     return const.number_cells * i * (i * const.resistance_cell - temp_battery_k * const.entropy_coefficient)
 
 
+@njit
 def battery_step(temp_battery_k, pwr_battery_watts, temp_amb_k, mass_flow_coolant_kgps,
                  temp_coolant_in_k, dt_s, const):
     """Advance the pack temperature by one step, Eq. (12) (forward Euler).
@@ -202,27 +228,24 @@ def battery_step(temp_battery_k, pwr_battery_watts, temp_amb_k, mass_flow_coolan
 
     Returns
     -------
-    tuple of float
-        ``(temp_battery_kelvin, q_generation_watts, q_air_watts,
-        q_coolant_watts, temp_coolant_out_kelvin)``; heat flows are positive
-        into the pack, and ``C (T_new - T) = (q_gen + q_air + q_cool) dt``.
+    BatteryStep
+        New temperature and the heat flows of the step;
+        ``C (T_new - T) = (q_gen + q_air + q_cool) dt``.
     """
-    (cap, n, r, dudt, inv_p, g_air, g_cool, cp) = const
-    i = abs(pwr_battery_watts) * inv_p
-    q_gen = n * i * (i * r - temp_battery_k * dudt)
-    q_air = g_air * (temp_amb_k - temp_battery_k)
+    q_gen = battery_heat_generation_watts(pwr_battery_watts, temp_battery_k, const)
+    q_air = const.conductance_air * (temp_amb_k - temp_battery_k)
     if mass_flow_coolant_kgps > 0.0:
-        c_dot = mass_flow_coolant_kgps * cp
-        eps = 1.0 - math.exp(-g_cool / c_dot)
-        q_cool = eps * c_dot * (temp_coolant_in_k - temp_battery_k)
+        c_dot = mass_flow_coolant_kgps * const.specific_heat_coolant
+        q_cool = effectiveness(const.conductance_coolant, c_dot) * c_dot * (temp_coolant_in_k - temp_battery_k)
         t_out = temp_coolant_in_k - q_cool / c_dot
     else:
         q_cool = 0.0
         t_out = temp_battery_k
-    t_new = temp_battery_k + (q_gen + q_air + q_cool) * dt_s / cap
-    return t_new, q_gen, q_air, q_cool, t_out
+    t_new = temp_battery_k + (q_gen + q_air + q_cool) * dt_s / const.capacitance
+    return BatteryStep(t_new, q_gen, q_air, q_cool, t_out)
 
 
+@njit
 def battery_coolant_inlet_for_heat(q_into_battery_watts, temp_battery_k, mass_flow_coolant_kgps, const):
     """Coolant inlet temperature that delivers a given heat to the pack.
 
@@ -248,5 +271,54 @@ def battery_coolant_inlet_for_heat(q_into_battery_watts, temp_battery_k, mass_fl
     if mass_flow_coolant_kgps <= 0.0:
         raise ValueError("mass_flow_coolant_kgps must be > 0 to deliver heat through the coolant")
     c_dot = mass_flow_coolant_kgps * const.specific_heat_coolant
-    eps = 1.0 - math.exp(-const.conductance_coolant / c_dot)
-    return temp_battery_k + q_into_battery_watts / (eps * c_dot)
+    return temp_battery_k + q_into_battery_watts / (effectiveness(const.conductance_coolant, c_dot) * c_dot)
+
+
+@njit
+def chiller_request(mass_flow_coolant_kgps, temp_battery_k, temp_chiller_supply_k, const):
+    """Coolant flow and heat the chiller must remove to cool the pack (summer, Eq. 16).
+
+    The coolant enters the pack at the chiller supply temperature; the heat
+    it takes from the isothermal pack is ``eps m_dot c (T_bat - T_supply)``.
+
+    Parameters
+    ----------
+    mass_flow_coolant_kgps : float
+        Coolant flow commanded by the battery PID, kg/s.
+    temp_battery_k, temp_chiller_supply_k : float
+        Pack and chiller coolant-supply temperatures, K.
+    const : BatteryConstants
+
+    Returns
+    -------
+    tuple of float
+        ``(mass_flow_kgps, q_chiller_watts, temp_coolant_return_kelvin)``:
+        the coolant returns from the pack to the chiller at
+        ``T_supply + q / (m_dot c)``.  ``(0, 0, T_bat)`` when the flow is
+        negligible (< 1e-4 kg/s) or the pack is not warmer than the supply.
+    """
+    if mass_flow_coolant_kgps > 1e-4 and temp_battery_k > temp_chiller_supply_k:
+        c_dot = mass_flow_coolant_kgps * const.specific_heat_coolant
+        q = effectiveness(const.conductance_coolant, c_dot) * c_dot * (temp_battery_k - temp_chiller_supply_k)
+        return mass_flow_coolant_kgps, q, temp_chiller_supply_k + q / (mass_flow_coolant_kgps * const.specific_heat_coolant)
+    return 0.0, 0.0, temp_battery_k
+
+
+@njit
+def ptc_heater_command(heater_on, temp_battery_k, temp_target_k, temp_restart_k,
+                       pwr_rated_watts, mass_flow_coolant_kgps):
+    """Winter PTC heater in the battery coolant loop (paper: preheat the pack to 20 °C).
+
+    The heater runs at its rated power with the battery pump at full flow
+    until the pack reaches ``temp_target_k``, and restarts when the pack has
+    cooled below ``temp_restart_k`` (:func:`evtms.control.hysteresis`).
+
+    Returns
+    -------
+    tuple
+        ``(heater_on, pwr_ptc_watts, mass_flow_coolant_kgps)``.
+    """
+    on = hysteresis(heater_on, temp_battery_k, temp_restart_k, temp_target_k, False)
+    if on:
+        return on, pwr_rated_watts, mass_flow_coolant_kgps
+    return on, 0.0, 0.0

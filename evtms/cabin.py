@@ -14,7 +14,7 @@ Implements Eqs. (1)-(11) of Zhao, Mohebi & Wang (2025):
 Sign convention: every heat flow returned by :func:`cabin_step` is positive
 when it heats the node that receives it.  Eq. (9) is written in the paper as
 the heat leaving the interior mass, ``h A (T_m - T_cab)``; here the same
-exchange appears twice, once as ``q_air_from_interior`` (into the air) and
+exchange appears twice, once as ``load_interior_mass`` (into the air) and
 once as ``q_interior_convection`` (into the interior mass, the negative).
 
 Numerical scheme (time step ``dt``):
@@ -31,8 +31,8 @@ With this ordering the convective flow leaving the air equals the flow
 entering the shell (and interior) exactly, and ``C (T_new - T_old)`` equals
 the sum of the returned flows times ``dt`` for each node to round-off.
 
-The step function takes and returns plain floats; read the parameters once
-with :meth:`CabinParameters.constants`.
+The step functions are compiled (:mod:`evtms._jit`); they take plain floats
+and the constants read once with :meth:`CabinParameters.constants`.
 """
 from __future__ import annotations
 
@@ -40,6 +40,7 @@ import dataclasses
 import math
 from typing import NamedTuple
 
+from evtms._jit import njit
 from evtms.parameters import ParameterSet, param
 
 __all__ = [
@@ -47,6 +48,8 @@ __all__ = [
     "CabinParameters",
     "CabinConstants",
     "CABIN_STEP_FIELDS",
+    "CabinStep",
+    "supply_air_heat_request_watts",
     "h_exterior_watts_per_square_meter_kelvin",
     "occupant_terms",
     "supply_temperature_for_heat",
@@ -189,27 +192,38 @@ class CabinConstants(NamedTuple):
     pwr_electronics: float
 
 
+class CabinStep(NamedTuple):
+    """Result of :func:`cabin_step`: new node temperatures (K) and the heat flows of the step (W).
+
+    Heat flows are positive when they heat the node that receives them;
+    the air-node flows (``load_*``, the cabin-air load terms of Eq. 11 and
+    the supply term of Eq. 10) are evaluated at the new air temperature
+    (backward Euler).
+    """
+
+    temp_shell_kelvin: float
+    temp_interior_kelvin: float
+    temp_cabin_kelvin: float
+    load_shell_watts: float  # Eq. (5), into the air
+    load_interior_mass_watts: float  # Eq. (9), into the air
+    load_occupants_watts: float  # Q_occ of Eq. (11)
+    load_ventilation_watts: float  # Q_vent of Eq. (11)
+    load_electronics_watts: float  # Q_elec of Eq. (11)
+    load_supply_air_watts: float  # m_sup c (T_sup - T_cab), Eq. (10)
+    q_shell_solar_watts: float  # Eq. (2)
+    q_shell_exterior_watts: float  # Eq. (3)
+    q_shell_radiation_watts: float  # Eq. (4)
+    q_shell_convection_watts: float  # -Eq. (5)
+    q_interior_solar_watts: float  # Eq. (8)
+    q_interior_convection_watts: float  # -Eq. (9)
+    q_interior_radiation_watts: float  # -Eq. (4)
+
+
 #: Names of the entries returned by :func:`cabin_step`, in order.
-CABIN_STEP_FIELDS = (
-    "temp_shell_kelvin",
-    "temp_interior_kelvin",
-    "temp_cabin_kelvin",
-    "q_air_from_shell_watts",
-    "q_air_from_interior_watts",
-    "q_air_occupants_watts",
-    "q_air_ventilation_watts",
-    "q_air_electronics_watts",
-    "q_air_supply_watts",
-    "q_shell_solar_watts",
-    "q_shell_exterior_watts",
-    "q_shell_radiation_watts",
-    "q_shell_convection_watts",
-    "q_interior_solar_watts",
-    "q_interior_convection_watts",
-    "q_interior_radiation_watts",
-)
+CABIN_STEP_FIELDS = CabinStep._fields
 
 
+@njit
 def h_exterior_watts_per_square_meter_kelvin(speed_meters_per_second: float) -> float:
     """Exterior convective coefficient of the shell, Eq. (6).
 
@@ -226,6 +240,7 @@ def h_exterior_watts_per_square_meter_kelvin(speed_meters_per_second: float) -> 
     return 1.163 * (4.0 + 12.0 * math.sqrt(abs(speed_meters_per_second)))
 
 
+@njit
 def occupant_terms(occupants, const):
     """Metabolic heat and fresh-air conductance of the occupants (Eq. 11 terms).
 
@@ -241,6 +256,7 @@ def occupant_terms(occupants, const):
             const.conductance_vent_per_person * occupants)
 
 
+@njit
 def cabin_step(temp_shell_k, temp_interior_k, temp_cabin_k, temp_amb_k, speed_mps,
                solar_direct_w_m2, solar_diffuse_w_m2, occupants, mass_flow_supply_kgps,
                temp_supply_k, dt_s, const):
@@ -273,7 +289,7 @@ def cabin_step(temp_shell_k, temp_interior_k, temp_cabin_k, temp_amb_k, speed_mp
 
     Returns
     -------
-    tuple of float
+    CabinStep
         16 entries named in :data:`CABIN_STEP_FIELDS`: the new shell,
         interior and air temperatures (K); the heat flows into the air from
         shell, interior mass, occupants, ventilation, electronics and supply
@@ -301,7 +317,7 @@ def cabin_step(temp_shell_k, temp_interior_k, temp_cabin_k, temp_amb_k, speed_mp
     # --- shell, Eqs. (1)-(6), forward Euler ---
     irr = solar_direct_w_m2 + solar_diffuse_w_m2
     q_sol_sh = sol_sh * irr
-    h_e = 1.163 * (4.0 + 12.0 * math.sqrt(abs(speed_mps)))
+    h_e = h_exterior_watts_per_square_meter_kelvin(speed_mps)
     q_e_sh = h_e * a_out * (temp_amb_k - temp_shell_k)
     ts2 = temp_shell_k * temp_shell_k
     tm2 = temp_interior_k * temp_interior_k
@@ -315,10 +331,11 @@ def cabin_step(temp_shell_k, temp_interior_k, temp_cabin_k, temp_amb_k, speed_mp
     q_m_rad = -q_m_sh
     t_m = temp_interior_k + (q_sol_m + q_m_conv + q_m_rad) * dt_s / c_m
 
-    return (t_sh, t_m, t_cab, q_a_sh, q_a_m, q_occ, q_vent, p_el, q_sup,
-            q_sol_sh, q_e_sh, q_m_sh, q_sh_conv, q_sol_m, q_m_conv, q_m_rad)
+    return CabinStep(t_sh, t_m, t_cab, q_a_sh, q_a_m, q_occ, q_vent, p_el, q_sup,
+                     q_sol_sh, q_e_sh, q_m_sh, q_sh_conv, q_sol_m, q_m_conv, q_m_rad)
 
 
+@njit
 def cabin_air_heat_demand(temp_shell_k, temp_interior_k, temp_cabin_k, temp_amb_k,
                           occupants, temp_setpoint_k, dt_s, const):
     """Supply-air heat that brings the cabin air to the set point in one step.
@@ -359,6 +376,7 @@ def cabin_air_heat_demand(temp_shell_k, temp_interior_k, temp_cabin_k, temp_amb_
     return storage - q_other
 
 
+@njit
 def supply_temperature_for_heat(temp_shell_k, temp_interior_k, temp_cabin_k, temp_amb_k, occupants,
                                 q_supply_watts, mass_flow_supply_kgps, dt_s, const):
     """Supply-air temperature with which :func:`cabin_step` delivers exactly ``q_supply_watts``.
@@ -394,3 +412,16 @@ def supply_temperature_for_heat(temp_shell_k, temp_interior_k, temp_cabin_k, tem
     t_cab = ((k * temp_cabin_k + g_ash * temp_shell_k + g_am * temp_interior_k + q_occ + p_el
               + g_vent * temp_amb_k + q_supply_watts) / (k + g_ash + g_am + g_vent))
     return t_cab + q_supply_watts / (mass_flow_supply_kgps * cp_air)
+
+
+@njit
+def supply_air_heat_request_watts(mass_flow_supply_kgps, temp_cabin_k, temp_supply_k, cooling, const):
+    """Heat the supply air must carry at flow ``m`` and supply temperature ``T_sup`` (Eq. 10).
+
+    Heating: ``m c (T_sup - T_cab)``; cooling: ``m c (T_cab - T_sup)`` (heat
+    removed); both clipped at 0 (no demand when the supply air would act in
+    the wrong direction).
+    """
+    g = mass_flow_supply_kgps * const.specific_heat_air
+    q = g * (temp_cabin_k - temp_supply_k) if cooling else g * (temp_supply_k - temp_cabin_k)
+    return q if q > 0.0 else 0.0

@@ -1,86 +1,56 @@
 """Coupled thermal co-simulation: cabin, battery, motor loop and heat pump over a drive trace.
 
-One explicit 1 s loop couples the components (paper, "Model description"):
+One explicit 1 s loop couples the components (paper, "Model description");
+each step is a sequence of component calls, every one of which owns its
+equations and its control:
 
-1. the cabin PID sets the supply-air mass flow at a fixed supply-air
-   temperature (Eq. 10); the heat the supply air must carry is the heat-pump
-   demand;
-2. the battery PID sets the coolant flow through the chiller in summer
-   (Eq. 16); in winter the PTC heater in the coolant loop preheats the pack
-   to 20 °C and then switches off;
-3. the motor loop (Eqs. 17–20) rejects heat through the radiator only near
-   its 75 °C set point, and in winter feeds the refrigerant through the WHR
-   heat exchanger (S1 hysteresis on T_on/T_off, S2 regulated Q_whr);
-4. the heat pump (Eqs. 21–26, :mod:`evtms.heat_pump`) is solved for that
-   step's duties; the *delivered* heats are applied to the nodes;
-5. the TMS electrical power (compressor + fans + pumps + PTC) is recorded;
-   the orchestrator adds it to the battery power (SOC, range) and the
-   battery heat uses the total battery power (Eqs. 13–14).
+1. cabin (:mod:`evtms.cabin`): the cabin PID (:mod:`evtms.control`) sets
+   the supply-air mass flow at a fixed supply-air temperature (Eq. 10); the
+   heat the supply air must carry is the heat-pump demand;
+2. battery (:mod:`evtms.battery`): in summer the battery PID sets the
+   coolant flow through the chiller (Eq. 16); in winter the PTC heater in
+   the coolant loop preheats the pack to 20 °C (hysteresis restart);
+3. motor (:mod:`evtms.motor`): the radiator ramp near the 75 °C set point
+   (Eqs. 17-20) and, in winter, the WHR branch (S1 hysteresis on
+   T_on/T_off, S2 regulated Q_whr) with the coolant temperature the WHR
+   exchanger sees;
+4. heat pump (:mod:`evtms.heat_pump`, Eqs. 21-26) solved for that step's
+   duties; the *delivered* heats are applied to the nodes;
+5. node updates (cabin, battery, motor);
+6. fans and pumps (:func:`evtms.heat_pump.fan_and_pump_power_watts`, the one
+   place they are computed) and the TMS electrical power, which the next
+   step adds to the battery power (Eqs. 13-14); the orchestrator uses it
+   for SOC and range.
 
-Every node update is energy-consistent: its stored energy equals the time
-integral of the heat flows recorded for it.
+The loop is compiled with numba (:mod:`evtms._jit`); it writes one
+:class:`StepRecord` per step, whose field names are the time-series
+columns.  Every node update is energy-consistent: its stored energy equals
+the time integral of the heat flows recorded for it.
 """
 from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
-from evtms.battery import BatteryParameters, battery_coolant_inlet_for_heat, battery_step
-from evtms.cabin import CabinParameters, cabin_step, supply_temperature_for_heat
-from evtms.control import PID
-from evtms.heat_pump import CompressorParameters, HeatPumpParameters, affinity_power_watts, cooling_step, heating_step
-from evtms.motor import MotorParameters, motor_step
-from evtms.parameters import ParameterError, ParameterSet, param
+from evtms._jit import njit
+from evtms.battery import (BatteryParameters, battery_coolant_inlet_for_heat, battery_step, chiller_request,
+                           ptc_heater_command)
+from evtms.cabin import CabinParameters, CabinStep, cabin_step, supply_air_heat_request_watts, supply_temperature_for_heat
+from evtms.control import KELVIN, ControlParameters, hysteresis, pid_state, pid_update
+from evtms.heat_pump import (SOURCE_AIR, SOURCE_DUAL, SOURCE_MOTOR, CompressorParameters, HeatPumpParameters,
+                             _off_state, cooling_state, fan_and_pump_power_watts, heating_state)
+from evtms.motor import MotorParameters, motor_cooling_command, motor_jacket_outlet_kelvin, motor_step
+from evtms.parameters import ParameterError
 from evtms.refrigerant import default_table
 
-__all__ = ["ControlParameters", "ThermalConfig", "ThermalResult", "run"]
+__all__ = ["ControlParameters", "ThermalConfig", "ThermalResult", "StepRecord", "COLUMNS", "run"]
 
-KELVIN = 273.15
-
-
-@dataclasses.dataclass(frozen=True)
-class ControlParameters(ParameterSet):
-    """Set points, actuator ranges and controller gains of the TMS."""
-
-    temp_cabin_setpoint_celsius: float = param(25.0, unit="°C", bounds=(15.0, 30.0),
-                                               source="paper: cabin set point 25 °C")
-    temp_battery_setpoint_celsius: float = param(25.0, unit="°C", bounds=(10.0, 40.0),
-                                                 source="paper: battery optimum ~25 °C")
-    temp_ptc_target_celsius: float = param(20.0, unit="°C", bounds=(0.0, 30.0),
-                                           source="paper: PTC preheats the pack to 20 °C")
-    temp_ptc_restart_celsius: float = param(17.0, unit="°C", bounds=(-40.0, 30.0),
-                                            source="engineering estimate: 3 K hysteresis before the PTC restarts")
-    pwr_ptc_rated_watts: float = param(5000.0, unit="W", bounds=(0.0, 20000.0),
-                                       source="high-voltage coolant heaters of EVs are rated 5–7 kW "
-                                              "(e.g. Eberspächer HVH 5–7 kW); lower end chosen")
-    temp_supply_cooling_celsius: float = param(12.0, unit="°C", bounds=(0.0, 20.0),
-                                               source="engineering estimate: evaporator discharge air 10–13 °C")
-    temp_supply_heating_celsius: float = param(50.0, unit="°C", bounds=(30.0, 70.0),
-                                               source="engineering estimate: heating discharge air 45–55 °C")
-    mass_flow_supply_min_kilograms_per_second: float = param(
-        0.02, unit="kg/s", bounds=(0.0, 0.1), source="engineering estimate: lowest blower stage (~60 m3/h)")
-    mass_flow_supply_max_kilograms_per_second: float = param(
-        0.16, unit="kg/s", bounds=(0.02, 0.5), source="blower rated flow of HeatPumpParameters (~480 m3/h)")
-    gain_cabin_kilograms_per_second_kelvin: float = param(
-        0.04, unit="kg/(s K)", bounds=(0.0, 1.0), source="tuned for a critically damped cabin-air response")
-    gain_cabin_integral_kilograms_per_second2_kelvin: float = param(
-        0.0015, unit="kg/(s2 K)", bounds=(0.0, 1.0), source="tuned: integral time ~27 s")
-    mass_flow_battery_coolant_max_kilograms_per_second: float = param(
-        0.25, unit="kg/s", bounds=(0.0, 2.0), source="battery pump rated flow of HeatPumpParameters (~14 L/min)")
-    temp_chiller_supply_celsius: float = param(15.0, unit="°C", bounds=(0.0, 25.0),
-                                               source="engineering estimate: chiller coolant supply 15 °C")
-    gain_battery_kilograms_per_second_kelvin: float = param(
-        0.1, unit="kg/(s K)", bounds=(0.0, 10.0), source="tuned: full flow 2.5 K above set point")
-    gain_battery_integral_kilograms_per_second2_kelvin: float = param(
-        2e-4, unit="kg/(s2 K)", bounds=(0.0, 1.0), source="tuned: slow integral, pack time constant ~10 min")
-    mass_flow_motor_coolant_whr_kilograms_per_second: float = param(
-        0.15, unit="kg/s", bounds=(0.01, 2.0), source="engineering estimate: ~8 L/min through the WHR exchanger")
-    motor_cooling_band_kelvin: float = param(
-        3.0, unit="K", bounds=(0.1, 20.0),
-        source="radiator fan and pump ramp over the last 3 K below the 75 °C set point, so the motor stays below it")
+#: Season and strategy codes of the compiled loop.
+_SEASONS = {"off": 0, "summer": 1, "winter": 2}
+_STRATEGIES = {"S0": 0, "S1": 1, "S2": 2}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -125,22 +95,179 @@ class ThermalResult:
     timeseries: dict[str, np.ndarray]
 
 
+class StepRecord(NamedTuple):
+    """One time step of the coupled run; the field names are the time-series columns (SI, °C)."""
+
+    temp_amb_celsius: float
+    temp_cabin_celsius: float
+    temp_shell_celsius: float
+    temp_interior_celsius: float
+    temp_battery_celsius: float
+    temp_motor_celsius: float
+    load_shell_watts: float  # Eq. (5), into the cabin air
+    load_interior_mass_watts: float  # Eq. (9)
+    load_occupants_watts: float  # Eq. (11)
+    load_ventilation_watts: float  # Eq. (11)
+    load_electronics_watts: float  # Eq. (11)
+    load_supply_air_watts: float  # Eq. (10)
+    q_shell_solar_watts: float  # Eq. (2)
+    q_shell_exterior_watts: float  # Eq. (3)
+    q_shell_radiation_watts: float  # Eq. (4)
+    q_shell_convection_watts: float  # -Eq. (5)
+    q_interior_solar_watts: float  # Eq. (8)
+    q_interior_convection_watts: float  # -Eq. (9)
+    q_interior_radiation_watts: float  # -Eq. (4)
+    q_battery_generation_watts: float  # Eqs. (13)-(14)
+    q_battery_air_watts: float  # Eq. (15)
+    q_battery_coolant_watts: float  # Eq. (16)
+    q_motor_generation_watts: float  # Eq. (18)
+    q_motor_coolant_watts: float  # Eq. (19)
+    q_motor_radiator_watts: float  # Eq. (20)
+    q_whr_watts: float  # heat recovered from the motor loop
+    mass_flow_supply_air_kilograms_per_second: float
+    mass_flow_battery_coolant_kilograms_per_second: float
+    mass_flow_motor_coolant_kilograms_per_second: float
+    pwr_compressor_watts: float  # Eq. (22)
+    pwr_fans_watts: float
+    pwr_pumps_watts: float
+    pwr_ptc_watts: float
+    pwr_tms_watts: float
+    temp_evap_celsius: float
+    temp_cond_celsius: float
+    speed_compressor_rpm: float  # Eq. (21)
+    q_heat_pump_cabin_watts: float  # heat delivered to the cabin air (negative = cooling)
+    q_heat_pump_battery_watts: float  # heat delivered to the pack (chiller or PTC)
+    whr_active: float  # 1 while WHR is active
+    heat_pump_limited: float  # 1 while the heat pump is at a capacity limit
+
+
 #: Time-series columns written by :func:`run`, in order.
-COLUMNS = (
-    "temp_amb_celsius", "temp_cabin_celsius", "temp_shell_celsius", "temp_interior_celsius",
-    "temp_battery_celsius", "temp_motor_celsius",
-    "load_shell_watts", "load_interior_mass_watts", "load_occupants_watts", "load_ventilation_watts",
-    "load_electronics_watts", "load_supply_air_watts",
-    "q_shell_solar_watts", "q_shell_exterior_watts", "q_shell_radiation_watts", "q_shell_convection_watts",
-    "q_interior_solar_watts", "q_interior_convection_watts", "q_interior_radiation_watts",
-    "q_battery_generation_watts", "q_battery_air_watts", "q_battery_coolant_watts",
-    "q_motor_generation_watts", "q_motor_coolant_watts", "q_motor_radiator_watts", "q_whr_watts",
-    "mass_flow_supply_air_kilograms_per_second", "mass_flow_battery_coolant_kilograms_per_second",
-    "mass_flow_motor_coolant_kilograms_per_second",
-    "pwr_compressor_watts", "pwr_fans_watts", "pwr_pumps_watts", "pwr_ptc_watts", "pwr_tms_watts",
-    "temp_evap_celsius", "temp_cond_celsius", "speed_compressor_rpm", "q_heat_pump_cabin_watts",
-    "q_heat_pump_battery_watts", "whr_active", "heat_pump_limited",
-)
+COLUMNS = StepRecord._fields
+
+
+_TEMP_EVAP = COLUMNS.index("temp_evap_celsius")
+_TEMP_COND = COLUMNS.index("temp_cond_celsius")
+
+
+@njit
+def _store(out, i, rec):
+    for k in range(len(rec)):
+        out[k, i] = rec[k]
+
+
+@njit
+def _store_initial(out, i, temps):
+    """The state of a step without time advance: node temperatures, no flows, heat pump off."""
+    out[:, i] = 0.0
+    for k in range(len(temps)):
+        out[k, i] = temps[k]
+    out[_TEMP_EVAP, i] = math.nan
+    out[_TEMP_COND, i] = math.nan
+
+
+@njit
+def _loop(time_s, speed, p_bat_trac, q_mot_gen, t_amb_c, i_dir, i_dif, occupants, season, whr, t_on, t_off,
+          q_whr_set, cc, bc, mc, hpc, comp, ctl, tab, exact, out):
+    """The coupled time loop (see the module docstring); fills ``out[column, step]``."""
+    summer = season == 1
+    winter = season == 2
+    active = summer or winter
+    t_amb = t_amb_c + KELVIN
+    pid_cab = pid_state(ctl.pid_cabin_cooling if summer else ctl.pid_cabin_heating)
+    pid_bat = pid_state(ctl.pid_battery)
+    t_sh = t_m = t_cab = t_bat = t_mot = t_amb
+    ptc_on = winter and t_bat < ctl.temp_ptc_target_kelvin
+    whr_on = False
+    q_whr_prev = 0.0
+    p_tms_prev = 0.0
+    hs = _off_state()
+    for i in range(time_s.shape[0]):
+        dt = time_s[i] - time_s[i - 1] if i > 0 else 0.0
+        if dt <= 0.0:
+            _store_initial(out, i, (t_amb_c, t_cab - KELVIN, t_sh - KELVIN, t_m - KELVIN, t_bat - KELVIN,
+                                    t_mot - KELVIN))
+            continue
+        # 1. cabin supply air
+        m_sup = q_cab_req = 0.0
+        if active:
+            m_sup = pid_update(ctl.pid_cabin_cooling if summer else ctl.pid_cabin_heating, pid_cab,
+                               ctl.temp_cabin_setpoint_kelvin, t_cab, dt)
+            t_sup_set = ctl.temp_supply_cooling_kelvin if summer else ctl.temp_supply_heating_kelvin
+            q_cab_req = supply_air_heat_request_watts(m_sup, t_cab, t_sup_set, summer, cc)
+        # 2. battery coolant: chiller (summer) or PTC heater (winter)
+        m_bat = q_chiller_req = p_ptc = 0.0
+        t_chiller_return = t_bat
+        if summer:
+            m_cmd = pid_update(ctl.pid_battery, pid_bat, ctl.temp_battery_setpoint_kelvin, t_bat, dt)
+            m_bat, q_chiller_req, t_chiller_return = chiller_request(m_cmd, t_bat, ctl.temp_chiller_supply_kelvin, bc)
+        elif winter:
+            ptc_on, p_ptc, m_bat = ptc_heater_command(ptc_on, t_bat, ctl.temp_ptc_target_kelvin,
+                                                      ctl.temp_ptc_restart_kelvin, ctl.pwr_ptc_rated_watts,
+                                                      ctl.mass_flow_battery_coolant_max_kilograms_per_second)
+        # 3. motor loop: radiator ramp and WHR mode
+        m_mot = m_rad = 0.0
+        if active:
+            m_mot, m_rad = motor_cooling_command(t_mot, mc)
+        source = SOURCE_AIR
+        t_cool_whr = 0.0
+        if winter and whr != 0:
+            whr_on = hysteresis(whr_on, t_mot, t_off, t_on, True) if whr == 1 else True
+            if whr_on:
+                source = SOURCE_MOTOR if whr == 1 else SOURCE_DUAL
+                m_mot = max(m_mot, ctl.mass_flow_motor_coolant_whr_kilograms_per_second)
+                t_cool_whr = motor_jacket_outlet_kelvin(t_mot, q_whr_prev, m_mot, mc) - KELVIN
+        # 4. heat pump
+        running = False
+        if summer and (q_cab_req > 0.0 or q_chiller_req > 0.0):
+            hs = cooling_state(q_cab_req, t_cab - KELVIN, m_sup if m_sup > 0.0 else 1e-3, q_chiller_req,
+                               t_chiller_return - KELVIN, m_bat if m_bat > 0.0 else 1e-3, t_amb_c, tab, exact,
+                               hpc, comp, hs)
+            running = True
+            q_cab_del = -hs.q_evap_cabin_watts
+            q_bat_del = -hs.q_evap_battery_watts
+        elif winter and q_cab_req > 0.0:
+            hs = heating_state(q_cab_req, t_cab - KELVIN, m_sup, t_amb_c, source, t_cool_whr, m_mot, q_whr_set,
+                               tab, exact, hpc, comp, hs)
+            running = True
+            q_cab_del = hs.q_cond_watts
+            q_bat_del = p_ptc
+        else:
+            hs = _off_state()
+            q_cab_del = 0.0
+            q_bat_del = p_ptc
+        # 5. nodes: cabin (supply temperature that delivers exactly q_cab_del), battery, motor
+        t_sup = t_cab
+        if m_sup > 0.0:
+            t_sup = supply_temperature_for_heat(t_sh, t_m, t_cab, t_amb, occupants, q_cab_del, m_sup, dt, cc)
+        rc = cabin_step(t_sh, t_m, t_cab, t_amb, speed[i], i_dir, i_dif, occupants, m_sup, t_sup, dt, cc)
+        p_bat = p_bat_trac[i] + p_tms_prev
+        if m_bat > 0.0 and q_bat_del != 0.0:
+            t_in = battery_coolant_inlet_for_heat(q_bat_del, t_bat, m_bat, bc)
+            rb = battery_step(t_bat, p_bat, t_amb, m_bat, t_in, dt, bc)
+        else:
+            rb = battery_step(t_bat, p_bat, t_amb, 0.0, t_bat, dt, bc)
+        rm = motor_step(t_mot, q_mot_gen[i], t_amb, m_mot, m_rad, hs.q_evap_motor_watts, dt, mc)
+        t_sh, t_m, t_cab = rc.temp_shell_kelvin, rc.temp_interior_kelvin, rc.temp_cabin_kelvin
+        t_bat, t_mot, q_whr_prev = rb.temp_battery_kelvin, rm.temp_motor_kelvin, rm.q_whr_watts
+        # 6. electrical power
+        m_outdoor = 0.0
+        if running and source != SOURCE_MOTOR:
+            m_outdoor = hpc.mass_flow_outdoor_air_kilograms_per_second
+        p_fans, p_pumps = fan_and_pump_power_watts(hpc, m_sup, m_outdoor, m_rad, m_bat, m_mot)
+        p_tms = hs.pwr_compressor_watts + p_fans + p_pumps + p_ptc
+        p_tms_prev = p_tms
+        whr_active = 1.0 if (whr_on and winter) else 0.0
+        limited = 1.0 if hs.limited else 0.0
+        _store(out, i, StepRecord(
+            t_amb_c, t_cab - KELVIN, t_sh - KELVIN, t_m - KELVIN, t_bat - KELVIN, t_mot - KELVIN,
+            rc.load_shell_watts, rc.load_interior_mass_watts, rc.load_occupants_watts, rc.load_ventilation_watts,
+            rc.load_electronics_watts, rc.load_supply_air_watts, rc.q_shell_solar_watts, rc.q_shell_exterior_watts,
+            rc.q_shell_radiation_watts, rc.q_shell_convection_watts, rc.q_interior_solar_watts,
+            rc.q_interior_convection_watts, rc.q_interior_radiation_watts,
+            rb.q_generation_watts, rb.q_air_watts, rb.q_coolant_watts,
+            q_mot_gen[i], rm.q_to_coolant_watts, rm.q_radiator_watts, rm.q_whr_watts,
+            m_sup, m_bat, m_mot, hs.pwr_compressor_watts, p_fans, p_pumps, p_ptc, p_tms,
+            hs.temp_evap_celsius, hs.temp_cond_celsius, hs.speed_rpm, q_cab_del, q_bat_del, whr_active, limited))
 
 
 def run(trace, scenario, thermal: ThermalConfig | dict | None = None) -> ThermalResult:
@@ -160,240 +287,23 @@ def run(trace, scenario, thermal: ThermalConfig | dict | None = None) -> Thermal
     ThermalResult
     """
     cfg = thermal if isinstance(thermal, ThermalConfig) else ThermalConfig.from_mapping(thermal)
-    cabin_p = cfg.cabin.replace(absorptivity_shell=scenario.absorptivity,
-                                transmittance_window=scenario.transmittance)
-    cc = cabin_p.constants()
-    bc = cfg.battery.constants()
-    mc = cfg.motor.constants()
+    cabin = cfg.cabin.replace(absorptivity_shell=scenario.absorptivity, transmittance_window=scenario.transmittance)
     hp = cfg.heat_pump
-    comp = cfg.compressor
-    ctl = cfg.control
-    exact = cfg.exact
-    table = None if exact else default_table(hp.superheat_kelvin, hp.subcool_kelvin)
-
-    season = scenario.season
-    summer = season == "summer"
-    winter = season == "winter"
-    active = summer or winter
-    whr = scenario.whr
-    t_amb_c = scenario.temp_amb
-    t_amb = t_amb_c + KELVIN
-    i_dir = scenario.solar_direct
-    i_dif = scenario.solar_diffuse
-    occupants = scenario.occupants
-
-    time_s = trace.time_seconds
-    speed = trace.speed_meters_per_second
-    p_bat_trac = trace.pwr_battery_watts
-    q_mot_gen = trace.pwr_motor_heat_watts
-    n = len(time_s)
-    dt_arr = np.diff(time_s, prepend=time_s[0])
-
-    cp_air = cc.specific_heat_air
-    cp_cool = bc.specific_heat_coolant
-    t_set_cab = ctl.temp_cabin_setpoint_celsius + KELVIN
-    t_set_bat = ctl.temp_battery_setpoint_celsius + KELVIN
-    t_sup_cool = ctl.temp_supply_cooling_celsius + KELVIN
-    t_sup_heat = ctl.temp_supply_heating_celsius + KELVIN
-    t_ch_sup = ctl.temp_chiller_supply_celsius + KELVIN
-    t_ptc_target = ctl.temp_ptc_target_celsius + KELVIN
-    t_ptc_restart = ctl.temp_ptc_restart_celsius + KELVIN
-    p_ptc_rated = ctl.pwr_ptc_rated_watts
-    m_bat_max = ctl.mass_flow_battery_coolant_max_kilograms_per_second
-    m_whr = ctl.mass_flow_motor_coolant_whr_kilograms_per_second
-    t_mot_set = mc.temp_setpoint
-    band = ctl.motor_cooling_band_kelvin
-    t_mot_cool_start = t_mot_set - band
-    m_mot_max = mc.mass_flow_coolant_max
-    m_rad_air_max = mc.mass_flow_air_max
-    g_jacket = mc.conductance_jacket
-    t_on = (scenario.temp_whr_on_celsius or 0.0) + KELVIN
-    t_off = (scenario.temp_whr_off_celsius or 0.0) + KELVIN
-    q_whr_set = scenario.q_whr_watts or 0.0
-    source = "motor" if whr == "S1" else ("dual" if whr == "S2" else "air")
-
-    # Cabin PID: supply-air flow. Summer: reverse action (hotter cabin → more cold air).
-    pid_cab = PID(ctl.gain_cabin_kilograms_per_second_kelvin, ctl.gain_cabin_integral_kilograms_per_second2_kelvin,
-                  0.0, ctl.mass_flow_supply_min_kilograms_per_second, ctl.mass_flow_supply_max_kilograms_per_second,
-                  reverse=summer)
-    pid_bat = PID(ctl.gain_battery_kilograms_per_second_kelvin,
-                  ctl.gain_battery_integral_kilograms_per_second2_kelvin, 0.0, 0.0, m_bat_max, reverse=True)
-
-    # state
-    t_sh = t_m = t_cab = t_bat = t_mot = t_amb
-    ptc_on = winter and t_bat < t_ptc_target
-    whr_on = False
-    q_whr_prev = 0.0
-    p_tms_prev = 0.0
-
-    # One tuple of len(COLUMNS) floats per step, stacked once after the loop;
-    # the traces are read as Python floats (no NumPy scalars in the loop).
-    rows = []
-    append = rows.append
-    nan = math.nan
-    zeros_tail = (0.0,) * (len(COLUMNS) - 6)
-    dt_list = dt_arr.tolist()
-    speed_list = np.asarray(speed, dtype=float).tolist()
-    p_bat_list = np.asarray(p_bat_trac, dtype=float).tolist()
-    q_mot_list = np.asarray(q_mot_gen, dtype=float).tolist()
-    hs_prev = None     # previous step's heat-pump state: warm start of the solver
-
-    for i in range(n):
-        dt = dt_list[i]
-        if i == 0 or dt <= 0.0:
-            head = (t_amb_c, t_cab - KELVIN, t_sh - KELVIN, t_m - KELVIN, t_bat - KELVIN, t_mot - KELVIN)
-            tail = zeros_tail[:28] + (nan, nan) + zeros_tail[30:]
-            append(head + tail)
-            continue
-        v = speed_list[i]
-
-        # 1. cabin supply air
-        m_sup = 0.0
-        q_cab_req = 0.0
-        if active:
-            m_sup = pid_cab.update(t_set_cab, t_cab, dt)
-            if summer:
-                q_cab_req = m_sup * cp_air * (t_cab - t_sup_cool)
-                if q_cab_req < 0.0:
-                    q_cab_req = 0.0
-            else:
-                q_cab_req = m_sup * cp_air * (t_sup_heat - t_cab)
-                if q_cab_req < 0.0:
-                    q_cab_req = 0.0
-
-        # 2. battery coolant
-        m_bat = 0.0
-        q_chiller_req = 0.0
-        p_ptc = 0.0
-        if summer:
-            m_bat = pid_bat.update(t_set_bat, t_bat, dt)
-            if m_bat > 1e-4 and t_bat > t_ch_sup:
-                c_dot = m_bat * cp_cool
-                eps = 1.0 - math.exp(-bc.conductance_coolant / c_dot)
-                q_chiller_req = eps * c_dot * (t_bat - t_ch_sup)
-            else:
-                m_bat = 0.0
-        elif winter:
-            if ptc_on and t_bat >= t_ptc_target:
-                ptc_on = False
-            elif not ptc_on and t_bat < t_ptc_restart:
-                ptc_on = True
-            if ptc_on:
-                p_ptc = p_ptc_rated
-                m_bat = m_bat_max
-
-        # 3. motor loop and WHR mode
-        m_mot = 0.0
-        m_rad = 0.0
-        if active and t_mot > t_mot_cool_start:
-            x = (t_mot - t_mot_cool_start) / band
-            if x > 1.0:
-                x = 1.0
-            m_mot = x * m_mot_max
-            m_rad = x * m_rad_air_max
-        whr_src = "air"
-        t_cool_whr = None
-        if winter and whr != "S0":
-            if whr == "S1":
-                if not whr_on and t_mot >= t_on:
-                    whr_on = True
-                elif whr_on and t_mot <= t_off:
-                    whr_on = False
-            else:
-                whr_on = True
-            if whr_on:
-                whr_src = source
-                if m_mot < m_whr:
-                    m_mot = m_whr
-                c_m = m_mot * cp_cool
-                a = 1.0 - math.exp(-g_jacket / c_m)
-                # coolant leaving the motor jacket (massless loop, previous step's recovery)
-                t_cool_whr = t_mot - q_whr_prev * (1.0 / a - 1.0) / c_m - KELVIN
-
-        # 4. heat pump
-        if summer and (q_cab_req > 0.0 or q_chiller_req > 0.0):
-            t_ret = t_bat
-            if m_bat > 0.0:
-                # coolant returning from the pack to the chiller
-                t_ret = t_ch_sup + q_chiller_req / (m_bat * cp_cool)
-            hs = cooling_step(q_cab_req, t_cab - KELVIN, m_sup if m_sup > 0 else 1e-3, q_chiller_req,
-                              t_ret - KELVIN, m_bat if m_bat > 0 else 1e-3, t_amb_c,
-                              params=hp, comp=comp, table=table, exact=exact, guess=hs_prev)
-            q_cab_del = -hs.q_evap_cabin_watts
-            q_bat_del = -hs.q_evap_battery_watts
-        elif winter and q_cab_req > 0.0:
-            if whr_src == "air":
-                hs = heating_step(q_cab_req, t_cab - KELVIN, m_sup, t_amb_c, "air",
-                                  params=hp, comp=comp, table=table, exact=exact, guess=hs_prev)
-            else:
-                hs = heating_step(q_cab_req, t_cab - KELVIN, m_sup, t_amb_c, whr_src, t_cool_whr, m_mot,
-                                  q_whr_set, params=hp, comp=comp, table=table, exact=exact, guess=hs_prev)
-            q_cab_del = hs.q_cond_watts
-            q_bat_del = p_ptc
-        else:
-            hs = None
-            q_cab_del = 0.0
-            q_bat_del = p_ptc
-        hs_prev = hs
-
-        # 5a. cabin: supply temperature that delivers exactly q_cab_del (backward Euler air node)
-        if m_sup > 0.0:
-            t_sup = supply_temperature_for_heat(t_sh, t_m, t_cab, t_amb, occupants, q_cab_del, m_sup, dt, cc)
-        else:
-            t_sup = t_cab
-        r = cabin_step(t_sh, t_m, t_cab, t_amb, v, i_dir, i_dif, occupants, m_sup, t_sup, dt, cc)
-        t_sh, t_m, t_cab = r[0], r[1], r[2]
-
-        # 5b. battery: coolant inlet that delivers q_bat_del; heat from the total battery power
-        p_bat = p_bat_list[i] + p_tms_prev
-        if m_bat > 0.0 and q_bat_del != 0.0:
-            t_in = battery_coolant_inlet_for_heat(q_bat_del, t_bat, m_bat, bc)
-            rb = battery_step(t_bat, p_bat, t_amb, m_bat, t_in, dt, bc)
-        else:
-            rb = battery_step(t_bat, p_bat, t_amb, 0.0, t_bat, dt, bc)
-        t_bat = rb[0]
-
-        # 5c. motor
-        q_whr_del = hs.q_evap_motor_watts if hs is not None else 0.0
-        q_mot_gen_i = q_mot_list[i]
-        rm = motor_step(t_mot, q_mot_gen_i, t_amb, m_mot, m_rad, q_whr_del, dt, mc)
-        t_mot = rm[0]
-        q_whr_prev = rm[3]
-
-        # 6. electrical power
-        if hs is not None:
-            p_comp = hs.pwr_compressor_watts
-            p_fans = hs.pwr_fans_watts
-            p_pumps = hs.pwr_pumps_watts
-            te, tc, rpm, lim = hs.temp_evap_celsius, hs.temp_cond_celsius, hs.speed_rpm, hs.limited
-        else:
-            p_comp = p_fans = p_pumps = 0.0
-            te = tc = math.nan
-            rpm = 0.0
-            lim = False
-            if m_sup > 0.0:
-                p_fans = affinity_power_watts(hp.pwr_blower_rated_watts, m_sup, hp.mass_flow_blower_rated_kilograms_per_second)
-        if winter and m_bat > 0.0:
-            p_pumps += affinity_power_watts(hp.pwr_battery_pump_rated_watts, m_bat,
-                                            hp.mass_flow_battery_pump_rated_kilograms_per_second)
-        if m_rad > 0.0:
-            p_fans += affinity_power_watts(hp.pwr_outdoor_fan_rated_watts, m_rad,
-                                           hp.mass_flow_outdoor_fan_rated_kilograms_per_second)
-        if m_mot > 0.0 and not (whr_on and hs is not None):
-            p_pumps += affinity_power_watts(hp.pwr_motor_pump_rated_watts, m_mot,
-                                            hp.mass_flow_motor_pump_rated_kilograms_per_second)
-        p_tms = p_comp + p_fans + p_pumps + p_ptc
-        p_tms_prev = p_tms
-
-        append((t_amb_c, t_cab - KELVIN, t_sh - KELVIN, t_m - KELVIN, t_bat - KELVIN, t_mot - KELVIN)
-               + r[3:16]
-               + (rb[1], rb[2], rb[3], q_mot_gen_i, rm[1], rm[2], rm[3], m_sup, m_bat, m_mot,
-                  p_comp, p_fans, p_pumps, p_ptc, p_tms, te, tc, rpm, q_cab_del, q_bat_del,
-                  1.0 if (whr_on and winter) else 0.0, 1.0 if lim else 0.0))
-
-    out = np.ascontiguousarray(np.array(rows, dtype=float).T)
-    ts = {name: out[k] for k, name in enumerate(COLUMNS)}
-    return ThermalResult(pwr_tms_watts=ts["pwr_tms_watts"], summary=_summary(ts, time_s, dt_arr, ctl, active),
+    table = default_table(hp.superheat_kelvin, hp.subcool_kelvin)
+    time_s = np.ascontiguousarray(trace.time_seconds, dtype=float)
+    out = np.empty((len(COLUMNS), time_s.shape[0]))
+    _loop(time_s, np.ascontiguousarray(trace.speed_meters_per_second, dtype=float),
+          np.ascontiguousarray(trace.pwr_battery_watts, dtype=float),
+          np.ascontiguousarray(trace.pwr_motor_heat_watts, dtype=float),
+          float(scenario.temp_amb), float(scenario.solar_direct), float(scenario.solar_diffuse),
+          int(scenario.occupants), _SEASONS[scenario.season], _STRATEGIES[scenario.whr],
+          (scenario.temp_whr_on_celsius or 0.0) + KELVIN, (scenario.temp_whr_off_celsius or 0.0) + KELVIN,
+          float(scenario.q_whr_watts or 0.0), cabin.constants(), cfg.battery.constants(), cfg.motor.constants(),
+          hp.constants(), cfg.compressor.constants(), cfg.control.constants(), table.arrays, bool(cfg.exact), out)
+    ts = dict(zip(COLUMNS, out))
+    active = scenario.season != "off"
+    return ThermalResult(pwr_tms_watts=ts["pwr_tms_watts"],
+                         summary=_summary(ts, time_s, np.diff(time_s, prepend=time_s[0]), cfg.control, active),
                          timeseries=ts)
 
 

@@ -42,13 +42,20 @@ import dataclasses
 import math
 from typing import NamedTuple
 
+from evtms._jit import njit
+from evtms.fluids import affinity_power_watts, effectiveness
 from evtms.parameters import ParameterError, ParameterSet, check_range, param
-from evtms.refrigerant import CycleTable, _raw_exact, _t_sat_exact, cycle_point, default_table
+from evtms.refrigerant import CycleTable, cycle_point, default_table, raw_properties, saturation_temperature
 
 __all__ = [
     "CompressorParameters",
+    "CompressorConstants",
     "HeatPumpParameters",
+    "HeatPumpConstants",
     "HeatPumpState",
+    "fan_and_pump_power_watts",
+    "heating_state",
+    "cooling_state",
     "affinity_power_watts",
     "compressor_efficiencies",
     "compressor_speed_rpm",
@@ -118,6 +125,14 @@ class CompressorParameters(ParameterSet):
     eta_vol_min: float = param(0.50, unit="-", bounds=(0.05, 1.0), source=f"{_EST}: physical clamp of Eq. (24)")
     eta_vol_max: float = param(0.98, unit="-", bounds=(0.05, 1.0), source=f"{_EST}: physical clamp of Eq. (24)")
 
+    def constants(self) -> "CompressorConstants":
+        """Coefficients and limits as a flat tuple for the compiled solver."""
+        return CompressorConstants(
+            self.a1, self.a2, self.a3, self.a4, self.a5, self.a6, self.b1, self.b2, self.b3, self.b4, self.b5,
+            self.b6, self.eta_is_min, self.eta_is_max, self.eta_vol_min, self.eta_vol_max,
+            self.speed_min_rpm * 1e-3, 60.0 / self.displacement_cubic_meters, self.pressure_ratio_min,
+            self.speed_max_rpm)
+
     def __post_init__(self) -> None:
         super().__post_init__()
         if self.speed_max_rpm <= self.speed_min_rpm:
@@ -182,12 +197,69 @@ class HeatPumpParameters(ParameterSet):
     c_coolant_joules_per_kilogram_kelvin: float = param(
         3300.0, unit="J/(kg K)", bounds=(2000.0, 4300.0), source="50/50 ethylene glycol-water at ~20 degC (ASHRAE Handbook - Fundamentals, ch. 31)")
 
+    def constants(self) -> "HeatPumpConstants":
+        """Values as a flat tuple for the compiled solver."""
+        return HeatPumpConstants(*(getattr(self, f) for f in HeatPumpConstants._fields))
+
     def __post_init__(self) -> None:
         super().__post_init__()
         if self.temp_evap_max_celsius <= self.temp_evap_min_celsius:
             raise ParameterError("HeatPumpParameters.temp_evap_max_celsius must exceed temp_evap_min_celsius")
         if self.temp_cond_max_celsius <= self.temp_cond_min_celsius:
             raise ParameterError("HeatPumpParameters.temp_cond_max_celsius must exceed temp_cond_min_celsius")
+
+
+class CompressorConstants(NamedTuple):
+    """:class:`CompressorParameters` as a flat tuple (speed minimum in krpm, ``60 / V_disp``)."""
+
+    a1: float
+    a2: float
+    a3: float
+    a4: float
+    a5: float
+    a6: float
+    b1: float
+    b2: float
+    b3: float
+    b4: float
+    b5: float
+    b6: float
+    eta_is_min: float
+    eta_is_max: float
+    eta_vol_min: float
+    eta_vol_max: float
+    speed_min_krpm: float
+    rpm_per_volume_flow: float  # 60 / V_disp, rpm per (m3/s), Eq. (21)
+    pressure_ratio_min: float
+    speed_max_rpm: float
+
+
+class HeatPumpConstants(NamedTuple):
+    """:class:`HeatPumpParameters` as a flat tuple (same names, same units)."""
+
+    ua_cabin_condenser_watts_per_kelvin: float
+    ua_cabin_evaporator_watts_per_kelvin: float
+    ua_outdoor_hx_watts_per_kelvin: float
+    ua_chiller_watts_per_kelvin: float
+    ua_motor_hx_watts_per_kelvin: float
+    superheat_kelvin: float
+    subcool_kelvin: float
+    temp_evap_min_celsius: float
+    temp_evap_max_celsius: float
+    temp_cond_min_celsius: float
+    temp_cond_max_celsius: float
+    temp_lift_min_kelvin: float
+    mass_flow_outdoor_air_kilograms_per_second: float
+    pwr_blower_rated_watts: float
+    mass_flow_blower_rated_kilograms_per_second: float
+    pwr_outdoor_fan_rated_watts: float
+    mass_flow_outdoor_fan_rated_kilograms_per_second: float
+    pwr_battery_pump_rated_watts: float
+    mass_flow_battery_pump_rated_kilograms_per_second: float
+    pwr_motor_pump_rated_watts: float
+    mass_flow_motor_pump_rated_kilograms_per_second: float
+    c_air_joules_per_kilogram_kelvin: float
+    c_coolant_joules_per_kilogram_kelvin: float
 
 
 _DEFAULT_HP = HeatPumpParameters()
@@ -200,11 +272,13 @@ class HeatPumpState(NamedTuple):
     ``q_cond_watts = q_evap_* sum + pwr_compressor_watts`` (Eq. 25/26 with
     Eq. 22).  ``pwr_fans_watts`` = cabin blower + outdoor-HX fan;
     ``pwr_pumps_watts`` = coolant pumps of the loops the heat pump uses
-    (battery loop in cooling, motor loop in S1/S2).  ``cop`` is the heating
-    COP in heating mode and the cooling COP in cooling mode (compressor
-    only).  ``limited`` is True when the compressor speed or a saturation
+    (battery loop in cooling, motor loop in S1/S2), both from
+    :func:`fan_and_pump_power_watts`.  ``cop`` is the heating COP in heating
+    mode and the cooling COP in cooling mode (compressor only).
+    ``limited`` is True when the compressor speed or a saturation
     temperature limit capped the delivered heat; the q values are then the
-    delivered ones.
+    delivered ones.  A heat pump that is off has NaN temperatures and
+    pressures and zeros elsewhere.
     """
 
     temp_evap_celsius: float
@@ -228,35 +302,92 @@ class HeatPumpState(NamedTuple):
     pressure_ratio: float = 0.0
 
 
-_OFF = HeatPumpState(math.nan, math.nan, math.nan, math.nan, 0.0, 0.0, 0.0, 0.0, 0.0,
-                     0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False, 0.0, 0.0)
+#: Evaporator source codes of the compiled solver (order of :data:`SOURCES`).
+SOURCE_AIR, SOURCE_MOTOR, SOURCE_DUAL = 0, 1, 2
+
+# solver modes of _core / _reduce
+_HEATING, _COOLING = 0, 1
 
 
 # --------------------------------------------------------------------------- #
 # Component relations
 # --------------------------------------------------------------------------- #
-def affinity_power_watts(pwr_rated_watts: float, flow: float, flow_rated: float) -> float:
-    """Fan/pump power by the affinity law, ``P_rated * (flow/flow_rated)**3``."""
-    if flow <= 0.0:
-        return 0.0
-    r = flow / flow_rated
-    return pwr_rated_watts * r * r * r
+@njit
+def _off_state():
+    nan = math.nan
+    return HeatPumpState(nan, nan, nan, nan, 0.0, 0.0, 0.0, 0.0, 0.0,
+                         0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False, 0.0, 0.0)
+
+
+@njit
+def fan_and_pump_power_watts(hpc, mass_flow_blower, mass_flow_outdoor_air, mass_flow_radiator_air,
+                             mass_flow_battery_coolant, mass_flow_motor_coolant):
+    """Electrical power of every fan and pump of the thermal system, W (affinity law).
+
+    Parameters
+    ----------
+    hpc : HeatPumpConstants
+    mass_flow_blower : float
+        Cabin supply air through the HVAC blower, kg/s.
+    mass_flow_outdoor_air : float
+        Air through the outdoor heat exchanger (0 when it is idle), kg/s.
+    mass_flow_radiator_air : float
+        Air through the motor radiator, kg/s (same front-end fan type).
+    mass_flow_battery_coolant, mass_flow_motor_coolant : float
+        Coolant flows of the battery and motor loops, kg/s.
+
+    Returns
+    -------
+    tuple of float
+        ``(pwr_fans_watts, pwr_pumps_watts)``.
+    """
+    fans = (affinity_power_watts(hpc.pwr_blower_rated_watts, mass_flow_blower,
+                                 hpc.mass_flow_blower_rated_kilograms_per_second)
+            + affinity_power_watts(hpc.pwr_outdoor_fan_rated_watts, mass_flow_outdoor_air,
+                                   hpc.mass_flow_outdoor_fan_rated_kilograms_per_second)
+            + affinity_power_watts(hpc.pwr_outdoor_fan_rated_watts, mass_flow_radiator_air,
+                                   hpc.mass_flow_outdoor_fan_rated_kilograms_per_second))
+    pumps = (affinity_power_watts(hpc.pwr_battery_pump_rated_watts, mass_flow_battery_coolant,
+                                  hpc.mass_flow_battery_pump_rated_kilograms_per_second)
+             + affinity_power_watts(hpc.pwr_motor_pump_rated_watts, mass_flow_motor_coolant,
+                                    hpc.mass_flow_motor_pump_rated_kilograms_per_second))
+    return fans, pumps
+
+
+@njit
+def _efficiencies(cc, pressure_ratio, speed_rpm):
+    """(eta_is, eta_vol) of Eqs. (23)-(24), clamped; below the minimum speed evaluated there."""
+    pr = pressure_ratio
+    x = speed_rpm * 1e-3
+    if x < cc.speed_min_krpm:
+        x = cc.speed_min_krpm
+    e = (cc.a1 + cc.a2 * pr) + ((cc.a3 + cc.a4 * pr) + (cc.a5 + cc.a6 * pr) * x) * x
+    e = cc.eta_is_min if e < cc.eta_is_min else (cc.eta_is_max if e > cc.eta_is_max else e)
+    v = (cc.b1 + cc.b2 * pr) + ((cc.b3 + cc.b4 * pr) + (cc.b5 + cc.b6 * pr) * x) * x
+    v = cc.eta_vol_min if v < cc.eta_vol_min else (cc.eta_vol_max if v > cc.eta_vol_max else v)
+    return e, v
+
+
+@njit
+def _speed(rpm_per_volume_flow, rho_suction, mass_flow, eta_vol):
+    """Shaft speed, Eq. (21): ``N = 60 m / (rho eta_vol V_disp)`` in rpm."""
+    return rpm_per_volume_flow / rho_suction * mass_flow / eta_vol
+
+
+@njit
+def _power(mass_flow, dh_isentropic, eta_is):
+    """Compressor power, Eq. (22): ``m (h_out,s - h_in) / eta_is``."""
+    return mass_flow * dh_isentropic / eta_is
 
 
 def compressor_efficiencies(pressure_ratio: float, speed_rpm: float, comp: CompressorParameters = _DEFAULT_COMP):
     """(eta_is, eta_vol) from Eqs. (23)-(24), speed in rpm (used as krpm).
 
     Below ``speed_min_rpm`` the compressor is taken to cycle on/off and runs
-    at the minimum speed, so the efficiencies are evaluated there.
+    at the minimum speed, so the efficiencies are evaluated there.  This is
+    the function the solver uses.
     """
-    c = comp
-    n = (speed_rpm if speed_rpm > c.speed_min_rpm else c.speed_min_rpm) * 1e-3
-    pr = pressure_ratio
-    e = (c.a1 + c.a2 * pr) + (c.a3 + c.a4 * pr) * n + (c.a5 + c.a6 * pr) * n * n
-    v = (c.b1 + c.b2 * pr) + (c.b3 + c.b4 * pr) * n + (c.b5 + c.b6 * pr) * n * n
-    e = c.eta_is_min if e < c.eta_is_min else (c.eta_is_max if e > c.eta_is_max else e)
-    v = c.eta_vol_min if v < c.eta_vol_min else (c.eta_vol_max if v > c.eta_vol_max else v)
-    return e, v
+    return _efficiencies(comp.constants(), float(pressure_ratio), float(speed_rpm))
 
 
 def compressor_speed_rpm(mass_flow_kilograms_per_second: float, rho_suction_kg_per_m3: float,
@@ -266,86 +397,48 @@ def compressor_speed_rpm(mass_flow_kilograms_per_second: float, rho_suction_kg_p
     The paper prints ``m*rho*1e3/(60*eta_vol*V)``, which is dimensionally
     inconsistent; this is the displacement relation it stands for.
     """
-    return 60.0 * mass_flow_kilograms_per_second / (rho_suction_kg_per_m3 * eta_vol * comp.displacement_cubic_meters)
+    return _speed(60.0 / comp.displacement_cubic_meters, float(rho_suction_kg_per_m3),
+                  float(mass_flow_kilograms_per_second), float(eta_vol))
 
 
 def compressor_power_watts(mass_flow_kilograms_per_second: float, dh_isentropic_j_per_kg: float, eta_is: float) -> float:
     """Compressor power, Eq. (22): ``m*(h_out,s - h_in)/eta_is``."""
-    return mass_flow_kilograms_per_second * dh_isentropic_j_per_kg / eta_is
+    return _power(float(mass_flow_kilograms_per_second), float(dh_isentropic_j_per_kg), float(eta_is))
 
 
 # --------------------------------------------------------------------------- #
-# Internal solver helpers
+# Solver
 # --------------------------------------------------------------------------- #
-def _raw_fn(table: CycleTable | None, exact: bool, hp: HeatPumpParameters):
-    """(raw, t_sat) property functions: table path or exact CoolProp path."""
-    if exact:
-        sh, sc = hp.superheat_kelvin, hp.subcool_kelvin
-        return (lambda te, tc: _raw_exact(te, tc, sh, sc)), _t_sat_exact
-    if table is None:
-        table = default_table(hp.superheat_kelvin, hp.subcool_kelvin)
-    elif abs(table.superheat_k - hp.superheat_kelvin) > 1e-9 or abs(table.subcool_k - hp.subcool_kelvin) > 1e-9:
-        raise ParameterError("table: superheat/subcooling differ from HeatPumpParameters")
-    return table.raw, table.t_sat_c
-
-
-_COEF_CACHE: dict = {}
-
-
-def _coefs(comp: CompressorParameters):
-    """Compressor coefficients as a flat tuple (cached per parameter object)."""
-    hit = _COEF_CACHE.get(id(comp))
-    if hit is not None and hit[0] is comp:
-        return hit[1]
-    c = comp
-    t = (c.a1, c.a2, c.a3, c.a4, c.a5, c.a6, c.b1, c.b2, c.b3, c.b4, c.b5, c.b6,
-         c.eta_is_min, c.eta_is_max, c.eta_vol_min, c.eta_vol_max, c.speed_min_rpm * 1e-3,
-         60.0 / c.displacement_cubic_meters)
-    if len(_COEF_CACHE) > 64:
-        _COEF_CACHE.clear()
-    _COEF_CACHE[id(comp)] = (comp, t)
-    return t
-
-
-def _compressor(raw, te, tc, q_cond, q_evap, cc, n):
+@njit
+def _compressor(tab, exact, hpc, te, tc, q_cond, q_evap, cc, n):
     """Compressor at fixed saturation temperatures, Eqs. (21)-(24).
 
-    Exactly one of ``q_cond`` / ``q_evap`` (W) is not None; the speed ``n``
-    (rpm) is a warm start for the efficiency/speed fixed point.
-    Returns (p_e, p_c, m, N, eta_is, eta_vol, W, q_evap_refrigerant).
+    Exactly one of ``q_cond`` / ``q_evap`` (W) is finite (the other NaN);
+    the speed ``n`` (rpm) is a warm start for the efficiency/speed fixed
+    point.  Returns (p_e, p_c, m, N, eta_is, eta_vol, W, q_evap_refrigerant).
     """
-    p_e, p_c, h_suc, h_liq, rho, dh = raw(te, tc)
+    p_e, p_c, h_suc, h_liq, rho, dh = raw_properties(tab, exact, hpc.superheat_kelvin, hpc.subcool_kelvin, te, tc)
     pr = p_c / p_e
-    a1, a2, a3, a4, a5, a6, b1, b2, b3, b4, b5, b6, emin, emax, vmin, vmax, nmin, k = cc
-    ea, eb, ec = a1 + a2 * pr, a3 + a4 * pr, a5 + a6 * pr
-    va, vb, vc = b1 + b2 * pr, b3 + b4 * pr, b5 + b6 * pr
+    given_cond = not math.isnan(q_cond)
     dq = h_suc - h_liq
-    m = 0.0 if q_cond is None else q_cond / (dq + dh / 0.65)
-    if q_evap is not None:
+    m = q_cond / (dq + dh / 0.65) if given_cond else 0.0
+    if not math.isnan(q_evap):
         m = q_evap / dq
-    k = k / rho
+    e = 0.0
+    v = 0.0
     for _ in range(8):
-        x = n * 1e-3
-        if x < nmin:
-            x = nmin
-        e = ea + (eb + ec * x) * x
-        e = emin if e < emin else (emax if e > emax else e)
-        v = va + (vb + vc * x) * x
-        v = vmin if v < vmin else (vmax if v > vmax else v)
-        if q_cond is not None:
+        e, v = _efficiencies(cc, pr, n)
+        if given_cond:
             m = q_cond / (dq + dh / e)
-        n_new = k * m / v
+        n_new = _speed(cc.rpm_per_volume_flow, rho, m, v)
         if -0.5 < n_new - n < 0.5:
             n = n_new
             break
         n = n_new
-    return p_e, p_c, m, n, e, v, m * dh / e, m * dq
+    return p_e, p_c, m, n, e, v, _power(m, dh, e), m * dq
 
 
-def _effectiveness(ua: float, c_ext: float) -> float:
-    return 1.0 - math.exp(-ua / c_ext)
-
-
+@njit
 def _dual_source(t, t_amb, k_air, t_mot, k_mot, q_whr):
     """(q_air, q_motor) the parallel evaporators give at saturation temperature t."""
     qa = k_air * (t_amb - t) if k_air > 0.0 else 0.0
@@ -359,6 +452,7 @@ def _dual_source(t, t_amb, k_air, t_mot, k_mot, q_whr):
     return qa, qm
 
 
+@njit
 def _invert_source(q_need, t_amb, k_air, t_mot, k_mot, q_whr):
     """Saturation temperature at which the evaporator side supplies ``q_need``.
 
@@ -368,21 +462,38 @@ def _invert_source(q_need, t_amb, k_air, t_mot, k_mot, q_whr):
     """
     if q_need <= 0.0:
         return math.inf
-    pts = []
+    # break points of the piecewise-linear supply (at most three), sorted descending
+    p0 = p1 = p2 = -math.inf
+    npts = 0
     if k_air > 0.0:
-        pts.append(t_amb)
+        p0 = t_amb
+        npts = 1
     if k_mot > 0.0 and q_whr > 0.0:
-        pts.append(t_mot)
+        if npts == 0:
+            p0 = t_mot
+        else:
+            p1 = t_mot
+        npts += 1
         if q_whr < math.inf:
-            pts.append(t_mot - q_whr / k_mot)
+            if npts == 1:
+                p1 = t_mot - q_whr / k_mot
+            else:
+                p2 = t_mot - q_whr / k_mot
+            npts += 1
         elif k_air <= 0.0:
             return t_mot - q_need / k_mot
-    if not pts:
+    if npts == 0:
         return -math.inf
-    pts.sort(reverse=True)
-    t_hi = pts[0]
+    if p1 > p0:
+        p0, p1 = p1, p0
+    if p2 > p1:
+        p1, p2 = p2, p1
+        if p1 > p0:
+            p0, p1 = p1, p0
+    t_hi = p0
     q_hi = 0.0
-    for t_lo in pts[1:]:
+    for k in range(1, npts):
+        t_lo = p1 if k == 1 else p2
         qa, qm = _dual_source(t_lo, t_amb, k_air, t_mot, k_mot, q_whr)
         q_lo = qa + qm
         if q_lo >= q_need:
@@ -397,53 +508,39 @@ def _invert_source(q_need, t_amb, k_air, t_mot, k_mot, q_whr):
     return t_hi - (q_need - q_hi) / k_air
 
 
-def _warm_start(guess):
-    """(compressor power W, speed rpm) of ``guess`` as a warm start, or (None, None)."""
-    if guess is None or not guess.speed_rpm > 0.0 or not guess.pwr_compressor_watts > 0.0:
-        return None, None
-    return guess.pwr_compressor_watts, guess.speed_rpm
+@njit
+def _heating_core(q, a, tab, exact, hpc, cc, w0, n0):
+    """Steady heating state for supply heat ``q``; returns (11-tuple, feasible).
 
-
-def _fast_range(name, x, lo, hi, unit=""):
-    if lo <= x <= hi:
-        return x
-    return check_range(name, x, lo, hi, unit)
-
-
-# --------------------------------------------------------------------------- #
-# Heating
-# --------------------------------------------------------------------------- #
-def _heating_core(q, t_air_in, c_air, eps_c, t_amb, k_air, t_mot, k_mot, q_whr, props, hp, cc, pr_min, n_max,
-                  w0=None, n0=None):
-    """Steady heating state for supply heat ``q``; returns (tuple, feasible).
-
-    ``w0`` (compressor power, W) and ``n0`` (speed, rpm), if given, are a
+    ``a = (t_air_in, c_air, eps_c, t_amb, k_air, t_mot, k_mot, q_whr, 0, 0)``;
+    ``w0`` (compressor power, W) and ``n0`` (speed, rpm), if finite, are a
     nearby solution that starts the iterations (warm start).
     """
-    raw, tsat = props
+    t_air_in, c_air, eps_c, t_amb, k_air, t_mot, k_mot, q_whr = a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7]
     tc = t_air_in + q / (c_air * eps_c)           # Eq. (25), eps-NTU form
-    feasible = tc <= hp.temp_cond_max_celsius
+    feasible = tc <= hpc.temp_cond_max_celsius
     if not feasible:
-        tc = hp.temp_cond_max_celsius
-    if tc < hp.temp_cond_min_celsius:
-        tc = hp.temp_cond_min_celsius
-    t_max = tc - hp.temp_lift_min_kelvin
-    if hp.temp_evap_max_celsius < t_max:
-        t_max = hp.temp_evap_max_celsius
-    t_min = hp.temp_evap_min_celsius
+        tc = hpc.temp_cond_max_celsius
+    if tc < hpc.temp_cond_min_celsius:
+        tc = hpc.temp_cond_min_celsius
+    t_max = tc - hpc.temp_lift_min_kelvin
+    if hpc.temp_evap_max_celsius < t_max:
+        t_max = hpc.temp_evap_max_celsius
+    t_min = hpc.temp_evap_min_celsius
     # first guess: compressor work ~ 1/3.5 of the heat, or the warm-start work
-    w_guess = q / 3.5 if w0 is None else w0
+    w_guess = q / 3.5 if math.isnan(w0) else w0
     te = _invert_source(q - w_guess, t_amb, k_air, t_mot, k_mot, q_whr)
     te = t_min if te < t_min else (t_max if te > t_max else te)
-    n = 3000.0 if n0 is None else n0
+    n = 3000.0 if math.isnan(n0) else n0
     floor_short = False
     first = True
+    sol = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     for _ in range(40):
-        sol = _compressor(raw, te, tc, q, None, cc, n)
+        sol = _compressor(tab, exact, hpc, te, tc, q, math.nan, cc, n)
         n = sol[3]
         if first:
             # minimum pressure ratio caps the evaporating pressure
-            t_pr = tsat(sol[1] / pr_min)
+            t_pr = saturation_temperature(tab, exact, sol[1] / cc.pressure_ratio_min)
             if t_pr < t_max:
                 t_max = t_pr
             first = False
@@ -453,9 +550,293 @@ def _heating_core(q, t_air_in, c_air, eps_c, t_amb, k_air, t_mot, k_mot, q_whr, 
         if -2e-3 < te_new - te < 2e-3:
             break
         te = te_new
-    if floor_short or n > n_max:
+    if floor_short or n > cc.speed_max_rpm:
         feasible = False
-    return (te, tc) + sol, feasible
+    return (te, tc, sol[0], sol[1], sol[2], sol[3], sol[4], sol[5], sol[6], sol[7], 0.0), feasible
+
+
+@njit
+def _cooling_core(s, a, tab, exact, hpc, cc, w0, n0):
+    """Steady cooling state with both loads scaled by ``s``; returns (11-tuple, feasible).
+
+    ``a = (q_cab, t_cab, k_cab_c, eps_cab, q_ch, t_bat, k_bat_c, eps_bat, t_amb, k_out)``;
+    ``w0``/``n0`` as in :func:`_heating_core`.
+    """
+    q_cab, t_cab, k_cab_c, eps_cab, q_ch, t_bat, k_bat_c, eps_bat, t_amb, k_out = a
+    qc = s * q_cab
+    qb = s * q_ch
+    te = math.inf
+    if qc > 0.0:
+        te = t_cab - qc / (eps_cab * k_cab_c)      # Eq. (26), cabin evaporator
+    if qb > 0.0:
+        t_b = t_bat - qb / (eps_bat * k_bat_c)      # Eq. (26), chiller (glycol side)
+        if t_b < te:
+            te = t_b
+    feasible = True
+    if te < hpc.temp_evap_min_celsius:
+        te = hpc.temp_evap_min_celsius
+        feasible = False
+    if te > hpc.temp_evap_max_celsius:
+        te = hpc.temp_evap_max_celsius             # evaporating-pressure regulation
+    q_e = qc + qb
+    tc_min = te + hpc.temp_lift_min_kelvin
+    if tc_min < hpc.temp_cond_min_celsius:
+        tc_min = hpc.temp_cond_min_celsius
+    tc_max = hpc.temp_cond_max_celsius
+    # first guess: compressor work ~ 1/4 of the evaporator duty, or the warm-start work
+    tc = t_amb + (q_e * 1.25 if math.isnan(w0) else q_e + w0) / k_out
+    n = 3000.0 if math.isnan(n0) else n0
+    first = True
+    over = False
+    sol = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    for _ in range(40):
+        tc = tc_min if tc < tc_min else (tc_max if tc > tc_max else tc)
+        sol = _compressor(tab, exact, hpc, te, tc, math.nan, q_e, cc, n)
+        n = sol[3]
+        if first:
+            # minimum pressure ratio keeps the condensing pressure up
+            first = False
+            t_pr = saturation_temperature(tab, exact, sol[0] * cc.pressure_ratio_min)
+            if t_pr > tc_min:
+                tc_min = t_pr
+                if tc < tc_min:
+                    continue
+        tc_new = t_amb + (q_e + sol[6]) / k_out    # Eq. (25), outdoor condenser
+        over = tc_new > tc_max
+        tc_new = tc_min if tc_new < tc_min else (tc_max if tc_new > tc_max else tc_new)
+        if -2e-3 < tc_new - tc < 2e-3:
+            break
+        tc = tc_new
+    if over or n > cc.speed_max_rpm:
+        feasible = False
+    return (te, tc, sol[0], sol[1], sol[2], sol[3], sol[4], sol[5], sol[6], qc, qb), feasible
+
+
+@njit
+def _core(mode, q, a, tab, exact, hpc, cc, w0, n0):
+    if mode == _HEATING:
+        return _heating_core(q, a, tab, exact, hpc, cc, w0, n0)
+    return _cooling_core(q, a, tab, exact, hpc, cc, w0, n0)
+
+
+@njit
+def _reduce(mode, q_req, a, tab, exact, hpc, cc, w0, n0, sol_req, q0):
+    """Largest feasible duty below ``q_req``.
+
+    Parameters
+    ----------
+    mode : int
+        Heating (duty = heat in W) or cooling (duty = load scale factor).
+    q_req : float
+        Requested duty.
+    a, tab, exact, hpc, cc, w0, n0
+        Remaining arguments of the core solver.
+    sol_req : tuple
+        Solution at ``q_req`` (already computed by the caller).
+    q0 : float
+        Estimate of the limited duty (e.g. from the previous time step),
+        tried first when it lies inside ``(0, q_req)``; NaN if none.
+
+    Returns
+    -------
+    tuple
+        The feasible solution at the lower bracket end.
+
+    Notes
+    -----
+    Safeguarded secant search on the speed excess ``N - N_max`` (aimed
+    1 rpm below the maximum so the accepted point is feasible): the secant
+    through the last two trials is taken when it falls inside the bracket,
+    otherwise regula falsi (Illinois) while the speed is the active limit,
+    bisection otherwise.  A trial is accepted when feasible and within
+    2 rpm of the maximum speed.
+    """
+    n_max = cc.speed_max_rpm
+    n_aim = n_max - 1.0
+    lo, hi = 0.0, q_req
+    f_lo = -n_max
+    f_hi = sol_req[5] - n_max
+    sol_lo = sol_req
+    have_lo = False
+    side = 0
+    q_prev = math.nan
+    f_prev = math.nan
+    q_try = q0 if (not math.isnan(q0) and 0.0 < q0 < q_req) else math.nan
+    for _ in range(40):
+        if math.isnan(q_try):
+            if f_hi > 0.0 and f_lo < 0.0:
+                q_try = lo + (hi - lo) * (-f_lo) / (f_hi - f_lo)
+                q_try = min(max(q_try, lo + 1e-3 * (hi - lo)), hi - 1e-3 * (hi - lo))
+            else:
+                q_try = 0.5 * (lo + hi)
+        sol, ok = _core(mode, q_try, a, tab, exact, hpc, cc, w0, n0)
+        f = sol[5] - n_max
+        if ok:
+            lo, f_lo, sol_lo, have_lo = q_try, f, sol, True
+            if side == -1:
+                f_hi *= 0.5
+            side = -1
+            if f > -2.0:
+                break
+        else:
+            hi = q_try
+            f_hi = f if f > 0.0 else 0.0
+            if side == 1:
+                f_lo *= 0.5
+            side = 1
+        if hi - lo <= 1e-4 * q_req:
+            break
+        q_cur, f_cur = q_try, sol[5] - n_aim
+        q_try = math.nan
+        if f_hi > 0.0 and not math.isnan(q_prev) and f_cur != f_prev:
+            q_sec = q_cur - f_cur * (q_cur - q_prev) / (f_cur - f_prev)
+            if lo < q_sec < hi:
+                q_try = q_sec
+        q_prev, f_prev = q_cur, f_cur
+    if not have_lo:
+        sol_lo, _ = _core(mode, max(lo, 1e-6 * q_req), a, tab, exact, hpc, cc, w0, n0)
+    return sol_lo
+
+
+@njit
+def _warm(guess):
+    """(compressor power W, speed rpm) of ``guess`` as a warm start, or (NaN, NaN)."""
+    if not guess.speed_rpm > 0.0 or not guess.pwr_compressor_watts > 0.0:
+        return math.nan, math.nan
+    return guess.pwr_compressor_watts, guess.speed_rpm
+
+
+@njit
+def heating_state(q_supply, temp_air_in, mass_flow_air, temp_amb, source, temp_motor_coolant,
+                  mass_flow_motor_coolant, q_whr, tab, exact, hpc, cc, guess):
+    """Compiled heating step (no argument validation): see :func:`heating_step`.
+
+    ``source`` is :data:`SOURCE_AIR`, :data:`SOURCE_MOTOR` or
+    :data:`SOURCE_DUAL`; ``guess`` a :class:`HeatPumpState` (the previous
+    step's, or an off state).
+    """
+    if q_supply == 0.0:
+        return _off_state()
+    c_air = mass_flow_air * hpc.c_air_joules_per_kilogram_kelvin
+    eps_c = effectiveness(hpc.ua_cabin_condenser_watts_per_kelvin, c_air)
+    k_air = 0.0
+    k_mot = 0.0
+    t_mot = 0.0
+    q_cap = 0.0
+    m_cool = 0.0
+    m_out = 0.0
+    if source != SOURCE_MOTOR:
+        m_out = hpc.mass_flow_outdoor_air_kilograms_per_second
+        c_o = m_out * hpc.c_air_joules_per_kilogram_kelvin
+        k_air = effectiveness(hpc.ua_outdoor_hx_watts_per_kelvin, c_o) * c_o
+    if source != SOURCE_AIR:
+        t_mot = temp_motor_coolant
+        m_cool = mass_flow_motor_coolant
+        c_m = m_cool * hpc.c_coolant_joules_per_kilogram_kelvin
+        k_mot = effectiveness(hpc.ua_motor_hx_watts_per_kelvin, c_m) * c_m
+        q_cap = q_whr if source == SOURCE_DUAL else math.inf
+    w0, n0 = _warm(guess)
+    a = (temp_air_in, c_air, eps_c, temp_amb, k_air, t_mot, k_mot, q_cap, 0.0, 0.0)
+    sol, ok = _heating_core(q_supply, a, tab, exact, hpc, cc, w0, n0)
+    limited = False
+    if not ok:
+        limited = True
+        q0 = guess.q_cond_watts if not math.isnan(w0) else math.nan
+        sol = _reduce(_HEATING, q_supply, a, tab, exact, hpc, cc, w0, n0, sol, q0)
+    te, tc, p_e, p_c, m, n, e, v, w, qe = sol[0], sol[1], sol[2], sol[3], sol[4], sol[5], sol[6], sol[7], sol[8], sol[9]
+    q_del = qe + w
+    if source == SOURCE_AIR:
+        qa, qm = qe, 0.0
+    elif source == SOURCE_MOTOR:
+        qa, qm = 0.0, qe
+    else:
+        qa, qm = _dual_source(te, temp_amb, k_air, t_mot, k_mot, q_cap)
+        tot = qa + qm
+        if tot > 0.0:
+            qa, qm = qe * qa / tot, qe * qm / tot
+        else:
+            qa, qm = qe, 0.0
+    fans, pumps = fan_and_pump_power_watts(hpc, mass_flow_air, m_out, 0.0, 0.0, m_cool)
+    return HeatPumpState(te, tc, p_e, p_c, m, n, e, v, w, q_del, qa, qm, 0.0, 0.0,
+                         fans, q_del / w, limited, pumps, p_c / p_e)
+
+
+@njit
+def cooling_state(q_cabin, temp_air_in, mass_flow_air, q_chiller, temp_battery_coolant,
+                  mass_flow_battery_coolant, temp_amb, tab, exact, hpc, cc, guess):
+    """Compiled cooling step (no argument validation): see :func:`cooling_step`."""
+    if q_cabin == 0.0 and q_chiller == 0.0:
+        return _off_state()
+    k_cab_c = 1.0
+    eps_cab = 1.0
+    m_air = 0.0
+    if q_cabin > 0.0:
+        m_air = mass_flow_air
+        k_cab_c = m_air * hpc.c_air_joules_per_kilogram_kelvin
+        eps_cab = effectiveness(hpc.ua_cabin_evaporator_watts_per_kelvin, k_cab_c)
+    k_bat_c = 1.0
+    eps_bat = 1.0
+    m_bat = 0.0
+    if q_chiller > 0.0:
+        m_bat = mass_flow_battery_coolant
+        k_bat_c = m_bat * hpc.c_coolant_joules_per_kilogram_kelvin
+        eps_bat = effectiveness(hpc.ua_chiller_watts_per_kelvin, k_bat_c)
+    m_out = hpc.mass_flow_outdoor_air_kilograms_per_second
+    c_o = m_out * hpc.c_air_joules_per_kilogram_kelvin
+    k_out = effectiveness(hpc.ua_outdoor_hx_watts_per_kelvin, c_o) * c_o
+    w0, n0 = _warm(guess)
+    a = (q_cabin, temp_air_in, k_cab_c, eps_cab, q_chiller, temp_battery_coolant, k_bat_c, eps_bat, temp_amb, k_out)
+    sol, ok = _cooling_core(1.0, a, tab, exact, hpc, cc, w0, n0)
+    limited = False
+    if not ok:
+        limited = True
+        s0 = math.nan
+        if not math.isnan(w0):
+            # scale factor that reproduces the guess's delivered evaporator duty
+            s0 = (guess.q_evap_cabin_watts + guess.q_evap_battery_watts) / (q_cabin + q_chiller)
+        sol = _reduce(_COOLING, 1.0, a, tab, exact, hpc, cc, w0, n0, sol, s0)
+    te, tc, p_e, p_c, m, n, e, v, w, qc, qb = sol
+    q_e = qc + qb
+    fans, pumps = fan_and_pump_power_watts(hpc, m_air, m_out, 0.0, m_bat if qb > 0.0 else 0.0, 0.0)
+    return HeatPumpState(te, tc, p_e, p_c, m, n, e, v, w, q_e + w, 0.0, 0.0, qb, qc,
+                         fans, q_e / w if w > 0.0 else 0.0, limited, pumps, p_c / p_e)
+
+
+# --------------------------------------------------------------------------- #
+# Python API (validated)
+# --------------------------------------------------------------------------- #
+def _fast_range(name, x, lo, hi, unit=""):
+    if lo <= x <= hi:
+        return float(x)
+    return check_range(name, x, lo, hi, unit)
+
+
+def _table_arrays(table: CycleTable | None, hp: HeatPumpParameters):
+    if table is None:
+        table = default_table(hp.superheat_kelvin, hp.subcool_kelvin)
+    elif abs(table.superheat_k - hp.superheat_kelvin) > 1e-9 or abs(table.subcool_k - hp.subcool_kelvin) > 1e-9:
+        raise ParameterError("table: superheat/subcooling differ from HeatPumpParameters")
+    return table.arrays
+
+
+_CONST_CACHE: dict = {}
+
+
+def _constants(params):
+    """``params.constants()``, cached per parameter object."""
+    hit = _CONST_CACHE.get(id(params))
+    if hit is not None and hit[0] is params:
+        return hit[1]
+    if len(_CONST_CACHE) > 64:
+        _CONST_CACHE.clear()
+    c = params.constants()
+    _CONST_CACHE[id(params)] = (params, c)
+    return c
+
+
+def _guess(guess):
+    return _off_state() if guess is None else HeatPumpState(*(float(x) if i != 16 else bool(x)
+                                                               for i, x in enumerate(guess)))
 
 
 def heating_step(
@@ -501,9 +882,10 @@ def heating_step(
         Evaluate refrigerant properties with CoolProp at every iteration.
     guess : HeatPumpState, optional
         A nearby solution, typically the previous time step's state; its
-        compressor power and speed start the iterations (warm start).  The converged state agrees with the cold-started one
-        to within the solver tolerance.  Ignored unless the heat pump was
-        running (finite temperatures, positive speed).
+        compressor power and speed start the iterations (warm start).  The
+        converged state agrees with the cold-started one to within the
+        solver tolerance.  Ignored unless the heat pump was running
+        (positive speed and power).
 
     Returns
     -------
@@ -531,18 +913,11 @@ def heating_step(
     if source not in SOURCES:
         raise ParameterError(f"source = {source!r} must be one of {', '.join(SOURCES)}")
     if q == 0.0:
-        return _OFF
+        return _off_state()
     m_air = _fast_range("mass_flow_air_kilograms_per_second", mass_flow_air_kilograms_per_second, 1e-4, 5.0, "kg/s")
-    c_air = m_air * hp.c_air_joules_per_kilogram_kelvin
-    eps_c = _effectiveness(hp.ua_cabin_condenser_watts_per_kelvin, c_air)
-    k_air = 0.0
-    k_mot = 0.0
     t_mot = 0.0
-    q_whr = 0.0
     m_cool = 0.0
-    if source != "motor":
-        c_o = hp.mass_flow_outdoor_air_kilograms_per_second * hp.c_air_joules_per_kilogram_kelvin
-        k_air = _effectiveness(hp.ua_outdoor_hx_watts_per_kelvin, c_o) * c_o
+    q_whr = 0.0
     if source != "air":
         if temp_motor_coolant_celsius is None or mass_flow_motor_coolant_kilograms_per_second is None:
             raise ParameterError(
@@ -550,183 +925,10 @@ def heating_step(
         t_mot = _fast_range("temp_motor_coolant_celsius", temp_motor_coolant_celsius, -50.0, 120.0, "degC")
         m_cool = _fast_range("mass_flow_motor_coolant_kilograms_per_second",
                              mass_flow_motor_coolant_kilograms_per_second, 1e-4, 5.0, "kg/s")
-        c_m = m_cool * hp.c_coolant_joules_per_kilogram_kelvin
-        k_mot = _effectiveness(hp.ua_motor_hx_watts_per_kelvin, c_m) * c_m
         if source == "dual":
             q_whr = _fast_range("q_whr_watts", q_whr_watts, 0.0, 50000.0, "W")
-        else:
-            q_whr = math.inf
-    props = _raw_fn(table, exact, hp)
-    w0, n0 = _warm_start(guess)
-    args = (t_in, c_air, eps_c, t_amb, k_air, t_mot, k_mot, q_whr, props, hp, _coefs(comp),
-            comp.pressure_ratio_min, comp.speed_max_rpm, w0, n0)
-    sol, ok = _heating_core(q, *args)
-    limited = False
-    if not ok:
-        limited = True
-        q0 = guess.q_cond_watts if (guess is not None and w0 is not None) else None
-        sol = _reduce(q, args, _heating_core, comp, sol, q0)
-    te, tc, p_e, p_c, m, n, e, v, w, qe = sol
-    q_del = qe + w
-    if source == "air":
-        qa, qm = qe, 0.0
-    elif source == "motor":
-        qa, qm = 0.0, qe
-    else:
-        qa, qm = _dual_source(te, t_amb, k_air, t_mot, k_mot, q_whr)
-        tot = qa + qm
-        if tot > 0.0:
-            qa, qm = qe * qa / tot, qe * qm / tot
-        else:
-            qa, qm = qe, 0.0
-    fans = affinity_power_watts(hp.pwr_blower_rated_watts, m_air, hp.mass_flow_blower_rated_kilograms_per_second)
-    if source != "motor":
-        fans += affinity_power_watts(hp.pwr_outdoor_fan_rated_watts, hp.mass_flow_outdoor_air_kilograms_per_second,
-                                     hp.mass_flow_outdoor_fan_rated_kilograms_per_second)
-    pumps = 0.0
-    if source != "air":
-        pumps = affinity_power_watts(hp.pwr_motor_pump_rated_watts, m_cool, hp.mass_flow_motor_pump_rated_kilograms_per_second)
-    return HeatPumpState(te, tc, p_e, p_c, m, n, e, v, w, q_del, qa, qm, 0.0, 0.0,
-                         fans, q_del / w, limited, pumps, p_c / p_e)
-
-
-def _reduce(q_req, args, core, comp, sol_req, q0=None):
-    """Largest feasible duty below ``q_req``.
-
-    Parameters
-    ----------
-    q_req : float
-        Requested duty (heat in W, or the load scale factor in cooling).
-    args : tuple
-        Remaining arguments of ``core``.
-    core : callable
-        ``core(q, *args) -> (solution, feasible)``.
-    comp : CompressorParameters
-    sol_req : tuple
-        Solution of ``core`` at ``q_req`` (already computed by the caller).
-    q0 : float, optional
-        Estimate of the limited duty (e.g. from the previous time step),
-        tried first when it lies inside ``(0, q_req)``.
-
-    Returns
-    -------
-    tuple
-        The feasible solution at the lower bracket end.
-
-    Notes
-    -----
-    Safeguarded secant search on the speed excess ``N - N_max`` (aimed
-    1 rpm below the maximum so the accepted point is feasible): the secant
-    through the last two trials is taken when it falls inside the bracket,
-    otherwise regula falsi (Illinois) while the speed is the active limit,
-    bisection otherwise.  A trial is accepted when feasible and within
-    2 rpm of the maximum speed.
-    """
-    n_max = comp.speed_max_rpm
-    n_aim = n_max - 1.0
-    lo, hi = 0.0, q_req
-    f_lo = -n_max
-    f_hi = sol_req[5] - n_max
-    sol_lo = None
-    side = 0
-    q_prev = f_prev = None
-    if q0 is not None and 0.0 < q0 < q_req:
-        q_try = q0
-    else:
-        q_try = None
-    for _ in range(40):
-        if q_try is None:
-            if f_hi > 0.0 and f_lo < 0.0:
-                q_try = lo + (hi - lo) * (-f_lo) / (f_hi - f_lo)
-                q_try = min(max(q_try, lo + 1e-3 * (hi - lo)), hi - 1e-3 * (hi - lo))
-            else:
-                q_try = 0.5 * (lo + hi)
-        sol, ok = core(q_try, *args)
-        f = sol[5] - n_max
-        if ok:
-            lo, f_lo, sol_lo = q_try, f, sol
-            if side == -1:
-                f_hi *= 0.5
-            side = -1
-            if f > -2.0:
-                break
-        else:
-            hi = q_try
-            f_hi = f if f > 0.0 else 0.0
-            if side == 1:
-                f_lo *= 0.5
-            side = 1
-        if hi - lo <= 1e-4 * q_req:
-            break
-        q_cur, f_cur = q_try, sol[5] - n_aim
-        q_try = None
-        if f_hi > 0.0 and q_prev is not None and f_cur != f_prev:
-            q_sec = q_cur - f_cur * (q_cur - q_prev) / (f_cur - f_prev)
-            if lo < q_sec < hi:
-                q_try = q_sec
-        q_prev, f_prev = q_cur, f_cur
-    if sol_lo is None:
-        sol_lo, _ = core(max(lo, 1e-6 * q_req), *args)
-    return sol_lo
-
-
-# --------------------------------------------------------------------------- #
-# Cooling
-# --------------------------------------------------------------------------- #
-def _cooling_core(s, q_cab, t_cab, k_cab_c, eps_cab, q_ch, t_bat, k_bat_c, eps_bat, t_amb, k_out, props, hp, cc,
-                  pr_min, n_max, w0=None, n0=None):
-    """Steady cooling state with both loads scaled by ``s``; returns (tuple, feasible).
-
-    ``w0`` (compressor power, W) and ``n0`` (speed, rpm), if given, are a
-    nearby solution that starts the iterations (warm start).
-    """
-    raw, tsat = props
-    qc = s * q_cab
-    qb = s * q_ch
-    te = math.inf
-    if qc > 0.0:
-        te = t_cab - qc / (eps_cab * k_cab_c)      # Eq. (26), cabin evaporator
-    if qb > 0.0:
-        t_b = t_bat - qb / (eps_bat * k_bat_c)      # Eq. (26), chiller (glycol side)
-        if t_b < te:
-            te = t_b
-    feasible = True
-    if te < hp.temp_evap_min_celsius:
-        te = hp.temp_evap_min_celsius
-        feasible = False
-    if te > hp.temp_evap_max_celsius:
-        te = hp.temp_evap_max_celsius             # evaporating-pressure regulation
-    q_e = qc + qb
-    tc_min = te + hp.temp_lift_min_kelvin
-    if tc_min < hp.temp_cond_min_celsius:
-        tc_min = hp.temp_cond_min_celsius
-    tc_max = hp.temp_cond_max_celsius
-    # first guess: compressor work ~ 1/4 of the evaporator duty, or the warm-start work
-    tc = t_amb + (q_e * 1.25 if w0 is None else q_e + w0) / k_out
-    n = 3000.0 if n0 is None else n0
-    first = True
-    over = False
-    for _ in range(40):
-        tc = tc_min if tc < tc_min else (tc_max if tc > tc_max else tc)
-        sol = _compressor(raw, te, tc, None, q_e, cc, n)
-        n = sol[3]
-        if first:
-            # minimum pressure ratio keeps the condensing pressure up
-            first = False
-            t_pr = tsat(sol[0] * pr_min)
-            if t_pr > tc_min:
-                tc_min = t_pr
-                if tc < tc_min:
-                    continue
-        tc_new = t_amb + (q_e + sol[6]) / k_out    # Eq. (25), outdoor condenser
-        over = tc_new > tc_max
-        tc_new = tc_min if tc_new < tc_min else (tc_max if tc_new > tc_max else tc_new)
-        if -2e-3 < tc_new - tc < 2e-3:
-            break
-        tc = tc_new
-    if over or n > n_max:
-        feasible = False
-    return (te, tc) + sol[:7] + (qc, qb), feasible
+    return heating_state(q, t_in, m_air, t_amb, SOURCES.index(source), t_mot, m_cool, q_whr,
+                         _table_arrays(table, hp), bool(exact), _constants(hp), _constants(comp), _guess(guess))
 
 
 def cooling_step(
@@ -784,48 +986,18 @@ def cooling_step(
     q_ch = _fast_range("q_chiller_watts", q_chiller_watts, 0.0, 50000.0, "W")
     t_amb = _fast_range("temp_amb_celsius", temp_amb_celsius, -50.0, 60.0, "degC")
     if q_cab == 0.0 and q_ch == 0.0:
-        return _OFF
+        return _off_state()
     t_cab = _fast_range("temp_air_in_celsius", temp_air_in_celsius, -50.0, 80.0, "degC")
     t_bat = _fast_range("temp_battery_coolant_celsius", temp_battery_coolant_celsius, -50.0, 80.0, "degC")
-    k_cab_c = 1.0
-    eps_cab = 1.0
     m_air = 0.0
     if q_cab > 0.0:
         m_air = _fast_range("mass_flow_air_kilograms_per_second", mass_flow_air_kilograms_per_second, 1e-4, 5.0, "kg/s")
-        k_cab_c = m_air * hp.c_air_joules_per_kilogram_kelvin
-        eps_cab = _effectiveness(hp.ua_cabin_evaporator_watts_per_kelvin, k_cab_c)
-    k_bat_c = 1.0
-    eps_bat = 1.0
     m_bat = 0.0
     if q_ch > 0.0:
         m_bat = _fast_range("mass_flow_battery_coolant_kilograms_per_second",
                             mass_flow_battery_coolant_kilograms_per_second, 1e-4, 5.0, "kg/s")
-        k_bat_c = m_bat * hp.c_coolant_joules_per_kilogram_kelvin
-        eps_bat = _effectiveness(hp.ua_chiller_watts_per_kelvin, k_bat_c)
-    c_o = hp.mass_flow_outdoor_air_kilograms_per_second * hp.c_air_joules_per_kilogram_kelvin
-    k_out = _effectiveness(hp.ua_outdoor_hx_watts_per_kelvin, c_o) * c_o
-    props = _raw_fn(table, exact, hp)
-    w0, n0 = _warm_start(guess)
-    args = (q_cab, t_cab, k_cab_c, eps_cab, q_ch, t_bat, k_bat_c, eps_bat, t_amb, k_out, props, hp, _coefs(comp),
-            comp.pressure_ratio_min, comp.speed_max_rpm, w0, n0)
-    sol, ok = _cooling_core(1.0, *args)
-    limited = False
-    if not ok:
-        limited = True
-        s0 = None
-        if w0 is not None:
-            # scale factor that reproduces the guess's delivered evaporator duty
-            s0 = (guess.q_evap_cabin_watts + guess.q_evap_battery_watts) / (q_cab + q_ch)
-        sol = _reduce(1.0, args, _cooling_core, comp, sol, s0)
-    te, tc, p_e, p_c, m, n, e, v, w, qc, qb = sol
-    q_e = qc + qb
-    fans = affinity_power_watts(hp.pwr_blower_rated_watts, m_air, hp.mass_flow_blower_rated_kilograms_per_second)
-    fans += affinity_power_watts(hp.pwr_outdoor_fan_rated_watts, hp.mass_flow_outdoor_air_kilograms_per_second,
-                                 hp.mass_flow_outdoor_fan_rated_kilograms_per_second)
-    pumps = affinity_power_watts(hp.pwr_battery_pump_rated_watts, m_bat,
-                                 hp.mass_flow_battery_pump_rated_kilograms_per_second) if qb > 0.0 else 0.0
-    return HeatPumpState(te, tc, p_e, p_c, m, n, e, v, w, q_e + w, 0.0, 0.0, qb, qc,
-                         fans, q_e / w if w > 0.0 else 0.0, limited, pumps, p_c / p_e)
+    return cooling_state(q_cab, t_cab, m_air, q_ch, t_bat, m_bat, t_amb, _table_arrays(table, hp), bool(exact),
+                         _constants(hp), _constants(comp), _guess(guess))
 
 
 def solve_steady(mode: str, **conditions) -> HeatPumpState:

@@ -16,10 +16,16 @@
   coefficient not scaled with fan flow).  Ram air is not modelled; add it
   to the fan flow if needed.
 
-Control (:func:`motor_cooling_command`): below the 75 C set point the pump and
-the radiator fan are off (zero flow; the motor only warms up).  Above it both
-flows rise linearly over a proportional band to their maxima.  When WHR is
-active the caller must run the pump (any flow > 0) even below the set point.
+Control (:func:`motor_cooling_command`, the ramp every coupled run uses):
+the pump and the radiator fan are off (zero flow; the motor only warms up)
+until the motor is within ``control_band_kelvin`` (3 K) of its 75 C set
+point; over that band both flows rise linearly to their maxima, reached at
+the set point, so the motor stays below it.  When WHR is active the caller
+runs the pump at least at the WHR flow even when the motor is cold
+(:func:`motor_jacket_outlet_kelvin` gives the coolant temperature the WHR
+exchanger then sees).
+
+All functions are compiled (:mod:`evtms._jit`) and take plain floats.
 
 Closed loop, per step (``C = m_dot c``, ``a = eps_m``, ``b = eps_rad C_min / C``):
 
@@ -35,11 +41,15 @@ import dataclasses
 import math
 from typing import NamedTuple
 
+from evtms._jit import njit
+from evtms.fluids import effectiveness
 from evtms.parameters import ParameterSet, param
 
 __all__ = [
     "MotorParameters",
     "MotorConstants",
+    "MotorStep",
+    "motor_jacket_outlet_kelvin",
     "motor_heat_generation_watts",
     "radiator_effectiveness",
     "motor_step",
@@ -74,8 +84,9 @@ class MotorParameters(ParameterSet):
     temp_setpoint_kelvin: float = param(
         348.15, unit="K", bounds=(273.15, 423.15), source="Zhao et al. 2025: motor set point 75 C")
     control_band_kelvin: float = param(
-        5.0, unit="K", bounds=(0.1, 50.0),
-        source="engineering estimate: proportional band above the set point to reach maximum flows")
+        3.0, unit="K", bounds=(0.1, 50.0),
+        source="engineering estimate: radiator fan and pump ramp over the last 3 K below the 75 C set point, "
+               "so the motor stays below it")
     mass_flow_coolant_max_kilograms_per_second: float = param(
         0.2, unit="kg/s", bounds=(0.0, 2.0),
         source="engineering estimate: ~11 L/min of 50% EG, typical drive-unit loop")
@@ -98,6 +109,16 @@ class MotorParameters(ParameterSet):
         )
 
 
+class MotorStep(NamedTuple):
+    """Result of :func:`motor_step` (K and W)."""
+
+    temp_motor_kelvin: float
+    q_to_coolant_watts: float  # Eq. (19), motor -> coolant
+    q_radiator_watts: float  # Eq. (20), coolant -> air
+    q_whr_watts: float  # recovered by the refrigerant
+    temp_coolant_out_motor_kelvin: float
+
+
 class MotorConstants(NamedTuple):
     """Derived motor constants (SI)."""
 
@@ -112,6 +133,7 @@ class MotorConstants(NamedTuple):
     mass_flow_air_max: float
 
 
+@njit
 def motor_heat_generation_watts(pwr_motor_in_watts, pwr_motor_out_watts):
     """Motor losses, Eq. (18): ``Q_mot = P_in - P_out``.
 
@@ -123,6 +145,7 @@ def motor_heat_generation_watts(pwr_motor_in_watts, pwr_motor_out_watts):
     return q if q > 0.0 else 0.0
 
 
+@njit
 def radiator_effectiveness(c_coolant_w_per_k, c_air_w_per_k, ua_w_per_k):
     """Cross-flow (both unmixed) effectiveness and ``C_min``, Eq. (20).
 
@@ -145,6 +168,7 @@ def radiator_effectiveness(c_coolant_w_per_k, c_air_w_per_k, ua_w_per_k):
     return eps, c_min
 
 
+@njit
 def motor_step(temp_motor_k, q_motor_watts, temp_amb_k, mass_flow_coolant_kgps,
                mass_flow_radiator_air_kgps, q_whr_watts, dt_s, const):
     """Advance the motor temperature by one step, Eqs. (17)-(20).
@@ -171,7 +195,7 @@ def motor_step(temp_motor_k, q_motor_watts, temp_amb_k, mass_flow_coolant_kgps,
 
     Returns
     -------
-    tuple of float
+    MotorStep
         ``(temp_motor_kelvin, q_to_coolant_watts, q_radiator_watts,
         q_whr_watts, temp_coolant_out_motor_kelvin)``: heat from the motor
         into the coolant, heat rejected by the radiator to the air, heat
@@ -182,9 +206,9 @@ def motor_step(temp_motor_k, q_motor_watts, temp_amb_k, mass_flow_coolant_kgps,
     (cap, g_jacket, ua_rad, cp_c, cp_a, _, _, _, _) = const
     if mass_flow_coolant_kgps <= 0.0:
         t_new = temp_motor_k + q_motor_watts * dt_s / cap
-        return t_new, 0.0, 0.0, 0.0, temp_motor_k
+        return MotorStep(t_new, 0.0, 0.0, 0.0, temp_motor_k)
     c = mass_flow_coolant_kgps * cp_c
-    a = 1.0 - math.exp(-g_jacket / c)
+    a = effectiveness(g_jacket, c)
     q_whr = q_whr_watts if q_whr_watts > 0.0 else 0.0
     c_air = mass_flow_radiator_air_kgps * cp_a
     if c_air > 0.0:
@@ -198,29 +222,46 @@ def motor_step(temp_motor_k, q_motor_watts, temp_amb_k, mass_flow_coolant_kgps,
     t_w = t_out - q_whr / c
     q_rad = c * b * (t_w - temp_amb_k)
     t_new = temp_motor_k + (q_motor_watts - q_coolant) * dt_s / cap
-    return t_new, q_coolant, q_rad, q_whr, t_out
+    return MotorStep(t_new, q_coolant, q_rad, q_whr, t_out)
 
 
+@njit
 def motor_cooling_command(temp_motor_k, const):
-    """Coolant and radiator-air flows of the motor loop (set-point control).
+    """Coolant and radiator-air flows of the motor loop (set-point ramp).
 
-    Below ``temp_setpoint`` (75 C) both flows are zero (pump and fan off).
-    Above it both rise linearly with ``(T - T_set) / band`` and saturate at
-    their maxima.
+    Off (zero flows) until the motor is within ``control_band`` of
+    ``temp_setpoint`` (75 C); over that band both flows rise linearly with
+    ``(T - (T_set - band)) / band`` and reach their maxima at the set point.
 
     Returns
     -------
     tuple of float
         ``(mass_flow_coolant_kgps, mass_flow_radiator_air_kgps)``.
     """
-    x = (temp_motor_k - const.temp_setpoint) / const.control_band
-    if x <= 0.0:
+    start = const.temp_setpoint - const.control_band
+    if not temp_motor_k > start:
         return 0.0, 0.0
+    x = (temp_motor_k - start) / const.control_band
     if x > 1.0:
         x = 1.0
     return x * const.mass_flow_coolant_max, x * const.mass_flow_air_max
 
 
+@njit
+def motor_jacket_outlet_kelvin(temp_motor_k, q_whr_watts, mass_flow_coolant_kgps, const):
+    """Coolant temperature leaving the motor jacket while the WHR exchanger takes ``q_whr``.
+
+    With the radiator bypassed, the massless loop (jacket effectiveness
+    ``a``, Eq. 19) in steady state gives ``T_out = T_mot - q_whr (1/a - 1) / C``
+    with ``C = m_dot c``.  The co-simulation evaluates it with the previous
+    step's recovered heat (the loop has no mass to carry the state).
+    """
+    c = mass_flow_coolant_kgps * const.specific_heat_coolant
+    a = effectiveness(const.conductance_jacket, c)
+    return temp_motor_k - q_whr_watts * (1.0 / a - 1.0) / c
+
+
+@njit
 def motor_coolant_available_heat(temp_motor_k, temp_refrigerant_k, mass_flow_coolant_kgps,
                                  effectiveness_whr, const):
     """Largest heat the WHR exchanger can take from the motor loop (steady).
@@ -252,5 +293,5 @@ def motor_coolant_available_heat(temp_motor_k, temp_refrigerant_k, mass_flow_coo
     if mass_flow_coolant_kgps <= 0.0 or effectiveness_whr <= 0.0 or temp_motor_k <= temp_refrigerant_k:
         return 0.0
     c = mass_flow_coolant_kgps * const.specific_heat_coolant
-    a = 1.0 - math.exp(-const.conductance_jacket / c)
+    a = effectiveness(const.conductance_jacket, c)
     return c * (temp_motor_k - temp_refrigerant_k) / (1.0 / effectiveness_whr + 1.0 / a - 1.0)

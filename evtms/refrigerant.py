@@ -7,9 +7,14 @@ This module provides
 * :func:`cycle_point` - one exact cycle state evaluated with CoolProp's
   low-level interface (``AbstractState("HEOS", "R134a")``);
 * :class:`CycleTable` - the same specific quantities precomputed on a
-  (T_evap, T_cond) grid and interpolated with pure-Python scalar bilinear
-  interpolation, for the per-time-step solver of :mod:`evtms.heat_pump`;
-* :func:`default_table` - a cached default table.
+  (T_evap, T_cond) grid and interpolated bilinearly by compiled lookups
+  (:func:`table_raw`, :func:`table_t_sat`), for the per-time-step solver of
+  :mod:`evtms.heat_pump`;
+* :func:`default_table` - the default table, built from CoolProp once and
+  cached on disk, so that a tabulated run never imports CoolProp;
+* :func:`raw_properties`, :func:`saturation_temperature` - the two property
+  evaluations of the heat-pump solver, from the table or (``exact``) from
+  CoolProp at every call; the solver is the same compiled code either way.
 
 Temperatures passed in are saturation temperatures in degrees Celsius; all
 returned quantities are SI (Pa, J/kg, kg/m3).  The cycle follows Eqs. (22),
@@ -18,16 +23,26 @@ evaporating pressure with superheat, discharge state from isentropic
 compression corrected with the isentropic efficiency, liquid state =
 condenser outlet at the condensing pressure with subcooling, isenthalpic
 expansion valve.  Pressure drops in heat exchangers and lines are neglected.
+
+CoolProp is imported on first use only (exact path, table building,
+validation).  Each thread has its own ``AbstractState``, so exact runs in
+threads do not share state.
 """
 from __future__ import annotations
 
-import bisect
 import functools
+import hashlib
 import math
+import os
+import tempfile
+import threading
+from importlib import metadata
 from typing import NamedTuple
 
-import CoolProp
+import numba
+import numpy as np
 
+from evtms._jit import cache_dir, njit
 from evtms.parameters import ParameterError, check_range
 
 __all__ = [
@@ -40,18 +55,16 @@ __all__ = [
     "saturation_pressure_pa",
     "CyclePoint",
     "CycleTable",
+    "TableArrays",
     "default_table",
+    "raw_properties",
+    "saturation_temperature",
+    "table_raw",
+    "table_t_sat",
 ]
 
 FLUID = "R134a"
 _KELVIN = 273.15
-
-_AS = CoolProp.AbstractState("HEOS", FLUID)
-T_TRIPLE_CELSIUS = _AS.Ttriple() - _KELVIN
-T_CRITICAL_CELSIUS = _AS.T_critical() - _KELVIN
-P_CRITICAL_PASCAL = _AS.p_critical()
-_AS.update(CoolProp.QT_INPUTS, 0.0, _AS.Ttriple())
-P_TRIPLE_PASCAL = _AS.p()
 
 # Validated input ranges of cycle_point (saturation temperatures, degC).
 # The lower limit keeps the suction density above ~0.5 kg/m3, the upper one
@@ -59,41 +72,70 @@ P_TRIPLE_PASCAL = _AS.p()
 T_SAT_MIN_CELSIUS = -70.0
 T_SAT_MAX_CELSIUS = 95.0
 
+_LOCAL = threading.local()
 
-def _state() -> CoolProp.AbstractState:
-    return _AS
+
+def _coolprop():
+    import CoolProp
+
+    return CoolProp
+
+
+def _state():
+    """This thread's CoolProp ``AbstractState`` for R134a."""
+    a = getattr(_LOCAL, "state", None)
+    if a is None:
+        a = _LOCAL.state = _coolprop().AbstractState("HEOS", FLUID)
+    return a
+
+
+@functools.lru_cache(maxsize=1)
+def _fluid_limits():
+    cp = _coolprop()
+    a = cp.AbstractState("HEOS", FLUID)
+    t_tr, t_cr, p_cr = a.Ttriple(), a.T_critical(), a.p_critical()
+    a.update(cp.QT_INPUTS, 0.0, t_tr)
+    return {"T_TRIPLE_CELSIUS": t_tr - _KELVIN, "T_CRITICAL_CELSIUS": t_cr - _KELVIN,
+            "P_CRITICAL_PASCAL": p_cr, "P_TRIPLE_PASCAL": a.p()}
+
+
+def __getattr__(name):
+    """Triple and critical point constants, read from CoolProp on first access."""
+    if name in ("T_TRIPLE_CELSIUS", "T_CRITICAL_CELSIUS", "P_CRITICAL_PASCAL", "P_TRIPLE_PASCAL"):
+        return _fluid_limits()[name]
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def saturation_pressure_pa(t_sat_c: float) -> float:
     """Saturation pressure of R134a at ``t_sat_c`` degrees Celsius, in Pa."""
     t = check_range("t_sat_c", t_sat_c, T_SAT_MIN_CELSIUS, T_SAT_MAX_CELSIUS, "degC")
     a = _state()
-    a.update(CoolProp.QT_INPUTS, 1.0, t + _KELVIN)
+    a.update(_coolprop().QT_INPUTS, 1.0, t + _KELVIN)
     return a.p()
 
 
 def _suction(a, t_evap_c: float, superheat_k: float):
     """(p_evap, h, s, rho) of the evaporator outlet / compressor inlet."""
     t_e = t_evap_c + _KELVIN
-    a.update(CoolProp.QT_INPUTS, 1.0, t_e)
+    a.update(_coolprop().QT_INPUTS, 1.0, t_e)
     p_e = a.p()
     if superheat_k > 1e-9:
-        a.update(CoolProp.PT_INPUTS, p_e, t_e + superheat_k)
+        a.update(_coolprop().PT_INPUTS, p_e, t_e + superheat_k)
     return p_e, a.hmass(), a.smass(), a.rhomass()
 
 
 def _liquid(a, t_cond_c: float, subcool_k: float):
     """(p_cond, h) of the condenser outlet / valve inlet."""
     t_c = t_cond_c + _KELVIN
-    a.update(CoolProp.QT_INPUTS, 0.0, t_c)
+    a.update(_coolprop().QT_INPUTS, 0.0, t_c)
     p_c = a.p()
     if subcool_k > 1e-9:
-        a.update(CoolProp.PT_INPUTS, p_c, t_c - subcool_k)
+        a.update(_coolprop().PT_INPUTS, p_c, t_c - subcool_k)
     return p_c, a.hmass()
 
 
 def _isentropic_h(a, p_out: float, s_in: float) -> float:
-    a.update(CoolProp.PSmass_INPUTS, p_out, s_in)
+    a.update(_coolprop().PSmass_INPUTS, p_out, s_in)
     return a.hmass()
 
 
@@ -154,7 +196,7 @@ def cycle_point(
     p_c, h_liq = _liquid(a, tc, sc)
     h_is = _isentropic_h(a, p_c, s_suc)
     h_dis = h_suc + (h_is - h_suc) / eta
-    a.update(CoolProp.HmassP_INPUTS, h_dis, p_c)
+    a.update(_coolprop().HmassP_INPUTS, h_dis, p_c)
     t_dis = a.T() - _KELVIN
     q_e = h_suc - h_liq
     q_c = h_dis - h_liq
@@ -193,20 +235,118 @@ class CyclePoint(NamedTuple):
     w_comp_j_per_kg: float
 
 
+class TableArrays(NamedTuple):
+    """The arrays of a :class:`CycleTable`, as passed to the compiled lookups.
+
+    1-D quantities depend on one saturation temperature only (suction
+    state on the evaporating grid, liquid state on the condensing grid);
+    ``dh_isentropic[i, j]`` is the isentropic enthalpy rise of Eq. (22) from
+    suction state ``i`` to condensing pressure ``j``; ``sat_lnp`` is
+    ``ln p_sat`` on ``sat_t`` (degC) for the inverse saturation lookup.
+    """
+
+    t_evap_min_c: float
+    t_cond_min_c: float
+    inv_step: float
+    p_evap: np.ndarray
+    h_suction: np.ndarray
+    rho_suction: np.ndarray
+    p_cond: np.ndarray
+    h_liquid: np.ndarray
+    dh_isentropic: np.ndarray
+    sat_t: np.ndarray
+    sat_lnp: np.ndarray
+
+
+@njit
+def _locate(t, t0, inv, n):
+    """Cell index and fraction of ``t`` on a uniform grid, clamped to its edges."""
+    x = (t - t0) * inv
+    if x <= 0.0:
+        return 0, 0.0
+    i = int(x)
+    if i >= n - 1:
+        return n - 2, 1.0
+    return i, x - i
+
+
+@njit
+def table_raw(tab, t_evap_c, t_cond_c):
+    """(p_evap, p_cond, h_suction, h_liquid, rho_suction, dh_isentropic) from the table, SI.
+
+    ``dh_isentropic = h_out,s - h_in`` of Eq. (22); efficiency-free, so the
+    caller can iterate on the compressor efficiency without a new lookup.
+    Bilinear interpolation; out-of-grid arguments are clamped to the edge.
+    """
+    i, u = _locate(t_evap_c, tab.t_evap_min_c, tab.inv_step, tab.p_evap.shape[0])
+    j, v = _locate(t_cond_c, tab.t_cond_min_c, tab.inv_step, tab.p_cond.shape[0])
+    pe, hs, rs = tab.p_evap, tab.h_suction, tab.rho_suction
+    pc, hl = tab.p_cond, tab.h_liquid
+    d = tab.dh_isentropic
+    a0 = d[i, j] + v * (d[i, j + 1] - d[i, j])
+    a1 = d[i + 1, j] + v * (d[i + 1, j + 1] - d[i + 1, j])
+    return (pe[i] + u * (pe[i + 1] - pe[i]),
+            pc[j] + v * (pc[j + 1] - pc[j]),
+            hs[i] + u * (hs[i + 1] - hs[i]),
+            hl[j] + v * (hl[j + 1] - hl[j]),
+            rs[i] + u * (rs[i + 1] - rs[i]),
+            a0 + u * (a1 - a0))
+
+
+@njit
+def table_t_sat(tab, p_pa):
+    """Saturation temperature (degC) at pressure ``p_pa`` from the table, clamped to it."""
+    lnp = math.log(p_pa)
+    y = tab.sat_lnp
+    t = tab.sat_t
+    k = np.searchsorted(y, lnp, side="right") - 1
+    if k < 0:
+        return t[0]
+    if k >= y.shape[0] - 1:
+        return t[-1]
+    return t[k] + (lnp - y[k]) * (t[k + 1] - t[k]) / (y[k + 1] - y[k])
+
+
+@njit
+def raw_properties(tab, exact, superheat_k, subcool_k, t_evap_c, t_cond_c):
+    """Solver property evaluation: :func:`table_raw`, or CoolProp when ``exact``."""
+    if exact:
+        with numba.objmode(pe="float64", pc="float64", hs="float64", hl="float64", rho="float64", dh="float64"):
+            pe, pc, hs, hl, rho, dh = _raw_exact(t_evap_c, t_cond_c, superheat_k, subcool_k)
+        return pe, pc, hs, hl, rho, dh
+    return table_raw(tab, t_evap_c, t_cond_c)
+
+
+@njit
+def saturation_temperature(tab, exact, p_pa):
+    """Solver saturation temperature (degC): :func:`table_t_sat`, or CoolProp when ``exact``."""
+    if exact:
+        with numba.objmode(t="float64"):
+            t = _t_sat_exact(p_pa)
+        return t
+    return table_t_sat(tab, p_pa)
+
+
+#: Version of the on-disk table format; part of the cache key.
+_TABLE_FORMAT = 2
+
+
 class CycleTable:
     """Precomputed R134a cycle quantities on a (T_evap, T_cond) grid.
 
     Quantities that depend on one saturation temperature only (suction
     enthalpy and density, evaporating pressure; liquid enthalpy, condensing
-    pressure) are stored as 1-D lists; the isentropic enthalpy rise
+    pressure) are stored as 1-D arrays; the isentropic enthalpy rise
     ``h_out,s - h_in`` of Eq. (22) is stored on the 2-D grid.  The discharge
     enthalpy for any isentropic efficiency follows as
     ``h_in + (h_out,s - h_in) / eta_is``, so one table serves all
     compressor operating points.
 
-    Lookups are pure-Python scalar linear/bilinear interpolation over plain
-    lists (no NumPy per call).  Out-of-grid arguments are clamped to the
-    grid edge; callers keep their arguments inside the grid.
+    The arrays are computed with CoolProp once and stored in
+    :func:`cache_dir` (keyed by grid, superheat, subcooling and the CoolProp
+    version); later processes load them without importing CoolProp.
+    Lookups are compiled (:func:`table_raw`, :func:`table_t_sat`);
+    out-of-grid arguments are clamped to the grid edge.
 
     Parameters
     ----------
@@ -216,6 +356,8 @@ class CycleTable:
         Grid spacing, K (default 1 K).
     superheat_k, subcool_k : float
         Superheat and subcooling the table is built for (paper: 5 K each).
+    use_cache : bool
+        Read and write the on-disk cache (default True).
     """
 
     def __init__(
@@ -227,6 +369,7 @@ class CycleTable:
         step_k: float = 1.0,
         superheat_k: float = 5.0,
         subcool_k: float = 5.0,
+        use_cache: bool = True,
     ) -> None:
         check_range("step_k", step_k, 0.05, 10.0, "K")
         check_range("t_evap_min_c", t_evap_min_c, T_SAT_MIN_CELSIUS, T_SAT_MAX_CELSIUS, "degC")
@@ -246,143 +389,85 @@ class CycleTable:
         self.t_evap_max_c = self.t_evap_c[-1]
         self.t_cond_min_c = self.t_cond_c[0]
         self.t_cond_max_c = self.t_cond_c[-1]
-        a = _state()
-        self.p_evap = []
-        self.h_suc = []
-        self.rho_suc = []
-        s_suc = []
-        for te in self.t_evap_c:
-            p, h, s, rho = _suction(a, te, self.superheat_k)
-            self.p_evap.append(p)
-            self.h_suc.append(h)
-            self.rho_suc.append(rho)
-            s_suc.append(s)
-        self.p_cond = []
-        self.h_liq = []
-        for tc in self.t_cond_c:
-            p, h = _liquid(a, tc, self.subcool_k)
-            self.p_cond.append(p)
-            self.h_liq.append(h)
-        # dh_is[i][j]: isentropic enthalpy rise from suction state i to p_cond j.
-        # Where t_cond <= t_evap this is an (unused) expansion, kept so the
-        # interpolation stencil near the diagonal stays well defined.
-        self.dh_is = []
-        for i in range(ne):
-            row = []
-            s = s_suc[i]
-            h0 = self.h_suc[i]
-            for j in range(nc):
-                row.append(_isentropic_h(a, self.p_cond[j], s) - h0)
-            self.dh_is.append(row)
-        self._ne = ne
-        self._nc = nc
-        self._inv = 1.0 / self.step_k
-        # saturation line over the union of both ranges, ln(p) vs T
         t_lo = min(self.t_evap_min_c, self.t_cond_min_c)
         t_hi = max(self.t_evap_max_c, self.t_cond_max_c)
         ns = int(round((t_hi - t_lo) / step_k)) + 1
         self._sat_t = [t_lo + k * step_k for k in range(ns)]
-        self._sat_lnp = []
+        key = (f"r134a-table-v{_TABLE_FORMAT}-{t_evap_min_c:g}-{t_evap_max_c:g}-{t_cond_min_c:g}-{t_cond_max_c:g}"
+               f"-{step_k:g}-sh{superheat_k:g}-sc{subcool_k:g}-coolprop{_coolprop_version()}")
+        self.cache_path = cache_dir() / f"{hashlib.sha256(key.encode()).hexdigest()[:16]}.npz"
+        data = self._load() if use_cache else None
+        if data is None:
+            data = self._build()
+            if use_cache:
+                self._save(data)
+        self.p_evap, self.h_suc, self.rho_suc, self.p_cond, self.h_liq, self.dh_is, self._sat_lnp = data
+        self.arrays = TableArrays(float(self.t_evap_min_c), float(self.t_cond_min_c), 1.0 / self.step_k,
+                                  self.p_evap, self.h_suc, self.rho_suc, self.p_cond, self.h_liq, self.dh_is,
+                                  np.asarray(self._sat_t, dtype=float), self._sat_lnp)
+
+    _NAMES = ("p_evap", "h_suction", "rho_suction", "p_cond", "h_liquid", "dh_isentropic", "sat_lnp")
+
+    def _build(self):
+        a = _state()
+        suction = [_suction(a, te, self.superheat_k) for te in self.t_evap_c]
+        liquid = [_liquid(a, tc, self.subcool_k) for tc in self.t_cond_c]
+        p_cond = np.array([x[0] for x in liquid])
+        # dh_is[i, j]: isentropic enthalpy rise from suction state i to p_cond j.
+        # Where t_cond <= t_evap this is an (unused) expansion, kept so the
+        # interpolation stencil near the diagonal stays well defined.
+        dh = np.array([[_isentropic_h(a, pc, s) - h for pc in p_cond] for (_, h, s, _) in suction])
+        lnp = []
         for t in self._sat_t:
-            a.update(CoolProp.QT_INPUTS, 1.0, t + _KELVIN)
-            self._sat_lnp.append(math.log(a.p()))
+            a.update(_coolprop().QT_INPUTS, 1.0, t + _KELVIN)
+            lnp.append(math.log(a.p()))
+        return (np.array([x[0] for x in suction]), np.array([x[1] for x in suction]),
+                np.array([x[3] for x in suction]), p_cond, np.array([x[1] for x in liquid]), dh, np.array(lnp))
+
+    def _load(self):
+        try:
+            with np.load(self.cache_path) as z:
+                data = tuple(np.ascontiguousarray(z[k], dtype=float) for k in self._NAMES)
+        except (OSError, KeyError, ValueError):
+            return None
+        if data[0].shape != (len(self.t_evap_c),) or data[5].shape != (len(self.t_evap_c), len(self.t_cond_c)):
+            return None
+        return data
+
+    def _save(self, data) -> None:
+        try:
+            self.cache_path.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(dir=self.cache_path.parent, suffix=".npz.tmp")
+            with os.fdopen(fd, "wb") as f:
+                np.savez(f, **dict(zip(self._NAMES, data)))
+            os.replace(tmp, self.cache_path)
+        except OSError:
+            pass  # an unwritable cache only costs the rebuild next time
 
     # ------------------------------------------------------------------ #
-    def _locate(self, t: float, t0: float, n: int):
-        x = (t - t0) * self._inv
-        if x <= 0.0:
-            return 0, 0.0
-        i = int(x)
-        if i >= n - 1:
-            return n - 2, 1.0
-        return i, x - i
-
     def evap_side(self, t_evap_c: float):
         """(p_evap_pa, h_suction_j_per_kg, rho_suction_kg_per_m3) at ``t_evap_c``."""
-        i, u = self._locate(t_evap_c, self.t_evap_min_c, self._ne)
-        p, h, r = self.p_evap, self.h_suc, self.rho_suc
-        return (
-            p[i] + u * (p[i + 1] - p[i]),
-            h[i] + u * (h[i + 1] - h[i]),
-            r[i] + u * (r[i + 1] - r[i]),
-        )
+        r = table_raw(self.arrays, float(t_evap_c), self.t_cond_min_c)
+        return r[0], r[2], r[4]
 
     def point(self, t_evap_c: float, t_cond_c: float, eta_is: float = 0.7) -> CyclePoint:
         """Interpolated cycle quantities at (``t_evap_c``, ``t_cond_c``) for ``eta_is``.
 
         Same definitions as :func:`cycle_point` (Eq. 22 for the work,
-        isenthalpic valve).  No argument validation (hot path).
+        isenthalpic valve).  No argument validation.
         """
-        i, u = self._locate(t_evap_c, self.t_evap_min_c, self._ne)
-        j, v = self._locate(t_cond_c, self.t_cond_min_c, self._nc)
-        pe, hs, rs = self.p_evap, self.h_suc, self.rho_suc
-        p_e = pe[i] + u * (pe[i + 1] - pe[i])
-        h_suc = hs[i] + u * (hs[i + 1] - hs[i])
-        rho = rs[i] + u * (rs[i + 1] - rs[i])
-        pc, hl = self.p_cond, self.h_liq
-        p_c = pc[j] + v * (pc[j + 1] - pc[j])
-        h_liq = hl[j] + v * (hl[j + 1] - hl[j])
-        r0 = self.dh_is[i]
-        r1 = self.dh_is[i + 1]
-        a0 = r0[j] + v * (r0[j + 1] - r0[j])
-        a1 = r1[j] + v * (r1[j + 1] - r1[j])
-        w = (a0 + u * (a1 - a0)) / eta_is
+        p_e, p_c, h_suc, h_liq, rho, dh = table_raw(self.arrays, float(t_evap_c), float(t_cond_c))
+        w = dh / eta_is
         h_dis = h_suc + w
         return CyclePoint(p_e, p_c, h_suc, h_dis, h_liq, rho, h_suc - h_liq, h_dis - h_liq, w)
 
     def raw(self, t_evap_c: float, t_cond_c: float):
-        """(p_evap, p_cond, h_suction, h_liquid, rho_suction, dh_isentropic), SI.
-
-        ``dh_isentropic = h_out,s - h_in`` of Eq. (22); efficiency-free, so
-        the caller can iterate on the compressor efficiency without a new
-        lookup.
-        """
-        # _locate inlined for both axes (hot path)
-        inv = self._inv
-        x = (t_evap_c - self.t_evap_min_c) * inv
-        if x <= 0.0:
-            i, u = 0, 0.0
-        else:
-            i = int(x)
-            if i >= self._ne - 1:
-                i, u = self._ne - 2, 1.0
-            else:
-                u = x - i
-        x = (t_cond_c - self.t_cond_min_c) * inv
-        if x <= 0.0:
-            j, v = 0, 0.0
-        else:
-            j = int(x)
-            if j >= self._nc - 1:
-                j, v = self._nc - 2, 1.0
-            else:
-                v = x - j
-        pe, hs, rs = self.p_evap, self.h_suc, self.rho_suc
-        pc, hl = self.p_cond, self.h_liq
-        r0 = self.dh_is[i]
-        r1 = self.dh_is[i + 1]
-        a0 = r0[j] + v * (r0[j + 1] - r0[j])
-        a1 = r1[j] + v * (r1[j + 1] - r1[j])
-        return (
-            pe[i] + u * (pe[i + 1] - pe[i]),
-            pc[j] + v * (pc[j + 1] - pc[j]),
-            hs[i] + u * (hs[i + 1] - hs[i]),
-            hl[j] + v * (hl[j + 1] - hl[j]),
-            rs[i] + u * (rs[i + 1] - rs[i]),
-            a0 + u * (a1 - a0),
-        )
+        """(p_evap, p_cond, h_suction, h_liquid, rho_suction, dh_isentropic), SI (see :func:`table_raw`)."""
+        return table_raw(self.arrays, float(t_evap_c), float(t_cond_c))
 
     def t_sat_c(self, p_pa: float) -> float:
         """Saturation temperature (degC) at pressure ``p_pa``, clamped to the table."""
-        lnp = math.log(p_pa)
-        y = self._sat_lnp
-        k = bisect.bisect_right(y, lnp) - 1
-        if k < 0:
-            return self._sat_t[0]
-        if k >= len(y) - 1:
-            return self._sat_t[-1]
-        t = self._sat_t
-        return t[k] + (lnp - y[k]) * (t[k + 1] - t[k]) / (y[k + 1] - y[k])
+        return table_t_sat(self.arrays, float(p_pa))
 
     def contains(self, t_evap_c: float, t_cond_c: float) -> bool:
         """True if the point lies inside the tabulated grid."""
@@ -390,6 +475,13 @@ class CycleTable:
             self.t_evap_min_c <= t_evap_c <= self.t_evap_max_c
             and self.t_cond_min_c <= t_cond_c <= self.t_cond_max_c
         )
+
+
+def _coolprop_version() -> str:
+    try:
+        return metadata.version("CoolProp")
+    except metadata.PackageNotFoundError:  # pragma: no cover - CoolProp is a hard dependency
+        return "unknown"
 
 
 @functools.lru_cache(maxsize=4)
@@ -409,6 +501,7 @@ def _raw_exact(t_evap_c: float, t_cond_c: float, superheat_k: float, subcool_k: 
 def _t_sat_exact(p_pa: float) -> float:
     """Saturation temperature (degC) at ``p_pa`` with CoolProp (no validation)."""
     a = _state()
-    p = min(max(p_pa, P_TRIPLE_PASCAL * 1.0001), P_CRITICAL_PASCAL * 0.999)
-    a.update(CoolProp.PQ_INPUTS, p, 1.0)
+    lim = _fluid_limits()
+    p = min(max(p_pa, lim["P_TRIPLE_PASCAL"] * 1.0001), lim["P_CRITICAL_PASCAL"] * 0.999)
+    a.update(_coolprop().PQ_INPUTS, p, 1.0)
     return a.T() - _KELVIN

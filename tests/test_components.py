@@ -84,7 +84,7 @@ def test_cabin_heat_balance_closure_per_node():
                        2, m_sup, t_sup, 1.0, const)
         sums[0] += sum(r[idx[f]] for f in CABIN_STEP_FIELDS if f.startswith("q_shell"))
         sums[1] += sum(r[idx[f]] for f in CABIN_STEP_FIELDS if f.startswith("q_interior"))
-        sums[2] += sum(r[idx[f]] for f in CABIN_STEP_FIELDS if f.startswith("q_air"))
+        sums[2] += sum(r[idx[f]] for f in CABIN_STEP_FIELDS if f.startswith("load_"))
         t_sh, t_m, t_cab = r[0], r[1], r[2]
     caps = (const.capacitance_shell, const.capacitance_interior, const.capacitance_air)
     for cap, t_end, t_start, s in zip(caps, (t_sh, t_m, t_cab), start, sums):
@@ -113,15 +113,15 @@ def test_heat_demand_reaches_setpoint():
     m_sup = q / (CabinParameters().specific_heat_air_joules_per_kilogram_kelvin * (t_sup - t_set))
     r = cabin_step(temps[0], temps[1], temps[2], temps[3], 10.0, 800.0, 100.0, 1, m_sup, t_sup, 1.0, const)
     assert r[2] == pytest.approx(t_set, abs=1e-9)
-    assert r[CABIN_STEP_FIELDS.index("q_air_supply_watts")] == pytest.approx(q, rel=1e-9)
+    assert r[CABIN_STEP_FIELDS.index("load_supply_air_watts")] == pytest.approx(q, rel=1e-9)
 
 
 def test_occupant_heat_and_ventilation():
     const = CabinParameters().constants()
     r1 = cabin_step(K + 30, K + 30, K + 25, K + 35, 0.0, 0, 0, 1, 0.0, K + 25, 1.0, const)
     r3 = cabin_step(K + 30, K + 30, K + 25, K + 35, 0.0, 0, 0, 3, 0.0, K + 25, 1.0, const)
-    i_occ = CABIN_STEP_FIELDS.index("q_air_occupants_watts")
-    i_vent = CABIN_STEP_FIELDS.index("q_air_ventilation_watts")
+    i_occ = CABIN_STEP_FIELDS.index("load_occupants_watts")
+    i_vent = CABIN_STEP_FIELDS.index("load_ventilation_watts")
     assert r1[i_occ] == 150.0 and r3[i_occ] == 350.0
     assert r3[i_vent] > r1[i_vent] > 0.0  # hot fresh air heats the cabin
 
@@ -215,11 +215,22 @@ def test_radiator_rejects_heat_when_coolant_hotter():
     assert q_rad > 0.0 and q_c == pytest.approx(q_rad, rel=1e-9)
     assert K + 35.0 < t_out < t
     assert const.capacitance * (t_new - t) == pytest.approx(700.0 - q_c, rel=1e-9)
-    # cooled motor converges near the set point band
+    # a hot motor under 2 kW of losses settles inside the ramp band, below its set point
     for _ in range(7200):
         m_c, m_a = motor_cooling_command(t, const)
         t = motor_step(t, 2000.0, K + 35.0, m_c, m_a, 0.0, 1.0, const)[0]
-    assert K + 75.0 < t < K + 80.0
+    assert const.temp_setpoint - const.control_band < t < const.temp_setpoint
+
+
+def test_motor_cooling_ramp_below_setpoint():
+    """Pump and fan off below T_set - band (72 °C), linear over the band, full at the 75 °C set point."""
+    const = MotorParameters().constants()
+    assert const.control_band == 3.0 and const.temp_setpoint == K + 75.0
+    assert motor_cooling_command(K + 71.9, const) == (0.0, 0.0)
+    m_c, m_a = motor_cooling_command(K + 73.5, const)
+    assert m_c == pytest.approx(0.5 * const.mass_flow_coolant_max) and m_a == pytest.approx(0.5 * const.mass_flow_air_max)
+    assert motor_cooling_command(K + 75.0, const) == (const.mass_flow_coolant_max, const.mass_flow_air_max)
+    assert motor_cooling_command(K + 90.0, const) == (const.mass_flow_coolant_max, const.mass_flow_air_max)
 
 
 def test_motor_heat_and_available_whr():
