@@ -21,7 +21,7 @@ import pathlib
 
 import numba
 
-__all__ = ["njit", "cache_dir"]
+__all__ = ["njit", "cache_dir", "SOURCE_HASH"]
 
 
 def cache_dir() -> pathlib.Path:
@@ -41,8 +41,11 @@ def _source_hash() -> str:
     return h.hexdigest()[:16]
 
 
+#: Hash of evtms's source files (and the numba version): the key of every on-disk cache.
+SOURCE_HASH = _source_hash()
+
 if not os.environ.get("NUMBA_CACHE_DIR"):
-    numba.config.CACHE_DIR = str(cache_dir() / f"numba-{_source_hash()}")
+    numba.config.CACHE_DIR = str(cache_dir() / f"numba-{SOURCE_HASH}")
 
 
 def njit(fn=None, **kw):

@@ -30,6 +30,7 @@ the time integral of the heat flows recorded for it.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from typing import Any, NamedTuple
 
@@ -46,7 +47,7 @@ from evtms.motor import MotorParameters, motor_cooling_command, motor_jacket_out
 from evtms.parameters import ParameterError
 from evtms.refrigerant import default_table
 
-__all__ = ["ControlParameters", "ThermalConfig", "ThermalResult", "StepRecord", "COLUMNS", "run"]
+__all__ = ["ControlParameters", "ThermalConfig", "ThermalResult", "StepRecord", "COLUMNS", "run", "time_integrals"]
 
 #: Season and strategy codes of the compiled loop.
 _SEASONS = {"off": 0, "summer": 1, "winter": 2}
@@ -69,7 +70,9 @@ class ThermalConfig:
     @classmethod
     def from_mapping(cls, mapping: dict[str, Any] | None = None) -> "ThermalConfig":
         """Build from ``{"cabin": {...}, "control": {...}, "exact": bool}``; unknown keys are rejected."""
-        mapping = dict(mapping or {})
+        if not mapping:
+            return _DEFAULT_CONFIG
+        mapping = dict(mapping)
         types = {"cabin": CabinParameters, "battery": BatteryParameters, "motor": MotorParameters,
                  "heat_pump": HeatPumpParameters, "compressor": CompressorParameters, "control": ControlParameters}
         unknown = set(mapping) - set(types) - {"exact"}
@@ -84,6 +87,9 @@ class ThermalConfig:
         if "exact" in mapping:
             kw["exact"] = bool(mapping["exact"])
         return cls(**kw)
+
+
+_DEFAULT_CONFIG = ThermalConfig()
 
 
 @dataclasses.dataclass(frozen=True)
@@ -287,9 +293,7 @@ def run(trace, scenario, thermal: ThermalConfig | dict | None = None) -> Thermal
     ThermalResult
     """
     cfg = thermal if isinstance(thermal, ThermalConfig) else ThermalConfig.from_mapping(thermal)
-    cabin = cfg.cabin.replace(absorptivity_shell=scenario.absorptivity, transmittance_window=scenario.transmittance)
-    hp = cfg.heat_pump
-    table = default_table(hp.superheat_kelvin, hp.subcool_kelvin)
+    consts = _constants(cfg, float(scenario.absorptivity), float(scenario.transmittance))
     time_s = np.ascontiguousarray(trace.time_seconds, dtype=float)
     out = np.empty((len(COLUMNS), time_s.shape[0]))
     _loop(time_s, np.ascontiguousarray(trace.speed_meters_per_second, dtype=float),
@@ -298,20 +302,46 @@ def run(trace, scenario, thermal: ThermalConfig | dict | None = None) -> Thermal
           float(scenario.temp_amb), float(scenario.solar_direct), float(scenario.solar_diffuse),
           int(scenario.occupants), _SEASONS[scenario.season], _STRATEGIES[scenario.whr],
           (scenario.temp_whr_on_celsius or 0.0) + KELVIN, (scenario.temp_whr_off_celsius or 0.0) + KELVIN,
-          float(scenario.q_whr_watts or 0.0), cabin.constants(), cfg.battery.constants(), cfg.motor.constants(),
-          hp.constants(), cfg.compressor.constants(), cfg.control.constants(), table.arrays, bool(cfg.exact), out)
+          float(scenario.q_whr_watts or 0.0), *consts, bool(cfg.exact), out)
     ts = dict(zip(COLUMNS, out))
     active = scenario.season != "off"
+    integral = dict(zip(COLUMNS, time_integrals(out, time_s).tolist()))
     return ThermalResult(pwr_tms_watts=ts["pwr_tms_watts"],
-                         summary=_summary(ts, time_s, np.diff(time_s, prepend=time_s[0]), cfg.control, active),
-                         timeseries=ts)
+                         summary=_summary(ts, integral, time_s, cfg.control, active), timeseries=ts)
 
 
-def _summary(ts: dict[str, np.ndarray], time_s, dt, ctl: ControlParameters, active: bool) -> dict[str, Any]:
+@functools.lru_cache(maxsize=64)
+def _constants(cfg: ThermalConfig, absorptivity: float, transmittance: float):
+    """Constants of every component for one configuration (cached: they do not change between runs)."""
+    cabin = cfg.cabin.replace(absorptivity_shell=absorptivity, transmittance_window=transmittance)
+    hp = cfg.heat_pump
+    return (cabin.constants(), cfg.battery.constants(), cfg.motor.constants(), hp.constants(),
+            cfg.compressor.constants(), cfg.control.constants(),
+            default_table(hp.superheat_kelvin, hp.subcool_kelvin).arrays)
+
+
+@njit
+def time_integrals(values, time_s):
+    """Time integral of each row of ``values`` over the sample times, ``sum_i v[i] (t[i] - t[i-1])``.
+
+    The value at a sample holds over the step that ends there (the loop's
+    explicit steps); the first sample carries no time.
+    """
+    out = np.zeros(values.shape[0])
+    for k in range(values.shape[0]):
+        acc = 0.0
+        for i in range(1, time_s.shape[0]):
+            acc += values[k, i] * (time_s[i] - time_s[i - 1])
+        out[k] = acc
+    return out
+
+
+def _summary(ts: dict[str, np.ndarray], integral: dict[str, float], time_s, ctl: ControlParameters,
+             active: bool) -> dict[str, Any]:
     duration = float(time_s[-1] - time_s[0]) or 1.0
 
     def avg(name):
-        return float(np.dot(ts[name], dt) / duration)
+        return integral[name] / duration
 
     pwr = {"compressor": avg("pwr_compressor_watts"), "fans": avg("pwr_fans_watts"),
            "pumps": avg("pwr_pumps_watts"), "ptc": avg("pwr_ptc_watts")}
@@ -333,6 +363,6 @@ def _summary(ts: dict[str, np.ndarray], time_s, dt, ctl: ControlParameters, acti
         "temp_cabin_max_celsius": float(np.max(cab[after])) if after.any() else float(cab.max()),
         "temp_motor_max_celsius": float(np.max(ts["temp_motor_celsius"])),
         "time_to_setpoint_seconds": float(time_s[near[0]] - time_s[0]) if (active and near.size) else None,
-        "whr_active_seconds": float(np.dot(ts["whr_active"], dt)),
-        "heat_pump_limited_seconds": float(np.dot(ts["heat_pump_limited"], dt)),
+        "whr_active_seconds": integral["whr_active"],
+        "heat_pump_limited_seconds": integral["heat_pump_limited"],
     }

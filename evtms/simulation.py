@@ -7,11 +7,17 @@ thermal state).
 from __future__ import annotations
 
 import dataclasses
+import functools
+import hashlib
+import os
+import tempfile
+from importlib import metadata
+from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pandas as pd
 
+from evtms._jit import SOURCE_HASH, cache_dir
 from evtms.parameters import ParameterError
 from evtms.powertrain import METERS_PER_MILE, DriveTrace, drive_trace, range_meters
 from evtms.scenario import Scenario
@@ -29,19 +35,75 @@ class SimulationResult:
         The input.
     summary : dict
         Scalar results (JSON-serialisable); see the README for the keys.
+    columns : dict of numpy.ndarray
+        The 1 Hz time series, one array per quantity, names with units.
     timeseries : pandas.DataFrame
-        1 Hz time series, one column per quantity, names with units.
+        The same columns as a DataFrame (built on first access).
     """
 
     scenario: Scenario
     summary: dict[str, Any]
-    timeseries: pd.DataFrame
+    columns: dict[str, np.ndarray] = dataclasses.field(repr=False)
+
+    @functools.cached_property
+    def timeseries(self):
+        """1 Hz time series as a :class:`pandas.DataFrame`, one column per quantity."""
+        import pandas as pd
+
+        return pd.DataFrame(self.columns, copy=False)
 
 
 def trace_for(scenario: Scenario) -> DriveTrace:
-    """The (cached) FASTSim drive trace of a scenario."""
+    """The FASTSim drive trace of a scenario, cached in memory and on disk.
+
+    The trace does not depend on the thermal state.  It is stored in
+    ``<cache_dir()>/traces`` under a key made of the vehicle (its name, or
+    the content hash of its YAML file), the cycle, repeats, duration, the
+    FASTSim version and the hash of evtms's sources, so a later process
+    neither runs nor imports FASTSim for it.
+    """
     repeats = 1 if scenario.cycle == "parked" else scenario.repeats
-    return drive_trace(scenario.vehicle, scenario.cycle, repeats, scenario.duration_seconds)
+    vehicle = scenario.vehicle
+    path = Path(vehicle)
+    ident = hashlib.sha256(path.read_bytes()).hexdigest() if path.suffix in (".yaml", ".yml") and path.is_file() \
+        else vehicle
+    return _cached_trace(vehicle, ident, scenario.cycle, repeats, scenario.duration_seconds)
+
+
+_TRACE_FLOATS = ("energy_capacity_joules", "soc_min", "soc_max")
+
+
+@functools.lru_cache(maxsize=32)
+def _cached_trace(vehicle: str, ident: str, cycle: str, repeats: int, duration: float | None) -> DriveTrace:
+    key = f"{ident}|{cycle}|{repeats}|{duration}|fastsim{_version('fastsim')}|{SOURCE_HASH}"
+    file = cache_dir() / "traces" / f"{hashlib.sha256(key.encode()).hexdigest()[:24]}.npz"
+    try:
+        with np.load(file) as z:
+            arrays = {k: z[k] for k in z.files if k not in _TRACE_FLOATS}
+            floats = {k: float(z[k]) for k in _TRACE_FLOATS}
+        for a in arrays.values():
+            a.setflags(write=False)
+        return DriveTrace(**arrays, **floats, vehicle=vehicle)
+    except (OSError, KeyError, ValueError, TypeError):
+        pass
+    trace = drive_trace(vehicle, cycle, repeats, duration)
+    data = {f.name: getattr(trace, f.name) for f in dataclasses.fields(trace) if f.name != "vehicle"}
+    try:
+        file.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=file.parent, suffix=".npz.tmp")
+        with os.fdopen(fd, "wb") as f:
+            np.savez(f, **data)
+        os.replace(tmp, file)
+    except OSError:
+        pass  # an unwritable cache only costs the FASTSim run next time
+    return trace
+
+
+def _version(package: str) -> str:
+    try:
+        return metadata.version(package)
+    except metadata.PackageNotFoundError:  # pragma: no cover
+        return "unknown"
 
 
 def _finite_or_none(x: float) -> float | None:
@@ -70,12 +132,11 @@ def simulate(scenario: Scenario, *, thermal: Any = None) -> SimulationResult:
 
     th = cosim.run(trace, scenario, thermal)
     pwr_tms = th.pwr_tms_watts
-    dt = trace.dt_seconds
+    pwr_battery = trace.pwr_battery_watts + pwr_tms
+    e_trac, e_tms = cosim.time_integrals(np.vstack((trace.pwr_battery_watts, pwr_tms)), trace.time_seconds)
     range_no = range_meters(trace)
     range_with = range_meters(trace, pwr_tms)
-    e_trac = float(np.dot(trace.pwr_battery_watts, dt))
-    e_tms = float(np.dot(pwr_tms, dt))
-    soc = trace.soc_max - np.cumsum((trace.pwr_battery_watts + pwr_tms) * dt) / trace.energy_capacity_joules
+    soc = trace.soc_max - np.cumsum(pwr_battery * trace.dt_seconds) / trace.energy_capacity_joules
     summary: dict[str, Any] = {
         "range_miles": _finite_or_none(range_with / METERS_PER_MILE),
         "range_no_tms_miles": _finite_or_none(range_no / METERS_PER_MILE),
@@ -83,26 +144,22 @@ def simulate(scenario: Scenario, *, thermal: Any = None) -> SimulationResult:
         if np.isfinite(range_no) else None,
         "distance_meters": float(trace.distance_meters[-1]),
         "duration_seconds": float(trace.time_seconds[-1] - trace.time_seconds[0]),
-        "energy_traction_joules": e_trac,
-        "energy_tms_joules": e_tms,
+        "energy_traction_joules": float(e_trac),
+        "energy_tms_joules": float(e_tms),
         "soc_final": float(soc[-1]),
     }
     summary.update(th.summary)
     summary["scenario"] = scenario.resolved()
-    ts = pd.DataFrame(
-        {
-            "time_seconds": trace.time_seconds,
-            "speed_meters_per_second": trace.speed_meters_per_second,
-            "distance_meters": trace.distance_meters,
-            "pwr_battery_traction_watts": trace.pwr_battery_watts,
-            "pwr_motor_in_watts": trace.pwr_motor_in_watts,
-            "pwr_motor_out_watts": trace.pwr_motor_out_watts,
-            "pwr_motor_heat_watts": trace.pwr_motor_heat_watts,
-            "pwr_tms_watts": pwr_tms,
-            "pwr_battery_watts": trace.pwr_battery_watts + pwr_tms,
-            "soc": soc,
-        }
-    )
-    for name, arr in th.timeseries.items():
-        ts[name] = arr
-    return SimulationResult(scenario=scenario, summary=summary, timeseries=ts)
+    columns = {
+        "time_seconds": trace.time_seconds,
+        "speed_meters_per_second": trace.speed_meters_per_second,
+        "distance_meters": trace.distance_meters,
+        "pwr_battery_traction_watts": trace.pwr_battery_watts,
+        "pwr_motor_in_watts": trace.pwr_motor_in_watts,
+        "pwr_motor_out_watts": trace.pwr_motor_out_watts,
+        "pwr_motor_heat_watts": trace.pwr_motor_heat_watts,
+        "pwr_battery_watts": pwr_battery,
+        "soc": soc,
+        **th.timeseries,
+    }
+    return SimulationResult(scenario=scenario, summary=summary, columns=columns)
