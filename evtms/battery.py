@@ -36,7 +36,7 @@ from typing import NamedTuple
 
 from evtms._jit import njit
 from evtms.control import hysteresis
-from evtms.fluids import effectiveness
+from evtms.fluids import FluidParameters, effectiveness
 from evtms.parameters import ParameterError, ParameterSet, param
 
 __all__ = [
@@ -119,11 +119,8 @@ class BatteryParameters(ParameterSet):
                "in series with the thermal-interface layer, effective 300 W/(m2 K); Eq. (16)")
     contact_fraction_side_area: float = param(
         1.0 / 6.0, unit="-", bounds=(0.0, 1.0), source="Zhao et al. 2025: 1/6 of each cell side area")
-    specific_heat_coolant_joules_per_kilogram_kelvin: float = param(
-        3300.0, unit="J/(kg K)", bounds=(1000.0, 5000.0),
-        source="50% ethylene glycol-water at 20-40 C, 3.28-3.35 kJ/(kg K) (ASHRAE Handbook Fundamentals 2017, ch. 31)")
 
-    def constants(self, pack: PackParameters | None = None) -> "BatteryConstants":
+    def constants(self, pack: PackParameters | None = None, fluids: FluidParameters | None = None) -> "BatteryConstants":
         """Derived constants for the step functions, computed once.
 
         Parameters
@@ -131,6 +128,8 @@ class BatteryParameters(ParameterSet):
         pack : PackParameters, optional
             Electrical layout (cell count and nominal cell voltage, Eq. 14);
             default: the paper's Model 3 Standard Range.
+        fluids : FluidParameters, optional
+            Coolant properties (default :class:`evtms.fluids.FluidParameters`).
         """
         pack = pack or PackParameters()
         n = float(pack.cells_total)
@@ -143,7 +142,7 @@ class BatteryParameters(ParameterSet):
             inv_cell_power=1.0 / (n * pack.voltage_cell_nominal_volts),
             conductance_air=self.h_air_watts_per_square_meter_kelvin * self.area_bottom_square_meters,
             conductance_coolant=self.h_coolant_watts_per_square_meter_kelvin * area_cool,
-            specific_heat_coolant=self.specific_heat_coolant_joules_per_kilogram_kelvin,
+            specific_heat_coolant=(fluids or FluidParameters()).specific_heat_coolant_joules_per_kilogram_kelvin,
         )
 
 

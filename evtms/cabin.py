@@ -41,6 +41,7 @@ import math
 from typing import NamedTuple
 
 from evtms._jit import njit
+from evtms.fluids import FluidParameters
 from evtms.parameters import ParameterSet, param
 
 __all__ = [
@@ -129,12 +130,6 @@ class CabinParameters(ParameterSet):
     volume_cabin_air_cubic_meters: float = param(
         2.75, unit="m3", bounds=(0.5, 20.0),
         source="Tesla Model 3 EPA passenger volume 97 ft3 = 2.75 m3 (fueleconomy.gov)")
-    density_air_kilograms_per_cubic_meter: float = param(
-        1.18, unit="kg/m3", bounds=(0.5, 2.0),
-        source="dry air at 25 C, 101.325 kPa (Incropera et al. 2007, Table A.4)")
-    specific_heat_air_joules_per_kilogram_kelvin: float = param(
-        1007.0, unit="J/(kg K)", bounds=(900.0, 1100.0),
-        source="dry air at 300 K (Incropera et al. 2007, Table A.4)")
     pwr_driver_watts: float = param(
         150.0, unit="W", bounds=(0.0, 500.0), source="Zhao et al. 2025 (driver 150 W)")
     pwr_passenger_watts: float = param(
@@ -144,19 +139,26 @@ class CabinParameters(ParameterSet):
     flow_fresh_air_per_person_cubic_meters_per_second: float = param(
         3.6e-3, unit="m3/s", bounds=(0.0, 0.05), source="Zhao et al. 2025 (3.6 L/s per person)")
 
-    def constants(self) -> "CabinConstants":
+    def constants(self, fluids: FluidParameters | None = None) -> "CabinConstants":
         """Derived constants for :func:`cabin_step`, computed once.
+
+        Parameters
+        ----------
+        fluids : FluidParameters, optional
+            Air properties (default :class:`evtms.fluids.FluidParameters`).
 
         Returns
         -------
         CabinConstants
             Plain tuple of floats (capacitances, conductances, solar factors).
         """
-        cp_air = self.specific_heat_air_joules_per_kilogram_kelvin
+        fluids = fluids or FluidParameters()
+        cp_air = fluids.specific_heat_air_joules_per_kilogram_kelvin
+        rho_air = fluids.density_air_kilograms_per_cubic_meter
         return CabinConstants(
             capacitance_shell=self.mass_shell_kilograms * self.specific_heat_shell_joules_per_kilogram_kelvin,
             capacitance_interior=self.mass_interior_kilograms * self.specific_heat_interior_joules_per_kilogram_kelvin,
-            capacitance_air=self.density_air_kilograms_per_cubic_meter * self.volume_cabin_air_cubic_meters * cp_air,
+            capacitance_air=rho_air * self.volume_cabin_air_cubic_meters * cp_air,
             solar_shell=self.absorptivity_shell * self.area_shell_sunlit_square_meters,
             solar_interior=self.absorptivity_interior * self.transmittance_window * self.area_window_sunlit_square_meters,
             area_shell_outer=self.area_shell_outer_square_meters,
@@ -165,7 +167,7 @@ class CabinParameters(ParameterSet):
             radiation_interior_shell=STEFAN_BOLTZMANN_WATTS_PER_SQUARE_METER_KELVIN4
             * self.area_interior_square_meters * self.view_factor_interior_shell,
             specific_heat_air=cp_air,
-            conductance_vent_per_person=self.density_air_kilograms_per_cubic_meter
+            conductance_vent_per_person=rho_air
             * self.flow_fresh_air_per_person_cubic_meters_per_second * cp_air,
             pwr_driver=self.pwr_driver_watts,
             pwr_passenger=self.pwr_passenger_watts,

@@ -28,13 +28,11 @@ from typing import NamedTuple
 import numpy as np
 
 from evtms._jit import njit
+from evtms.fluids import KELVIN
 from evtms.parameters import ParameterSet, param
 
 __all__ = ["ControlParameters", "ControlConstants", "PID", "PIDGains", "pid_gains", "pid_state", "pid_update",
-           "hysteresis", "KELVIN"]
-
-#: 0 °C in kelvin.
-KELVIN = 273.15
+           "hysteresis"]
 
 # state array layout
 _INTEGRAL, _DERIVATIVE, _LAST, _OUTPUT = 0, 1, 2, 3

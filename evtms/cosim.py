@@ -40,7 +40,8 @@ from evtms._jit import njit
 from evtms.battery import (BatteryParameters, battery_coolant_inlet_for_heat, battery_step, chiller_request,
                            ptc_heater_command)
 from evtms.cabin import CabinParameters, CabinStep, cabin_step, supply_air_heat_request_watts, supply_temperature_for_heat
-from evtms.control import KELVIN, ControlParameters, hysteresis, pid_state, pid_update
+from evtms.control import ControlParameters, hysteresis, pid_state, pid_update
+from evtms.fluids import KELVIN, FluidParameters
 from evtms.heat_pump import (SOURCE_AIR, SOURCE_DUAL, SOURCE_MOTOR, CompressorParameters, HeatPumpParameters,
                              _off_state, cooling_state, fan_and_pump_power_watts, heating_state)
 from evtms.motor import MotorParameters, motor_cooling_command, motor_jacket_outlet_kelvin, motor_step
@@ -58,6 +59,7 @@ _STRATEGIES = {"S0": 0, "S1": 1, "S2": 2}
 class ThermalConfig:
     """All thermal parameter sets of one run (defaults: the paper's Model 3)."""
 
+    fluids: FluidParameters = dataclasses.field(default_factory=FluidParameters)
     cabin: CabinParameters = dataclasses.field(default_factory=CabinParameters)
     battery: BatteryParameters = dataclasses.field(default_factory=BatteryParameters)
     motor: MotorParameters = dataclasses.field(default_factory=MotorParameters)
@@ -73,7 +75,7 @@ class ThermalConfig:
         if not mapping:
             return _DEFAULT_CONFIG
         mapping = dict(mapping)
-        types = {"cabin": CabinParameters, "battery": BatteryParameters, "motor": MotorParameters,
+        types = {"fluids": FluidParameters, "cabin": CabinParameters, "battery": BatteryParameters, "motor": MotorParameters,
                  "heat_pump": HeatPumpParameters, "compressor": CompressorParameters, "control": ControlParameters}
         unknown = set(mapping) - set(types) - {"exact"}
         if unknown:
@@ -315,7 +317,8 @@ def _constants(cfg: ThermalConfig, absorptivity: float, transmittance: float):
     """Constants of every component for one configuration (cached: they do not change between runs)."""
     cabin = cfg.cabin.replace(absorptivity_shell=absorptivity, transmittance_window=transmittance)
     hp = cfg.heat_pump
-    return (cabin.constants(), cfg.battery.constants(), cfg.motor.constants(), hp.constants(),
+    fl = cfg.fluids
+    return (cabin.constants(fl), cfg.battery.constants(fluids=fl), cfg.motor.constants(fl), hp.constants(fl),
             cfg.compressor.constants(), cfg.control.constants(),
             default_table(hp.superheat_kelvin, hp.subcool_kelvin).arrays)
 

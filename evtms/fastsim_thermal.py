@@ -16,12 +16,12 @@ from typing import Any
 import numpy as np
 
 from evtms.cycles import cycle_speed_meters_per_second
+from evtms.fluids import KELVIN
 
 __all__ = ["THERMAL_RESOURCE", "fastsim_thermal_inputs", "run_fastsim_thermal"]
 
 #: The FASTSim vehicle file with its thermal models on.
 THERMAL_RESOURCE = "2022 Tesla Model 3 RWD thrml.yaml"
-_KELVIN = 273.15
 _HVAC = "veh.hvac.LumpedCabinAndRES.history."
 
 
@@ -36,7 +36,7 @@ def fastsim_thermal_inputs(temp_amb_celsius: float, cycle: str = "wltc3b", repea
     """
     import fastsim
 
-    t = float(temp_amb_celsius) + _KELVIN
+    t = float(temp_amb_celsius) + KELVIN
     d = fastsim.Vehicle.from_resource(THERMAL_RESOURCE).to_dict()
     for state in (d["pt_type"]["BEV"]["res"]["thrml"]["RESLumpedThermal"]["state"],
                   d["cabin"]["LumpedCabin"]["state"]):
@@ -80,9 +80,9 @@ def run_fastsim_thermal(temp_amb_celsius: float, cycle: str = "wltc3b", repeats:
     return {
         "pwr_hvac_avg_watts": float(np.sum(hvac * dt) / dur),
         "temp_final_celsius": {
-            "cabin": float(df["veh.cabin.LumpedCabin.history.temperature_kelvin"].iloc[-1]) - _KELVIN,
+            "cabin": float(df["veh.cabin.LumpedCabin.history.temperature_kelvin"].iloc[-1]) - KELVIN,
             "battery": float(df["veh.pt_type.BEV.res.thrml.RESLumpedThermal.history.temperature_kelvin"].iloc[-1])
-            - _KELVIN,
+            - KELVIN,
         },
         "soc_final": float(df["veh.pt_type.BEV.res.history.soc"].iloc[-1]),
         "distance_meters": float(df["veh.history.dist_meters"].iloc[-1]),

@@ -1,4 +1,8 @@
-"""Relations shared by every heat exchanger, fan and pump of the thermal system.
+"""Fluid properties and relations shared by every heat exchanger, fan and pump.
+
+* :class:`FluidParameters` - the properties of the two working fluids
+  besides the refrigerant (air, 50 % ethylene glycol-water coolant),
+  declared once and used by the cabin, battery, motor and heat pump;
 
 * :func:`effectiveness` - the effectiveness of a heat exchanger whose other
   side is at a uniform temperature (a condensing or evaporating refrigerant,
@@ -13,11 +17,32 @@ and by the Python API alike.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 
 from evtms._jit import njit
+from evtms.parameters import ParameterSet, param
 
-__all__ = ["effectiveness", "affinity_power_watts"]
+__all__ = ["KELVIN", "FluidParameters", "effectiveness", "affinity_power_watts"]
+
+#: 0 °C in kelvin.
+KELVIN = 273.15
+
+
+@dataclasses.dataclass(frozen=True)
+class FluidParameters(ParameterSet):
+    """Properties of air and of the glycol coolant (constant over the operating range)."""
+
+    specific_heat_air_joules_per_kilogram_kelvin: float = param(
+        1007.0, unit="J/(kg K)", bounds=(900.0, 1100.0),
+        source="dry air at 300 K (Incropera et al. 2007, Table A.4)")
+    density_air_kilograms_per_cubic_meter: float = param(
+        1.18, unit="kg/m3", bounds=(0.5, 2.0),
+        source="dry air at 25 C, 101.325 kPa (Incropera et al. 2007, Table A.4)")
+    specific_heat_coolant_joules_per_kilogram_kelvin: float = param(
+        3300.0, unit="J/(kg K)", bounds=(1000.0, 5000.0),
+        source="50% ethylene glycol-water at 20-40 C, 3.28-3.35 kJ/(kg K) "
+               "(ASHRAE Handbook Fundamentals 2017, ch. 31; paper: 50% EG coolant)")
 
 
 @njit

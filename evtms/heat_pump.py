@@ -32,9 +32,8 @@ Summary of sources
 * Compressor size, speed range, efficiency coefficients, UA values, fan and
   pump ratings: engineering estimates for a compact-EV thermal system with
   2-5 kW loads, stated as such in each field's ``source``.
-* Air and coolant specific heats: standard property values (dry air at
-  ~300 K; 50/50 ethylene glycol-water at ~20 degC, ASHRAE Handbook -
-  Fundamentals, ch. 31).
+* Air and coolant specific heats: :class:`evtms.fluids.FluidParameters`,
+  shared with the cabin, battery and motor.
 """
 from __future__ import annotations
 
@@ -43,7 +42,7 @@ import math
 from typing import NamedTuple
 
 from evtms._jit import njit
-from evtms.fluids import affinity_power_watts, effectiveness
+from evtms.fluids import FluidParameters, affinity_power_watts, effectiveness
 from evtms.parameters import ParameterError, ParameterSet, check_range, param
 from evtms.refrigerant import CycleTable, cycle_point, default_table, raw_properties, saturation_temperature
 
@@ -157,9 +156,8 @@ class HeatPumpParameters(ParameterSet):
 
     Summary of sources: superheat/subcooling from the paper ("Heat pump
     system"); all conductances, flows and ratings are engineering estimates
-    for a compact EV with 2-5 kW thermal loads; specific heats are standard
-    property values (ASHRAE Handbook - Fundamentals, ch. 31, for 50/50
-    ethylene glycol-water).
+    for a compact EV with 2-5 kW thermal loads; the air and coolant
+    specific heats come from :class:`evtms.fluids.FluidParameters`.
     """
 
     ua_cabin_condenser_watts_per_kelvin: float = param(
@@ -193,13 +191,13 @@ class HeatPumpParameters(ParameterSet):
     pwr_motor_pump_rated_watts: float = param(60.0, unit="W", bounds=(0.0, 1000.0), source=f"{_EST}: 12 V electric coolant pump")
     mass_flow_motor_pump_rated_kilograms_per_second: float = param(
         0.25, unit="kg/s", bounds=(0.01, 5.0), source=f"{_EST}: ~14 L/min glycol")
-    c_air_joules_per_kilogram_kelvin: float = param(1006.0, unit="J/(kg K)", bounds=(900.0, 1100.0), source="dry air at ~300 K")
-    c_coolant_joules_per_kilogram_kelvin: float = param(
-        3300.0, unit="J/(kg K)", bounds=(2000.0, 4300.0), source="50/50 ethylene glycol-water at ~20 degC (ASHRAE Handbook - Fundamentals, ch. 31)")
 
-    def constants(self) -> "HeatPumpConstants":
-        """Values as a flat tuple for the compiled solver."""
-        return HeatPumpConstants(*(getattr(self, f) for f in HeatPumpConstants._fields))
+    def constants(self, fluids: FluidParameters | None = None) -> "HeatPumpConstants":
+        """Values as a flat tuple for the compiled solver, with the air and coolant properties of ``fluids``."""
+        fluids = fluids or FluidParameters()
+        return HeatPumpConstants(*(getattr(self, f) for f in HeatPumpConstants._fields[:-2]),
+                                 fluids.specific_heat_air_joules_per_kilogram_kelvin,
+                                 fluids.specific_heat_coolant_joules_per_kilogram_kelvin)
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -258,8 +256,8 @@ class HeatPumpConstants(NamedTuple):
     mass_flow_battery_pump_rated_kilograms_per_second: float
     pwr_motor_pump_rated_watts: float
     mass_flow_motor_pump_rated_kilograms_per_second: float
-    c_air_joules_per_kilogram_kelvin: float
-    c_coolant_joules_per_kilogram_kelvin: float
+    specific_heat_air_joules_per_kilogram_kelvin: float  # from FluidParameters
+    specific_heat_coolant_joules_per_kilogram_kelvin: float  # from FluidParameters
 
 
 _DEFAULT_HP = HeatPumpParameters()
@@ -717,7 +715,7 @@ def heating_state(q_supply, temp_air_in, mass_flow_air, temp_amb, source, temp_m
     """
     if q_supply == 0.0:
         return _off_state()
-    c_air = mass_flow_air * hpc.c_air_joules_per_kilogram_kelvin
+    c_air = mass_flow_air * hpc.specific_heat_air_joules_per_kilogram_kelvin
     eps_c = effectiveness(hpc.ua_cabin_condenser_watts_per_kelvin, c_air)
     k_air = 0.0
     k_mot = 0.0
@@ -727,12 +725,12 @@ def heating_state(q_supply, temp_air_in, mass_flow_air, temp_amb, source, temp_m
     m_out = 0.0
     if source != SOURCE_MOTOR:
         m_out = hpc.mass_flow_outdoor_air_kilograms_per_second
-        c_o = m_out * hpc.c_air_joules_per_kilogram_kelvin
+        c_o = m_out * hpc.specific_heat_air_joules_per_kilogram_kelvin
         k_air = effectiveness(hpc.ua_outdoor_hx_watts_per_kelvin, c_o) * c_o
     if source != SOURCE_AIR:
         t_mot = temp_motor_coolant
         m_cool = mass_flow_motor_coolant
-        c_m = m_cool * hpc.c_coolant_joules_per_kilogram_kelvin
+        c_m = m_cool * hpc.specific_heat_coolant_joules_per_kilogram_kelvin
         k_mot = effectiveness(hpc.ua_motor_hx_watts_per_kelvin, c_m) * c_m
         q_cap = q_whr if source == SOURCE_DUAL else math.inf
     w0, n0 = _warm(guess)
@@ -772,17 +770,17 @@ def cooling_state(q_cabin, temp_air_in, mass_flow_air, q_chiller, temp_battery_c
     m_air = 0.0
     if q_cabin > 0.0:
         m_air = mass_flow_air
-        k_cab_c = m_air * hpc.c_air_joules_per_kilogram_kelvin
+        k_cab_c = m_air * hpc.specific_heat_air_joules_per_kilogram_kelvin
         eps_cab = effectiveness(hpc.ua_cabin_evaporator_watts_per_kelvin, k_cab_c)
     k_bat_c = 1.0
     eps_bat = 1.0
     m_bat = 0.0
     if q_chiller > 0.0:
         m_bat = mass_flow_battery_coolant
-        k_bat_c = m_bat * hpc.c_coolant_joules_per_kilogram_kelvin
+        k_bat_c = m_bat * hpc.specific_heat_coolant_joules_per_kilogram_kelvin
         eps_bat = effectiveness(hpc.ua_chiller_watts_per_kelvin, k_bat_c)
     m_out = hpc.mass_flow_outdoor_air_kilograms_per_second
-    c_o = m_out * hpc.c_air_joules_per_kilogram_kelvin
+    c_o = m_out * hpc.specific_heat_air_joules_per_kilogram_kelvin
     k_out = effectiveness(hpc.ua_outdoor_hx_watts_per_kelvin, c_o) * c_o
     w0, n0 = _warm(guess)
     a = (q_cabin, temp_air_in, k_cab_c, eps_cab, q_chiller, temp_battery_coolant, k_bat_c, eps_bat, temp_amb, k_out)
@@ -834,6 +832,10 @@ def _constants(params):
     return c
 
 
+def _hp_constants(hp, fluids):
+    return _constants(hp) if fluids is None else hp.constants(fluids)
+
+
 def _guess(guess):
     return _off_state() if guess is None else HeatPumpState(*(float(x) if i != 16 else bool(x)
                                                                for i, x in enumerate(guess)))
@@ -853,6 +855,7 @@ def heating_step(
     table: CycleTable | None = None,
     exact: bool = False,
     guess: HeatPumpState | None = None,
+    fluids: FluidParameters | None = None,
 ) -> HeatPumpState:
     """Winter heating step (Fig. 1C): cabin heat exchanger condenses into supply air.
 
@@ -880,6 +883,8 @@ def heating_step(
         Property table (default :func:`evtms.refrigerant.default_table`).
     exact : bool
         Evaluate refrigerant properties with CoolProp at every iteration.
+    fluids : FluidParameters, optional
+        Air and coolant properties (default :class:`evtms.fluids.FluidParameters`).
     guess : HeatPumpState, optional
         A nearby solution, typically the previous time step's state; its
         compressor power and speed start the iterations (warm start).  The
@@ -928,7 +933,7 @@ def heating_step(
         if source == "dual":
             q_whr = _fast_range("q_whr_watts", q_whr_watts, 0.0, 50000.0, "W")
     return heating_state(q, t_in, m_air, t_amb, SOURCES.index(source), t_mot, m_cool, q_whr,
-                         _table_arrays(table, hp), bool(exact), _constants(hp), _constants(comp), _guess(guess))
+                         _table_arrays(table, hp), bool(exact), _hp_constants(hp, fluids), _constants(comp), _guess(guess))
 
 
 def cooling_step(
@@ -944,6 +949,7 @@ def cooling_step(
     table: CycleTable | None = None,
     exact: bool = False,
     guess: HeatPumpState | None = None,
+    fluids: FluidParameters | None = None,
 ) -> HeatPumpState:
     """Summer mixed cooling step (Fig. 1B): cabin evaporator + battery chiller.
 
@@ -959,7 +965,7 @@ def cooling_step(
         Battery coolant entering the chiller, degC and kg/s.
     temp_amb_celsius : float
         Ambient air at the outdoor heat exchanger (condenser), degC.
-    params, comp, table, exact
+    params, comp, table, exact, fluids
         As in :func:`heating_step`.
     guess : HeatPumpState, optional
         A nearby solution (previous time step); its compressor power and
@@ -997,7 +1003,7 @@ def cooling_step(
         m_bat = _fast_range("mass_flow_battery_coolant_kilograms_per_second",
                             mass_flow_battery_coolant_kilograms_per_second, 1e-4, 5.0, "kg/s")
     return cooling_state(q_cab, t_cab, m_air, q_ch, t_bat, m_bat, t_amb, _table_arrays(table, hp), bool(exact),
-                         _constants(hp), _constants(comp), _guess(guess))
+                         _hp_constants(hp, fluids), _constants(comp), _guess(guess))
 
 
 def solve_steady(mode: str, **conditions) -> HeatPumpState:

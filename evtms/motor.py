@@ -42,7 +42,7 @@ import math
 from typing import NamedTuple
 
 from evtms._jit import njit
-from evtms.fluids import effectiveness
+from evtms.fluids import FluidParameters, effectiveness
 from evtms.parameters import ParameterSet, param
 
 __all__ = [
@@ -76,11 +76,6 @@ class MotorParameters(ParameterSet):
     conductance_radiator_watts_per_kelvin: float = param(
         600.0, unit="W/K", bounds=(1.0, 20000.0),
         source="engineering estimate: compact automotive radiator rejecting ~20 kW at 50 K ITD with fan (UA, Eq. 20)")
-    specific_heat_coolant_joules_per_kilogram_kelvin: float = param(
-        3300.0, unit="J/(kg K)", bounds=(1000.0, 5000.0),
-        source="50% ethylene glycol-water, 3.28-3.35 kJ/(kg K) (ASHRAE Handbook Fundamentals 2017, ch. 31)")
-    specific_heat_air_joules_per_kilogram_kelvin: float = param(
-        1007.0, unit="J/(kg K)", bounds=(900.0, 1100.0), source="dry air at 300 K (Incropera et al. 2007)")
     temp_setpoint_kelvin: float = param(
         348.15, unit="K", bounds=(273.15, 423.15), source="Zhao et al. 2025: motor set point 75 C")
     control_band_kelvin: float = param(
@@ -94,14 +89,15 @@ class MotorParameters(ParameterSet):
         0.6, unit="kg/s", bounds=(0.0, 5.0),
         source="engineering estimate: radiator fan ~0.5 m3/s")
 
-    def constants(self) -> "MotorConstants":
-        """Derived constants for the step functions, computed once."""
+    def constants(self, fluids: FluidParameters | None = None) -> "MotorConstants":
+        """Derived constants for the step functions, computed once (fluids: default :class:`FluidParameters`)."""
+        fluids = fluids or FluidParameters()
         return MotorConstants(
             capacitance=self.mass_motor_kilograms * self.specific_heat_motor_joules_per_kilogram_kelvin,
             conductance_jacket=self.conductance_jacket_watts_per_kelvin,
             conductance_radiator=self.conductance_radiator_watts_per_kelvin,
-            specific_heat_coolant=self.specific_heat_coolant_joules_per_kilogram_kelvin,
-            specific_heat_air=self.specific_heat_air_joules_per_kilogram_kelvin,
+            specific_heat_coolant=fluids.specific_heat_coolant_joules_per_kilogram_kelvin,
+            specific_heat_air=fluids.specific_heat_air_joules_per_kilogram_kelvin,
             temp_setpoint=self.temp_setpoint_kelvin,
             control_band=self.control_band_kelvin,
             mass_flow_coolant_max=self.mass_flow_coolant_max_kilograms_per_second,

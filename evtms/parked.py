@@ -13,11 +13,11 @@ import numpy as np
 import pandas as pd
 
 from evtms.cabin import CabinParameters, cabin_step
+from evtms.fluids import KELVIN
 from evtms.weather import parked_car_boundary
 
 __all__ = ["simulate_parked_car"]
 
-_KELVIN = 273.15
 
 
 def simulate_parked_car(boundary: pd.DataFrame | None = None, cabin_params: CabinParameters | None = None,
@@ -49,13 +49,13 @@ def simulate_parked_car(boundary: pd.DataFrame | None = None, cabin_params: Cabi
     const = params.constants()
 
     t = boundary["time_seconds"].to_numpy(dtype=float)
-    t_amb = (boundary["temp_amb_celsius"].to_numpy(dtype=float) + _KELVIN).tolist()
+    t_amb = (boundary["temp_amb_celsius"].to_numpy(dtype=float) + KELVIN).tolist()
     i_dir = boundary["solar_direct_watts_per_square_meter"].to_numpy(dtype=float).tolist()
     i_dif = boundary["solar_diffuse_watts_per_square_meter"].to_numpy(dtype=float).tolist()
     n = len(t)
     dts = np.diff(t).tolist()
 
-    t_sh = t_m = t_cab = temp_initial_celsius + _KELVIN
+    t_sh = t_m = t_cab = temp_initial_celsius + KELVIN
     out_sh = [t_sh] * n
     out_m = [t_m] * n
     out_cab = [t_cab] * n
@@ -75,7 +75,7 @@ def simulate_parked_car(boundary: pd.DataFrame | None = None, cabin_params: Cabi
     result["temp_amb_celsius"] = boundary["temp_amb_celsius"].to_numpy(dtype=float)
     result["solar_direct_watts_per_square_meter"] = np.asarray(i_dir)
     result["solar_diffuse_watts_per_square_meter"] = np.asarray(i_dif)
-    result["temp_cabin_celsius"] = np.asarray(out_cab) - _KELVIN
-    result["temp_shell_celsius"] = np.asarray(out_sh) - _KELVIN
-    result["temp_interior_celsius"] = np.asarray(out_m) - _KELVIN
+    result["temp_cabin_celsius"] = np.asarray(out_cab) - KELVIN
+    result["temp_shell_celsius"] = np.asarray(out_sh) - KELVIN
+    result["temp_interior_celsius"] = np.asarray(out_m) - KELVIN
     return result

@@ -43,6 +43,7 @@ import numba
 import numpy as np
 
 from evtms._jit import cache_dir, njit
+from evtms.fluids import KELVIN
 from evtms.parameters import ParameterError, check_range
 
 __all__ = [
@@ -64,7 +65,6 @@ __all__ = [
 ]
 
 FLUID = "R134a"
-_KELVIN = 273.15
 
 # Validated input ranges of cycle_point (saturation temperatures, degC).
 # The lower limit keeps the suction density above ~0.5 kg/m3, the upper one
@@ -95,7 +95,7 @@ def _fluid_limits():
     a = cp.AbstractState("HEOS", FLUID)
     t_tr, t_cr, p_cr = a.Ttriple(), a.T_critical(), a.p_critical()
     a.update(cp.QT_INPUTS, 0.0, t_tr)
-    return {"T_TRIPLE_CELSIUS": t_tr - _KELVIN, "T_CRITICAL_CELSIUS": t_cr - _KELVIN,
+    return {"T_TRIPLE_CELSIUS": t_tr - KELVIN, "T_CRITICAL_CELSIUS": t_cr - KELVIN,
             "P_CRITICAL_PASCAL": p_cr, "P_TRIPLE_PASCAL": a.p()}
 
 
@@ -110,13 +110,13 @@ def saturation_pressure_pa(t_sat_c: float) -> float:
     """Saturation pressure of R134a at ``t_sat_c`` degrees Celsius, in Pa."""
     t = check_range("t_sat_c", t_sat_c, T_SAT_MIN_CELSIUS, T_SAT_MAX_CELSIUS, "degC")
     a = _state()
-    a.update(_coolprop().QT_INPUTS, 1.0, t + _KELVIN)
+    a.update(_coolprop().QT_INPUTS, 1.0, t + KELVIN)
     return a.p()
 
 
 def _suction(a, t_evap_c: float, superheat_k: float):
     """(p_evap, h, s, rho) of the evaporator outlet / compressor inlet."""
-    t_e = t_evap_c + _KELVIN
+    t_e = t_evap_c + KELVIN
     a.update(_coolprop().QT_INPUTS, 1.0, t_e)
     p_e = a.p()
     if superheat_k > 1e-9:
@@ -126,7 +126,7 @@ def _suction(a, t_evap_c: float, superheat_k: float):
 
 def _liquid(a, t_cond_c: float, subcool_k: float):
     """(p_cond, h) of the condenser outlet / valve inlet."""
-    t_c = t_cond_c + _KELVIN
+    t_c = t_cond_c + KELVIN
     a.update(_coolprop().QT_INPUTS, 0.0, t_c)
     p_c = a.p()
     if subcool_k > 1e-9:
@@ -197,7 +197,7 @@ def cycle_point(
     h_is = _isentropic_h(a, p_c, s_suc)
     h_dis = h_suc + (h_is - h_suc) / eta
     a.update(_coolprop().HmassP_INPUTS, h_dis, p_c)
-    t_dis = a.T() - _KELVIN
+    t_dis = a.T() - KELVIN
     q_e = h_suc - h_liq
     q_c = h_dis - h_liq
     w = h_dis - h_suc
@@ -419,7 +419,7 @@ class CycleTable:
         dh = np.array([[_isentropic_h(a, pc, s) - h for pc in p_cond] for (_, h, s, _) in suction])
         lnp = []
         for t in self._sat_t:
-            a.update(_coolprop().QT_INPUTS, 1.0, t + _KELVIN)
+            a.update(_coolprop().QT_INPUTS, 1.0, t + KELVIN)
             lnp.append(math.log(a.p()))
         return (np.array([x[0] for x in suction]), np.array([x[1] for x in suction]),
                 np.array([x[3] for x in suction]), p_cond, np.array([x[1] for x in liquid]), dh, np.array(lnp))
@@ -504,4 +504,4 @@ def _t_sat_exact(p_pa: float) -> float:
     lim = _fluid_limits()
     p = min(max(p_pa, lim["P_TRIPLE_PASCAL"] * 1.0001), lim["P_CRITICAL_PASCAL"] * 0.999)
     a.update(_coolprop().PQ_INPUTS, p, 1.0)
-    return a.T() - _KELVIN
+    return a.T() - KELVIN

@@ -25,12 +25,12 @@ import math
 
 import pandas as pd
 
+from evtms.fluids import KELVIN
 from evtms.heat_pump import CompressorParameters, HeatPumpParameters, heating_step
 from evtms.refrigerant import cycle_point
 
 __all__ = ["TespyCycle", "tespy_parity", "plot_tespy_parity", "max_relative_errors", "PARITY_QUANTITIES"]
 
-_KELVIN = 273.15
 
 #: (column stem, axis label) of the parity panels.
 PARITY_QUANTITIES = (
@@ -121,7 +121,7 @@ class _TespyCondenser:
     def solve(self, p_evap_pa, p_cond_guess_pa, superheat_k, subcool_k, eta_is, q_cond_watts,
               ua_watts_per_kelvin, temp_air_in_celsius, mass_flow_air_kilograms_per_second) -> dict:
         self.c2.set_attr(fluid={"R134a": 1.0}, p=p_evap_pa, td_dew=superheat_k)
-        self.a1.set_attr(fluid={"air": 1.0}, T=temp_air_in_celsius + _KELVIN, p=101325.0,
+        self.a1.set_attr(fluid={"air": 1.0}, T=temp_air_in_celsius + KELVIN, p=101325.0,
                          m=mass_flow_air_kilograms_per_second)
         self.comp.set_attr(eta_s=eta_is)
         # start from the imposed-pressure solution, then free the pressure and impose UA
@@ -135,7 +135,7 @@ class _TespyCondenser:
 
         a = CoolProp.AbstractState("HEOS", "R134a")
         a.update(CoolProp.PQ_INPUTS, self.c4.p.val_SI, 0.0)
-        return {"temp_cond_celsius": a.T() - _KELVIN, "p_cond_pa": self.c4.p.val_SI,
+        return {"temp_cond_celsius": a.T() - KELVIN, "p_cond_pa": self.c4.p.val_SI,
                 "pwr_compressor_watts": self.comp.P.val_SI}
 
 
@@ -214,7 +214,7 @@ def max_relative_errors(df: pd.DataFrame) -> dict:
     for stem, _ in PARITY_QUANTITIES:
         a, b = df[f"{stem}_evtms"], df[f"{stem}_tespy"]
         if stem.startswith("temp_"):
-            a, b = a + _KELVIN, b + _KELVIN
+            a, b = a + KELVIN, b + KELVIN
         out[stem] = float(((a - b) / b).abs().max()) if len(df) else math.nan
     return out
 

@@ -8,6 +8,7 @@ from evtms.battery import (BatteryParameters, battery_coolant_inlet_for_heat, ba
 from evtms.cabin import (CABIN_STEP_FIELDS, CabinParameters, cabin_air_heat_demand, cabin_step,
                          h_exterior_watts_per_square_meter_kelvin)
 from evtms.control import PID
+from evtms.fluids import FluidParameters
 from evtms.motor import (MotorParameters, motor_coolant_available_heat, motor_cooling_command,
                          motor_heat_generation_watts, motor_step)
 from evtms.parameters import ParameterError
@@ -110,7 +111,7 @@ def test_heat_demand_reaches_setpoint():
     q = cabin_air_heat_demand(*temps, 1, t_set, 1.0, const)
     assert q < 0.0  # cooling needed
     t_sup = K + 10.0
-    m_sup = q / (CabinParameters().specific_heat_air_joules_per_kilogram_kelvin * (t_sup - t_set))
+    m_sup = q / (FluidParameters().specific_heat_air_joules_per_kilogram_kelvin * (t_sup - t_set))
     r = cabin_step(temps[0], temps[1], temps[2], temps[3], 10.0, 800.0, 100.0, 1, m_sup, t_sup, 1.0, const)
     assert r[2] == pytest.approx(t_set, abs=1e-9)
     assert r[CABIN_STEP_FIELDS.index("load_supply_air_watts")] == pytest.approx(q, rel=1e-9)

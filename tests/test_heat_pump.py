@@ -3,6 +3,7 @@ import random
 
 import pytest
 
+from evtms.fluids import FluidParameters
 from evtms.heat_pump import (CompressorParameters, HeatPumpParameters, compressor_efficiencies, cooling_step,
                              heating_step, solve_steady)
 from evtms.heat_pump import cycle_point as cycle_point_reexport
@@ -120,7 +121,7 @@ def test_heating_invariants(case):
         assert s.q_cond_watts == pytest.approx(case["q_supply_watts"], rel=1e-9)
     # condensing temperature from the cabin-condenser balance, Eq. (25)
     hp = HeatPumpParameters()
-    c_air = case["mass_flow_air_kilograms_per_second"] * hp.c_air_joules_per_kilogram_kelvin
+    c_air = case["mass_flow_air_kilograms_per_second"] * FluidParameters().specific_heat_air_joules_per_kilogram_kelvin
     t_out = case["temp_air_in_celsius"] + s.q_cond_watts / c_air
     assert s.temp_cond_celsius > t_out
     # the outdoor evaporator must be colder than the ambient air it takes heat from
@@ -177,7 +178,7 @@ def test_cooling_suction_set_by_more_demanding_evaporator():
     assert both.temp_evap_celsius < cab_only.temp_evap_celsius
     hp = HeatPumpParameters()
     import math
-    c = 0.15 * hp.c_coolant_joules_per_kilogram_kelvin
+    c = 0.15 * FluidParameters().specific_heat_coolant_joules_per_kilogram_kelvin
     t_chiller = 15.0 - 4000.0 / ((1 - math.exp(-hp.ua_chiller_watts_per_kelvin / c)) * c)
     assert both.temp_evap_celsius == pytest.approx(t_chiller, abs=1e-6)
 

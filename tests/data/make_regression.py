@@ -1,9 +1,13 @@
 """Write tests/data/regression.npz: summaries and time series of the reference runs.
 
-The file is a frozen reference recorded from the pure-Python model of commit
-9ed3acc, before the time loop was compiled; tests/test_regression.py requires
-every run to match it to 1e-9 relative.  Regenerate only on a deliberate
-change of the physics:
+The file is a frozen reference; tests/test_regression.py requires every run
+to match it to 1e-9 relative.  It was recorded from the pure-Python model of
+commit 9ed3acc, and the compiled core reproduced it to 1e-9 (commit e3f1ed1).
+It was re-recorded once, deliberately, when the air and coolant properties
+got one home (evtms.fluids.FluidParameters): the heat pump's air specific
+heat moved from 1006 to 1007 J/(kg K), the value the cabin and motor
+already used, which changes the TMS energy of these runs by -0.017 % to
+-0.037 %.  Regenerate only on a deliberate change of the physics:
 
     python tests/data/make_regression.py
 """
