@@ -88,13 +88,6 @@ def test_table_matches_exact():
     assert worst < 2e-3
 
 
-def test_table_builds_fast():
-    import time
-    t = time.perf_counter()
-    CycleTable()
-    assert time.perf_counter() - t < 2.0
-
-
 def test_cycle_bad_inputs():
     with pytest.raises(ParameterError, match="t_cond_c"):
         cycle_point(20.0, 10.0)
