@@ -38,6 +38,7 @@ __all__ = [
     "load_vehicle",
     "drive_trace",
     "range_meters",
+    "chemical_power_watts",
     "METERS_PER_MILE",
 ]
 
@@ -68,6 +69,10 @@ class DriveTrace:
         Pack energy and usable SOC window.
     vehicle : str
         Vehicle name or path.
+    battery_efficiency : float
+        FASTSim's battery efficiency: the chemical energy of the state of
+        charge is ``P / eta`` while discharging and ``P * eta`` while
+        charging (:func:`chemical_power_watts`).
     """
 
     time_seconds: np.ndarray
@@ -82,6 +87,7 @@ class DriveTrace:
     soc_min: float
     soc_max: float
     vehicle: str
+    battery_efficiency: float = 1.0
 
     @property
     def energy_usable_joules(self) -> float:
@@ -243,16 +249,53 @@ def drive_trace(
         soc_min=float(res["min_soc"]),
         soc_max=float(res["max_soc"]),
         vehicle=vehicle,
+        battery_efficiency=_battery_efficiency(res, arrays),
     )
 
 
-def range_meters(trace: DriveTrace, pwr_tms_watts: np.ndarray | float | None = None) -> float:
-    """Driving range from usable battery energy and energy per distance over the cycle.
+def _battery_efficiency(res: dict, arrays: dict) -> float:
+    """The constant battery efficiency of a FASTSim pack (see :func:`_strip_thermal`).
 
-    ``range = E_usable / ((E_traction + E_TMS) / distance)``, where the
-    energies are the integrals of the battery power (FASTSim) and of the
-    TMS electrical power over the cycle. Returns NaN for a cycle without
-    distance (parked).
+    Other efficiency models are represented by the constant that reproduces
+    FASTSim's state-of-charge drop over the trace.
+    """
+    eff = res.get("eff_interp")
+    if isinstance(eff, dict) and "Constant" in eff:
+        return float(eff["Constant"])
+    p = arrays["pwr_battery_watts"]
+    dt = np.diff(arrays["time_seconds"], prepend=arrays["time_seconds"][0])
+    chem = float((arrays["soc"][0] - arrays["soc"][-1]) * res["energy_capacity_joules"])
+    e_dis = float(np.sum(np.where(p > 0.0, p, 0.0) * dt))
+    e_chg = float(np.sum(np.where(p < 0.0, p, 0.0) * dt))
+    if e_dis <= 0.0 or chem <= 0.0:
+        return 1.0
+    # chem = e_dis / eta + e_chg * eta  ->  e_chg eta^2 - chem eta + e_dis = 0
+    if e_chg == 0.0:
+        return min(1.0, e_dis / chem)
+    disc = chem * chem - 4.0 * e_chg * e_dis
+    return min(1.0, float((chem - np.sqrt(disc)) / (2.0 * e_chg)))
+
+
+def chemical_power_watts(trace: DriveTrace, pwr_battery_watts: np.ndarray) -> np.ndarray:
+    """Rate of change of the battery's chemical energy for a terminal power (FASTSim's loss model).
+
+    ``P / eta`` while discharging (``P > 0``) and ``P * eta`` while charging,
+    with ``eta = trace.battery_efficiency``; the state of charge falls by
+    the time integral of this over the pack energy.
+    """
+    eta = trace.battery_efficiency
+    p = np.asarray(pwr_battery_watts, dtype=float)
+    return np.where(p > 0.0, p / eta, p * eta)
+
+
+def range_meters(trace: DriveTrace, pwr_tms_watts: np.ndarray | float | None = None) -> float:
+    """Driving range from usable battery energy and chemical energy per distance over the cycle.
+
+    ``range = E_usable / (E_chemical / distance)``, where ``E_chemical`` is
+    the time integral of :func:`chemical_power_watts` of the battery
+    terminal power (FASTSim's traction and auxiliary power plus the TMS
+    electrical power), i.e. the energy the state of charge loses, battery
+    losses included.  Returns NaN for a cycle without distance (parked).
 
     Parameters
     ----------
@@ -265,9 +308,10 @@ def range_meters(trace: DriveTrace, pwr_tms_watts: np.ndarray | float | None = N
     if dist <= 0.0:
         return float("nan")
     dt = trace.dt_seconds
-    energy = float(np.dot(trace.pwr_battery_watts, dt))
+    pwr = trace.pwr_battery_watts
     if pwr_tms_watts is not None:
-        energy += float(np.dot(np.broadcast_to(pwr_tms_watts, dt.shape), dt))
+        pwr = pwr + np.broadcast_to(pwr_tms_watts, dt.shape)
+    energy = float(np.sum(chemical_power_watts(trace, pwr)[1:] * dt[1:]))
     if energy <= 0.0:
         return float("inf")
     return trace.energy_usable_joules * dist / energy

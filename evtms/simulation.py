@@ -19,7 +19,7 @@ import numpy as np
 
 from evtms._jit import SOURCE_HASH, cache_dir
 from evtms.parameters import ParameterError
-from evtms.powertrain import METERS_PER_MILE, DriveTrace, drive_trace, range_meters
+from evtms.powertrain import METERS_PER_MILE, DriveTrace, chemical_power_watts, drive_trace, range_meters
 from evtms.scenario import Scenario
 
 __all__ = ["SimulationResult", "simulate", "trace_for"]
@@ -70,7 +70,7 @@ def trace_for(scenario: Scenario) -> DriveTrace:
     return _cached_trace(vehicle, ident, scenario.cycle, repeats, scenario.duration_seconds)
 
 
-_TRACE_FLOATS = ("energy_capacity_joules", "soc_min", "soc_max")
+_TRACE_FLOATS = ("energy_capacity_joules", "soc_min", "soc_max", "battery_efficiency")
 
 
 @functools.lru_cache(maxsize=32)
@@ -134,9 +134,13 @@ def simulate(scenario: Scenario, *, thermal: Any = None) -> SimulationResult:
     pwr_tms = th.pwr_tms_watts
     pwr_battery = trace.pwr_battery_watts + pwr_tms
     e_trac, e_tms = cosim.time_integrals(np.vstack((trace.pwr_battery_watts, pwr_tms)), trace.time_seconds)
+    e_chem = np.cumsum(chemical_power_watts(trace, pwr_battery) * trace.dt_seconds)
+    soc = trace.soc_max - e_chem / trace.energy_capacity_joules
+    # the drive empties the battery where the state of charge reaches the bottom of its window
+    empty = np.flatnonzero(soc < trace.soc_min)
+    depleted = empty.size > 0
     range_no = range_meters(trace)
-    range_with = range_meters(trace, pwr_tms)
-    soc = trace.soc_max - np.cumsum(pwr_battery * trace.dt_seconds) / trace.energy_capacity_joules
+    range_with = float(trace.distance_meters[empty[0]]) if depleted else range_meters(trace, pwr_tms)
     summary: dict[str, Any] = {
         "range_miles": _finite_or_none(range_with / METERS_PER_MILE),
         "range_no_tms_miles": _finite_or_none(range_no / METERS_PER_MILE),
@@ -146,8 +150,12 @@ def simulate(scenario: Scenario, *, thermal: Any = None) -> SimulationResult:
         "duration_seconds": float(trace.time_seconds[-1] - trace.time_seconds[0]),
         "energy_traction_joules": float(e_trac),
         "energy_tms_joules": float(e_tms),
-        "soc_final": float(soc[-1]),
+        "energy_battery_chemical_joules": float(e_chem[-1]),
+        "soc_final": float(max(soc[-1], trace.soc_min)),
+        "depleted": bool(depleted),
+        "time_depleted_seconds": float(trace.time_seconds[empty[0]] - trace.time_seconds[0]) if depleted else None,
     }
+    soc = np.maximum(soc, trace.soc_min)
     summary.update(th.summary)
     summary["scenario"] = scenario.resolved()
     columns = {
