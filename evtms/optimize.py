@@ -17,7 +17,7 @@ Constraints (paper, "Constraints"), with the limits read from
 :mod:`evtms.scenario`:
 
 * S1: T_on ∈ [T_amb + ΔT_min, T_ref], T_off ∈ [T_amb, T_on − ΔT_min],
-* S2: Q_whr ∈ ``BOUNDS["q_whr_watts"]``.
+* S2: Q_whr ∈ ``Scenario.bounds("q_whr_watts")``.
 
 Penalty Ĵ(θ) = J(P(θ)) + Σ_k λ_k max(0, g_k(θ)), where P is the projection
 onto the feasible set. An infeasible gene cannot be simulated (the
@@ -25,12 +25,13 @@ onto the feasible set. An infeasible gene cannot be simulated (the
 simulated and the penalty is added on top. Every simulated point is thus
 feasible, and the reported optimum is the best simulated point.
 
-The search uses DEAP's ``algorithms.eaSimple`` with ``tools.selTournament``,
-elitism, a hall of fame, fuzzy recombination (DEAP has no operator of that
-name; see :func:`fuzzy_crossover`) and bounded Gaussian mutation. The
-toolbox ``map`` sends the simulations of each generation to
-:func:`evtms.parallel.map_parallel`; identical genes (on a grid of
-``GAConfig.resolution_kelvin`` / ``resolution_watts``) are simulated once.
+The search is DEAP's ``eaSimple`` (tournament selection, elitism, a hall of
+fame, fuzzy recombination, see :func:`fuzzy_crossover`, and bounded Gaussian
+mutation), with every random draw taken from the GA's own generator seeded
+with ``GAConfig.seed``. The toolbox ``map`` sends the simulations of each
+generation to one :class:`evtms.parallel.Executor` that lives for the whole
+optimisation; identical genes (on a grid of ``GAConfig.resolution_kelvin`` /
+``resolution_watts``) are simulated once.
 """
 from __future__ import annotations
 
@@ -43,9 +44,10 @@ from typing import Any, Callable, Sequence
 import numpy as np
 import pandas as pd
 
-from evtms.parallel import BACKENDS, map_parallel, summary_of
-from evtms.parameters import ParameterError, check_range
-from evtms.scenario import BOUNDS, HYSTERESIS_MIN_KELVIN, TEMP_MOTOR_REF_CELSIUS, Scenario
+from evtms import paper
+from evtms.parallel import BACKENDS, Executor, map_parallel, summary_of
+from evtms.parameters import ParameterError, ParameterSet, check_range, param
+from evtms.scenario import HYSTERESIS_MIN_KELVIN, TEMP_MOTOR_REF_CELSIUS, Scenario
 
 __all__ = [
     "GAConfig",
@@ -79,19 +81,12 @@ OBJECTIVES: dict[str, Callable[[dict], float]] = {
 }
 
 
-def _check_probability(name: str, value: float) -> float:
-    return check_range(f"GAConfig.{name}", value, 0.0, 1.0)
-
-
-def _check_whole(name: str, value: Any, low: int, high: int) -> int:
-    x = check_range(f"GAConfig.{name}", value, low, high)
-    if x != int(x):
-        raise ParameterError(f"GAConfig.{name} = {value} must be a whole number in [{low}, {high}]")
-    return int(x)
+_GA = "paper, 'Results and discussions' (GA set-up)"
+_EST = "evtms choice (the paper does not state it)"
 
 
 @dataclasses.dataclass(frozen=True)
-class GAConfig:
+class GAConfig(ParameterSet):
     """Settings of the genetic algorithm (defaults: the paper's budget).
 
     Parameters
@@ -102,12 +97,15 @@ class GAConfig:
         Generations after the initial population (paper: 40).
     cxpb, mutpb : float
         Crossover and mutation probability of ``eaSimple`` (paper: 0.7, 0.2).
-    tournament_size : int
-        Individuals per tournament of ``selTournament``.
-    elites : int
-        Best individuals carried unchanged into the next generation (elitism).
+    tournament_size : int, optional
+        Individuals per tournament of the tournament selection; ``None``
+        (default) takes ``min(3, population)``, see :attr:`tournament`.
+    elites : int, optional
+        Best individuals carried unchanged into the next generation (elitism);
+        ``None`` (default) takes ``min(2, population - 1)``, see :attr:`elitism`.
     seed : int
-        Seed of the random number generator; the same seed gives the same run.
+        Seed of the GA's own random number generator; the same seed gives the
+        same run on every backend.
     fuzzy_width : float
         Width d of the triangular distributions of fuzzy recombination, as a
         fraction of the parents' distance.
@@ -124,41 +122,48 @@ class GAConfig:
         simulated once.
     """
 
-    population: int = 50
-    generations: int = 40
-    cxpb: float = 0.7
-    mutpb: float = 0.2
-    tournament_size: int = 3
-    elites: int = 2
-    seed: int = 0
-    fuzzy_width: float = 0.5
-    mutation_sigma_fraction: float = 0.1
-    mutation_gene_probability: float = 0.5
-    penalty_watts_per_kelvin: float = 20.0
-    penalty_watts_per_watt: float = 1.0
-    resolution_kelvin: float = 0.1
-    resolution_watts: float = 1.0
+    population: int = param(int(paper.value("ga_population")), unit="", bounds=(2, 100000), integer=True,
+                            flag="--population", metavar="N", help="individuals per generation", source=_GA)
+    generations: int = param(int(paper.value("ga_generations")), unit="", bounds=(0, 100000), integer=True,
+                             flag="--generations", metavar="N", help="generations after the initial population",
+                             source=_GA)
+    cxpb: float = param(paper.value("ga_crossover_probability"), unit="", bounds=(0.0, 1.0), source=_GA)
+    mutpb: float = param(paper.value("ga_mutation_probability"), unit="", bounds=(0.0, 1.0), source=_GA)
+    tournament_size: int | None = param(None, unit="", bounds=(1, 100000), integer=True, optional=True,
+                                        source=f"{_EST}: min(3, population)")
+    elites: int | None = param(None, unit="", bounds=(0, 99999), integer=True, optional=True,
+                               source=f"{_EST}: min(2, population - 1)")
+    seed: int = param(0, unit="", bounds=(0, 2**32 - 1), integer=True, flag="--seed", metavar="N",
+                      help="seed of the GA's random numbers (same seed, same result on every backend)",
+                      source="evtms choice")
+    fuzzy_width: float = param(0.5, unit="", bounds=(0.0, 10.0),
+                               source=f"{_EST}: Voigt et al. (1995) use d = 0.5")
+    mutation_sigma_fraction: float = param(0.1, unit="", bounds=(0.0, 1.0), source=_EST)
+    mutation_gene_probability: float = param(0.5, unit="", bounds=(0.0, 1.0), source=_EST)
+    penalty_watts_per_kelvin: float = param(20.0, unit="W/K", bounds=(0.0, 1e9),
+                                            source=f"{_EST}: larger than any slope of J in T_on, T_off")
+    penalty_watts_per_watt: float = param(1.0, unit="W/W", bounds=(0.0, 1e9),
+                                          source=f"{_EST}: larger than any slope of J in Q_whr")
+    resolution_kelvin: float = param(0.1, unit="K", bounds=(1e-6, 10.0), source=_EST)
+    resolution_watts: float = param(1.0, unit="W", bounds=(1e-6, 100.0), source=_EST)
 
     def __post_init__(self) -> None:
-        pop = _check_whole("population", self.population, 2, 100000)
-        object.__setattr__(self, "population", pop)
-        object.__setattr__(self, "generations", _check_whole("generations", self.generations, 0, 100000))
-        object.__setattr__(self, "tournament_size", _check_whole("tournament_size", self.tournament_size, 1, pop))
-        object.__setattr__(self, "elites", _check_whole("elites", self.elites, 0, pop - 1))
-        object.__setattr__(self, "seed", _check_whole("seed", self.seed, 0, 2**32 - 1))
-        for name in ("cxpb", "mutpb", "mutation_gene_probability"):
-            object.__setattr__(self, name, _check_probability(name, getattr(self, name)))
-        for name, lo, hi in (("fuzzy_width", 0.0, 10.0), ("mutation_sigma_fraction", 0.0, 1.0),
-                             ("penalty_watts_per_kelvin", 0.0, 1e9), ("penalty_watts_per_watt", 0.0, 1e9),
-                             ("resolution_kelvin", 1e-6, 10.0), ("resolution_watts", 1e-6, 100.0)):
-            object.__setattr__(self, name, check_range(f"GAConfig.{name}", getattr(self, name), lo, hi))
+        super().__post_init__()
+        if self.tournament_size is not None:
+            check_range(f"{self.label('tournament_size')} (at most the population)", self.tournament_size,
+                        1, self.population)
+        if self.elites is not None:
+            check_range(f"{self.label('elites')} (below the population)", self.elites, 0, self.population - 1)
 
-    def replace(self, **changes: Any) -> "GAConfig":
-        """Copy with some settings changed (validated)."""
-        unknown = set(changes) - {f.name for f in dataclasses.fields(self)}
-        if unknown:
-            raise ParameterError(f"GAConfig: unknown setting(s) {', '.join(sorted(unknown))}")
-        return dataclasses.replace(self, **changes)
+    @property
+    def tournament(self) -> int:
+        """Tournament size used: ``tournament_size`` or ``min(3, population)``."""
+        return min(3, self.population) if self.tournament_size is None else self.tournament_size
+
+    @property
+    def elitism(self) -> int:
+        """Elites used: ``elites`` or ``min(2, population - 1)``."""
+        return min(2, self.population - 1) if self.elites is None else self.elites
 
 
 # Constraints --------------------------------------------------------------
@@ -193,11 +198,11 @@ def gene_bounds(strategy: str, temp_amb_celsius: float) -> list[tuple[float, flo
     -------
     list of (low, high)
         S1: T_on ∈ [T_amb + ΔT_min, T_ref], T_off ∈ [T_amb, T_ref − ΔT_min] (°C);
-        S2: Q_whr ∈ ``BOUNDS["q_whr_watts"]`` (W).
+        S2: Q_whr ∈ ``Scenario.bounds("q_whr_watts")`` (W).
     """
     _check_strategy(strategy)
     if strategy == "S2":
-        lo, hi, _ = BOUNDS["q_whr_watts"]
+        lo, hi = Scenario.bounds("q_whr_watts")
         return [(float(lo), float(hi))]
     t_amb = float(temp_amb_celsius)
     if t_amb + HYSTERESIS_MIN_KELVIN > TEMP_MOTOR_REF_CELSIUS:
@@ -219,7 +224,7 @@ def constraint_violations(strategy: str, genes: Sequence[float], temp_amb_celsiu
     _check_strategy(strategy)
     values = _check_genes(strategy, genes)
     if strategy == "S2":
-        lo, hi, _ = BOUNDS["q_whr_watts"]
+        lo, hi = Scenario.bounds("q_whr_watts")
         (q,) = values
         return np.array([lo - q, q - hi], dtype=float)
     t_amb = float(temp_amb_celsius)
@@ -426,13 +431,12 @@ def _deap_types():
 class _Evaluator:
     """Memoised, penalised fitness of one optimisation run (parent-side state only)."""
 
-    def __init__(self, strategy, temp_amb_celsius, config, objective, backend, workers, cycle, repeats, bar):
+    def __init__(self, strategy, temp_amb_celsius, config, objective, executor, cycle, repeats, bar):
         self.strategy = strategy
         self.temp_amb = float(temp_amb_celsius)
         self.config = config
         self.objective = OBJECTIVES[objective]
-        self.backend = backend
-        self.workers = workers
+        self.executor = executor
         self.cycle = cycle
         self.repeats = repeats
         self.bar = bar
@@ -445,8 +449,7 @@ class _Evaluator:
         new = list(dict.fromkeys(k for k in keys if k not in self.cache))
         if new:
             scenarios = [_scenario(self.strategy, k, self.temp_amb, self.cycle, self.repeats) for k in new]
-            for key, summary in zip(new, map_parallel(summary_of, scenarios, backend=self.backend,
-                                                      workers=self.workers)):
+            for key, summary in zip(new, self.executor.map(summary_of, scenarios)):
                 self.cache[key] = summary
         return len(new)
 
@@ -490,6 +493,49 @@ class _Evaluator:
         return out
 
 
+def _var_and(population: list, toolbox, rng: random.Random, cxpb: float, mutpb: float) -> list:
+    """``deap.algorithms.varAnd`` drawing from ``rng``: clone, mate consecutive pairs, mutate."""
+    offspring = [toolbox.clone(ind) for ind in population]
+    for i in range(1, len(offspring), 2):
+        if rng.random() < cxpb:
+            offspring[i - 1], offspring[i] = toolbox.mate(offspring[i - 1], offspring[i])
+            del offspring[i - 1].fitness.values, offspring[i].fitness.values
+    for i in range(len(offspring)):
+        if rng.random() < mutpb:
+            offspring[i], = toolbox.mutate(offspring[i])
+            del offspring[i].fitness.values
+    return offspring
+
+
+def _sel_tournament(rng: random.Random, individuals: list, k: int, tournsize: int) -> list:
+    """``deap.tools.selTournament`` drawing from ``rng``: best of ``tournsize`` random picks, ``k`` times."""
+    return [max((rng.choice(individuals) for _ in range(tournsize)), key=lambda ind: ind.fitness)
+            for _ in range(k)]
+
+
+def _ea_simple(population: list, toolbox, rng: random.Random, cxpb: float, mutpb: float, ngen: int,
+               stats, halloffame):
+    """``deap.algorithms.eaSimple`` with the variation drawing from ``rng`` instead of the module :mod:`random`."""
+    from deap import tools
+
+    logbook = tools.Logbook()
+    logbook.header = ["gen", "nevals"] + stats.fields
+
+    def evaluate(individuals, gen):
+        invalid = [ind for ind in individuals if not ind.fitness.valid]
+        for ind, fit in zip(invalid, toolbox.map(toolbox.evaluate, invalid)):
+            ind.fitness.values = fit
+        halloffame.update(individuals)
+        logbook.record(gen=gen, nevals=len(invalid), **stats.compile(individuals))
+
+    evaluate(population, 0)
+    for gen in range(1, ngen + 1):
+        offspring = _var_and(toolbox.select(population, len(population)), toolbox, rng, cxpb, mutpb)
+        evaluate(offspring, gen)
+        population[:] = offspring
+    return population, logbook
+
+
 def _check_common(strategy, temp_amb_celsius, config, objective, backend):
     _check_strategy(strategy)
     if not isinstance(config, GAConfig):
@@ -498,8 +544,8 @@ def _check_common(strategy, temp_amb_celsius, config, objective, backend):
         raise ParameterError(f"objective: unknown objective {objective!r}; allowed: {', '.join(OBJECTIVES)}")
     if backend not in BACKENDS:
         raise ParameterError(f"--backend: unknown backend {backend!r}; allowed: {', '.join(BACKENDS)}")
-    lo, hi, unit = BOUNDS["temp_amb_celsius"]
-    check_range("temp_amb_celsius", temp_amb_celsius, lo, hi, unit)
+    lo, hi = Scenario.bounds("temp_amb_celsius")
+    check_range(Scenario.label("temp_amb_celsius"), temp_amb_celsius, lo, hi, "°C")
 
 
 def optimize_whr(
@@ -513,6 +559,7 @@ def optimize_whr(
     progress: bool = True,
     cycle: str = "wltc3b",
     repeats: int = 2,
+    executor: Executor | None = None,
 ) -> WHRResult:
     """Optimise the parameters of a WHR strategy with a genetic algorithm.
 
@@ -536,6 +583,10 @@ def optimize_whr(
         Show a tqdm bar over the generations.
     cycle : str
         Drive cycle; ``repeats`` back to back (paper: 2 × WLTC, 3600 s).
+    executor : evtms.parallel.Executor, optional
+        Pool to run the simulations on (kept open afterwards); by default one
+        :class:`~evtms.parallel.Executor` of ``backend``/``workers`` is opened
+        for the whole optimisation and closed at its end.
 
     Returns
     -------
@@ -547,7 +598,7 @@ def optimize_whr(
 
     * initial genes uniform in the box of :func:`gene_bounds` (S1 genes may
       violate T_off ≤ T_on − ΔT_min; the penalty handles them),
-    * ``tools.selTournament`` for all but ``config.elites`` places, which are
+    * tournament selection for all but ``config.elitism`` places, which are
       taken by copies of the best individuals; elites are exempt from
       crossover and mutation (elitism), and a ``tools.HallOfFame`` records the best,
     * fuzzy recombination (:func:`fuzzy_crossover`; DEAP has no "fuzzy"
@@ -556,12 +607,16 @@ def optimize_whr(
       then clipping to the box and rounding to the gene grid,
     * fitness Ĵ = J(projection) + penalty (see the module docstring).
 
-    The optimum reported is the best simulated (hence feasible) gene. DEAP
-    draws from the module :mod:`random`; it is seeded with ``config.seed``
-    for the run and its previous state is restored afterwards.
+    The optimum reported is the best simulated (hence feasible) gene. The
+    GA draws every random number (initial genes, tournaments, crossover,
+    mutation) from its own ``random.Random(config.seed)``, not from the module
+    :mod:`random` that DEAP's operators and Dask use, so serial, process and
+    Dask runs give identical logbooks and optima. The loop is DEAP's
+    ``eaSimple`` (and ``varAnd``, ``selTournament``) written against that
+    generator.
     """
     _check_common(strategy, temp_amb_celsius, config, objective, backend)
-    from deap import algorithms, base, tools
+    from deap import base, tools
 
     t_start = time.perf_counter()
     temp_amb = float(temp_amb_celsius)
@@ -577,7 +632,8 @@ def optimize_whr(
         from tqdm.auto import tqdm
 
         bar = tqdm(total=config.generations + 1, desc=f"GA {strategy} at {temp_amb:g} °C", unit="gen")
-    evaluator = _Evaluator(strategy, temp_amb, config, objective, backend, workers, cycle, repeats, bar)
+    evaluator = _Evaluator(strategy, temp_amb, config, objective, executor, cycle, repeats, bar)
+    rng = random.Random(config.seed)
 
     def repair(ind):
         for i, ((lo, hi), step) in enumerate(zip(bounds, steps)):
@@ -585,29 +641,29 @@ def optimize_whr(
         return ind
 
     def new_individual():
-        return repair(individual_type(random.uniform(lo, hi) for lo, hi in bounds))
+        return repair(individual_type(rng.uniform(lo, hi) for lo, hi in bounds))
 
     def mate(a, b):
         if getattr(a, "elite", False) or getattr(b, "elite", False):
             return a, b
-        fuzzy_crossover(a, b, config.fuzzy_width)
+        fuzzy_crossover(a, b, config.fuzzy_width, rng)
         return repair(a), repair(b)
 
     def mutate(ind):
         if getattr(ind, "elite", False):
             return (ind,)
         for i, (lo, hi) in enumerate(bounds):
-            if random.random() < config.mutation_gene_probability:
-                ind[i] += random.gauss(0.0, config.mutation_sigma_fraction * (hi - lo))
+            if rng.random() < config.mutation_gene_probability:
+                ind[i] += rng.gauss(0.0, config.mutation_sigma_fraction * (hi - lo))
         return (repair(ind),)
 
     def select(individuals, k):
         for ind in individuals:
             ind.elite = False
-        elites = [toolbox.clone(e) for e in tools.selBest(individuals, min(config.elites, k))]
+        elites = [toolbox.clone(e) for e in tools.selBest(individuals, min(config.elitism, k))]
         for e in elites:
             e.elite = True
-        return elites + tools.selTournament(individuals, k - len(elites), tournsize=config.tournament_size)
+        return elites + _sel_tournament(rng, individuals, k - len(elites), config.tournament)
 
     toolbox = base.Toolbox()
     toolbox.register("individual", new_individual)
@@ -622,16 +678,18 @@ def optimize_whr(
     stats.register("min", np.min)
     stats.register("mean", np.mean)
     stats.register("max", np.max)
-    hof = tools.HallOfFame(max(1, config.elites))
+    hof = tools.HallOfFame(max(1, config.elitism))
 
-    state = random.getstate()
-    random.seed(config.seed)
+    own_executor = executor is None
+    if own_executor:
+        executor = Executor(backend, workers)
+    evaluator.executor = executor
     try:
         population = toolbox.population(n=config.population)
-        _, logbook = algorithms.eaSimple(population, toolbox, cxpb=config.cxpb, mutpb=config.mutpb,
-                                         ngen=config.generations, stats=stats, halloffame=hof, verbose=False)
+        _, logbook = _ea_simple(population, toolbox, rng, config.cxpb, config.mutpb, config.generations, stats, hof)
     finally:
-        random.setstate(state)
+        if own_executor:
+            executor.close()
         if bar is not None:
             bar.close()
 
@@ -674,7 +732,7 @@ def s2_sweep(
     Parameters
     ----------
     q_values : sequence of float
-        Recovery heat values (W), each within ``BOUNDS["q_whr_watts"]``.
+        Recovery heat values (W), each within ``Scenario.bounds("q_whr_watts")``.
     temp_amb_celsius : float
         Ambient temperature (°C).
 
@@ -723,7 +781,8 @@ def optimize_over_ambients(
     config : GAConfig
         GA settings (the same for every run).
     **kwargs
-        Passed to :func:`optimize_whr` (objective, backend, workers, progress, cycle, repeats).
+        Passed to :func:`optimize_whr` (objective, backend, workers, progress, cycle, repeats); all
+        optimisations share one :class:`~evtms.parallel.Executor`.
 
     Returns
     -------
@@ -733,7 +792,9 @@ def optimize_over_ambients(
     """
     for s in strategies:
         _check_strategy(s)
-    rows = [optimize_whr(s, t, config, **kwargs).row() for t in temps for s in strategies]
+    backend, workers = kwargs.pop("backend", "processes"), kwargs.pop("workers", None)
+    with Executor(backend, workers) as executor:
+        rows = [optimize_whr(s, t, config, executor=executor, **kwargs).row() for t in temps for s in strategies]
     df = pd.DataFrame(rows)
-    df.attrs["q_whr_bounds_watts"] = tuple(float(b) for b in BOUNDS["q_whr_watts"][:2])
+    df.attrs["q_whr_bounds_watts"] = tuple(float(b) for b in Scenario.bounds("q_whr_watts"))
     return df

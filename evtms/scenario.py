@@ -1,21 +1,23 @@
 """Scenario: everything one simulation needs, as one frozen, validated value.
 
-Fields mirror the command-line flags of ``evtms simulate`` (see
-:data:`FLAGS`). ``None`` means "the season's default" (paper, "Parametric
-sensitivity analysis": summer 35 °C, 800 W/m² direct, one driver,
-absorptivity 0.5, transmittance 0.5; winter −5 °C, no direct, 200 W/m²
-diffuse).
+Every field is declared with :func:`evtms.parameters.param` (unit, bounds or
+choices, source, command-line flag and help); the ``evtms simulate`` flags,
+their help and their error messages are read from these declarations.
+``None`` means "the season's default" (paper, "Parametric sensitivity
+analysis": summer 35 °C, 800 W/m² direct, one driver, absorptivity 0.5,
+transmittance 0.5; winter −5 °C, no direct, 200 W/m² diffuse).
 """
 from __future__ import annotations
 
 import dataclasses
-import math
 from typing import Any
 
+from evtms import paper
 from evtms.cycles import CYCLES
-from evtms.parameters import ParameterError, check_range
+from evtms.parameters import ParameterError, ParameterSet, check_range, param
 
-__all__ = ["Scenario", "SEASONS", "WHR_STRATEGIES", "SEASON_DEFAULTS", "FLAGS", "BOUNDS"]
+__all__ = ["Scenario", "SEASONS", "WHR_STRATEGIES", "SEASON_DEFAULTS", "FLAGS", "BOUNDS",
+           "TEMP_MOTOR_REF_CELSIUS", "HYSTERESIS_MIN_KELVIN"]
 
 SEASONS = ("off", "summer", "winter")
 WHR_STRATEGIES = ("S0", "S1", "S2")
@@ -27,56 +29,28 @@ WHR_STRATEGIES = ("S0", "S1", "S2")
 SEASON_DEFAULTS: dict[str, dict[str, float]] = {
     "off": dict(temp_amb_celsius=25.0, solar_direct_watts_per_square_meter=0.0,
                 solar_diffuse_watts_per_square_meter=0.0),
-    "summer": dict(temp_amb_celsius=35.0, solar_direct_watts_per_square_meter=800.0,
+    "summer": dict(temp_amb_celsius=paper.value("temp_amb_summer_celsius"),
+                   solar_direct_watts_per_square_meter=paper.value("solar_direct_summer_watts_per_square_meter"),
                    solar_diffuse_watts_per_square_meter=0.0),
-    "winter": dict(temp_amb_celsius=-5.0, solar_direct_watts_per_square_meter=0.0,
-                   solar_diffuse_watts_per_square_meter=200.0),
-}
-
-#: Scenario field → command-line flag.
-FLAGS = {
-    "season": "--season",
-    "temp_amb_celsius": "--t-amb",
-    "solar_direct_watts_per_square_meter": "--solar-direct",
-    "solar_diffuse_watts_per_square_meter": "--solar-diffuse",
-    "occupants": "--occupants",
-    "absorptivity": "--absorptivity",
-    "transmittance": "--transmittance",
-    "cycle": "--cycle",
-    "repeats": "--repeats",
-    "duration_seconds": "--duration",
-    "vehicle": "--vehicle",
-    "whr": "--whr",
-    "temp_whr_on_celsius": "--t-on",
-    "temp_whr_off_celsius": "--t-off",
-    "q_whr_watts": "--q-whr",
-}
-
-#: Allowed ranges (inclusive) with their units; WHR limits depend on ambient, see Scenario.
-BOUNDS = {
-    "temp_amb_celsius": (-40.0, 55.0, "°C"),
-    "solar_direct_watts_per_square_meter": (0.0, 1400.0, "W/m2"),
-    "solar_diffuse_watts_per_square_meter": (0.0, 1000.0, "W/m2"),
-    "occupants": (0, 5, "persons"),
-    "absorptivity": (0.0, 1.0, ""),
-    "transmittance": (0.0, 1.0, ""),
-    "repeats": (1, 100, ""),
-    "duration_seconds": (1.0, 86400.0, "s"),
-    "q_whr_watts": (100.0, 700.0, "W"),
+    "winter": dict(temp_amb_celsius=paper.value("temp_amb_winter_celsius"),
+                   solar_direct_watts_per_square_meter=0.0,
+                   solar_diffuse_watts_per_square_meter=paper.value("solar_diffuse_winter_watts_per_square_meter")),
 }
 
 #: Maximum motor control temperature, upper limit of T_on (paper, "Constraints").
-TEMP_MOTOR_REF_CELSIUS = 75.0
+TEMP_MOTOR_REF_CELSIUS = paper.value("temp_whr_max_celsius")
 #: Minimum hysteresis T_on − T_off (paper, "Constraints").
-HYSTERESIS_MIN_KELVIN = 3.0
+HYSTERESIS_MIN_KELVIN = paper.value("whr_hysteresis_min_kelvin")
+#: Ambient range of the thermal models (°C).
+_T_AMB_BOUNDS = (-40.0, 55.0)
+#: Recovery heat range of S2 (W), paper "Constraints".
+_Q_WHR_BOUNDS = (paper.value("q_whr_min_watts"), paper.value("q_whr_max_watts"))
 
-
-def _label(name: str) -> str:
-    return f"{FLAGS[name]} ({name})"
+_SEASON_NOTE = "default: the season's"
 
 
 @dataclasses.dataclass(frozen=True)
-class Scenario:
+class Scenario(ParameterSet):
     """One simulation case.
 
     Parameters
@@ -91,6 +65,8 @@ class Scenario:
         Shell solar absorptivity α_sh (Eq. 2) and window transmittance τ_w (Eq. 8).
     cycle : {"wltc3b", "udds", "hwfet", "parked"}
         Drive cycle; ``repeats`` back to back (paper: WLTC twice, 3600 s).
+    repeats : int
+        Laps of the cycle (default 2).
     duration_seconds : float, optional
         Length of the ``parked`` case (default 3600 s).
     vehicle : str
@@ -101,43 +77,70 @@ class Scenario:
         S1 hysteresis thresholds, T_on ∈ [T_amb+3, 75], T_off ∈ [T_amb, T_on−3].
     q_whr_watts : float, optional
         S2 regulated recovery heat, 100–700 W.
+
+    Raises
+    ------
+    evtms.ParameterError
+        Any field of the wrong type or outside its range, or an inconsistent
+        combination (one line naming the flag, the field and what is allowed).
     """
 
-    season: str = "off"
-    temp_amb_celsius: float | None = None
-    solar_direct_watts_per_square_meter: float | None = None
-    solar_diffuse_watts_per_square_meter: float | None = None
-    occupants: int = 1
-    absorptivity: float = 0.5
-    transmittance: float = 0.5
-    cycle: str = "wltc3b"
-    repeats: int = 2
-    duration_seconds: float | None = None
-    vehicle: str = "model3-sr"
-    whr: str = "S0"
-    temp_whr_on_celsius: float | None = None
-    temp_whr_off_celsius: float | None = None
-    q_whr_watts: float | None = None
+    season: str = param("off", unit="", choices=SEASONS, flag="--season",
+                        help="reference conditions; off = thermal management off",
+                        source="paper, 'Driving range assessment': summer and winter reference cases")
+    temp_amb_celsius: float | None = param(
+        None, unit="°C", bounds=_T_AMB_BOUNDS, optional=True, flag="--t-amb", metavar="C",
+        help=f"ambient temperature ({_SEASON_NOTE}: 25 off, 35 summer, -5 winter)",
+        source="range of the air and refrigerant property fits; paper: 35 °C summer, −5 °C winter")
+    solar_direct_watts_per_square_meter: float | None = param(
+        None, unit="W/m2", bounds=(0.0, 1400.0), optional=True, flag="--solar-direct", metavar="W/M2",
+        help=f"direct irradiance on the horizontal ({_SEASON_NOTE}: 800 summer, else 0)",
+        source="solar constant 1361 W/m² bounds it; paper: 800 W/m² summer")
+    solar_diffuse_watts_per_square_meter: float | None = param(
+        None, unit="W/m2", bounds=(0.0, 1000.0), optional=True, flag="--solar-diffuse", metavar="W/M2",
+        help=f"diffuse irradiance ({_SEASON_NOTE}: 200 winter, else 0)",
+        source="paper: 200 W/m² diffuse in winter; none stated for summer (0 used)")
+    occupants: int = param(1, unit="persons", bounds=(0, 5), integer=True, flag="--occupants", metavar="N",
+                           help="persons on board including the driver",
+                           source="paper: one driver; five seats in the Model 3")
+    absorptivity: float = param(0.5, unit="", bounds=(0.0, 1.0), flag="--absorptivity", metavar="A",
+                                help="shell solar absorptivity alpha_sh (Eq. 2)",
+                                source="paper, Eq. (2): grey vehicle, alpha_sh = 0.5")
+    transmittance: float = param(0.5, unit="", bounds=(0.0, 1.0), flag="--transmittance", metavar="T",
+                                 help="window solar transmittance tau_w (Eq. 8)",
+                                 source="paper, 'Parametric sensitivity analysis': tau_w = 0.5")
+    cycle: str = param("wltc3b", unit="", choices=CYCLES, flag="--cycle",
+                       help="drive cycle (parked = standstill for --duration)",
+                       source="paper: WLTC Class 3b; UDDS and HWFET from FASTSim")
+    repeats: int = param(2, unit="laps", bounds=(1, 100), integer=True, flag="--repeats", metavar="N",
+                         help="laps of the cycle driven back to back",
+                         source="paper: WLTC driven twice, 3600 s")
+    duration_seconds: float | None = param(
+        None, unit="s", bounds=(1.0, 86400.0), optional=True, flag="--duration", metavar="S",
+        help="length of --cycle parked (default 3600)", source="one day at most")
+    vehicle: str = param("model3-sr", unit="", flag="--vehicle", metavar="NAME",
+                         help="model3-sr, a FASTSim vehicle resource name, or a FASTSim YAML path",
+                         source="paper: Tesla Model 3 Standard Range (FASTSim 2022 Model 3 RWD file)")
+    whr: str = param("S0", unit="", choices=WHR_STRATEGIES, flag="--whr",
+                     help="winter motor waste-heat recovery: S0 none, S1 hysteresis, S2 regulated",
+                     source="paper, 'WHR mode definition'")
+    temp_whr_on_celsius: float | None = param(
+        None, unit="°C", bounds=(_T_AMB_BOUNDS[0] + HYSTERESIS_MIN_KELVIN, TEMP_MOTOR_REF_CELSIUS), optional=True,
+        flag="--t-on", metavar="C",
+        help=f"S1 motor temperature that starts recovery, in [T_amb+{HYSTERESIS_MIN_KELVIN:g}, "
+             f"{TEMP_MOTOR_REF_CELSIUS:g}]",
+        source="paper, 'Constraints': T_amb + 3 K ≤ T_on ≤ 75 °C")
+    temp_whr_off_celsius: float | None = param(
+        None, unit="°C", bounds=(_T_AMB_BOUNDS[0], TEMP_MOTOR_REF_CELSIUS - HYSTERESIS_MIN_KELVIN), optional=True,
+        flag="--t-off", metavar="C",
+        help=f"S1 motor temperature that stops recovery, in [T_amb, T_on-{HYSTERESIS_MIN_KELVIN:g}]",
+        source="paper, 'Constraints': T_amb ≤ T_off ≤ T_on − 3 K")
+    q_whr_watts: float | None = param(
+        None, unit="W", bounds=_Q_WHR_BOUNDS, optional=True, flag="--q-whr", metavar="W",
+        help="S2 regulated recovery heat", source="paper, 'Constraints': 100 W ≤ Q_whr ≤ 700 W")
 
     def __post_init__(self) -> None:
-        if self.season not in SEASONS:
-            raise ParameterError(f"--season: unknown season {self.season!r}; allowed: {', '.join(SEASONS)}")
-        if self.cycle not in CYCLES:
-            raise ParameterError(f"--cycle: unknown cycle {self.cycle!r}; allowed: {', '.join(CYCLES)}")
-        if self.whr not in WHR_STRATEGIES:
-            raise ParameterError(f"--whr: unknown strategy {self.whr!r}; allowed: {', '.join(WHR_STRATEGIES)}")
-        if not isinstance(self.vehicle, str) or not self.vehicle:
-            raise ParameterError("--vehicle: expected a vehicle name or a path to a .yaml file")
-        for name, (lo, hi, unit) in BOUNDS.items():
-            value = getattr(self, name)
-            if value is None:
-                continue
-            x = check_range(_label(name), value, lo, hi, unit)
-            if name in ("occupants", "repeats"):
-                if x != int(x):
-                    raise ParameterError(f"{_label(name)} = {value} must be a whole number in [{lo}, {hi}]")
-                x = int(x)
-            object.__setattr__(self, name, x)
+        super().__post_init__()
         if self.duration_seconds is not None and self.cycle != "parked":
             raise ParameterError("--duration applies to --cycle parked only")
         self._check_whr()
@@ -154,14 +157,15 @@ class Scenario:
         if self.whr == "S1":
             if self.temp_whr_on_celsius is None or self.temp_whr_off_celsius is None:
                 raise ParameterError("--whr S1 needs both --t-on and --t-off (°C)")
-            t_on = check_range(_label("temp_whr_on_celsius"), self.temp_whr_on_celsius,
+            t_on = check_range(self.label("temp_whr_on_celsius"), self.temp_whr_on_celsius,
                                t_amb + HYSTERESIS_MIN_KELVIN, TEMP_MOTOR_REF_CELSIUS, "°C")
-            t_off = check_range(_label("temp_whr_off_celsius"), self.temp_whr_off_celsius,
+            t_off = check_range(self.label("temp_whr_off_celsius"), self.temp_whr_off_celsius,
                                 t_amb, t_on - HYSTERESIS_MIN_KELVIN, "°C")
             object.__setattr__(self, "temp_whr_on_celsius", t_on)
             object.__setattr__(self, "temp_whr_off_celsius", t_off)
         if self.whr == "S2" and self.q_whr_watts is None:
-            raise ParameterError("--whr S2 needs --q-whr in [100, 700] W")
+            lo, hi = _Q_WHR_BOUNDS
+            raise ParameterError(f"--whr S2 needs --q-whr in [{lo:g}, {hi:g}] W")
 
     # Resolved values -------------------------------------------------------
     def _default(self, name: str) -> float:
@@ -185,15 +189,19 @@ class Scenario:
 
     def resolved(self) -> dict[str, Any]:
         """All fields with season defaults filled in (what the run actually used)."""
-        d = dataclasses.asdict(self)
+        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
         d["temp_amb_celsius"] = self.temp_amb
         d["solar_direct_watts_per_square_meter"] = self.solar_direct
         d["solar_diffuse_watts_per_square_meter"] = self.solar_diffuse
         return d
 
-    def replace(self, **changes: Any) -> "Scenario":
-        """Copy with some fields changed (validated)."""
-        unknown = set(changes) - {f.name for f in dataclasses.fields(self)}
-        if unknown:
-            raise ParameterError(f"Scenario: unknown field(s) {', '.join(sorted(unknown))}")
-        return dataclasses.replace(self, **changes)
+
+#: Scenario field → command-line flag (read from the declarations).
+FLAGS: dict[str, str] = Scenario.flags()
+
+#: Allowed ranges (inclusive) with their units, of the numeric fields (read from the declarations);
+#: the S1 limits also depend on the ambient, see :class:`Scenario`.
+BOUNDS: dict[str, tuple[float, float, str]] = {
+    f.name: (*f.metadata["bounds"], f.metadata["unit"]) for f in dataclasses.fields(Scenario)
+    if f.metadata.get("bounds") is not None
+}
