@@ -1,116 +1,172 @@
-"""Command line: ``evtms simulate`` and ``evtms reproduce``.
+"""Command line: ``evtms simulate``, ``sweep``, ``optimize`` and ``reproduce``.
 
-Bad input exits with status 2 and one line naming the flag and its
-allowed range; no traceback, and no partial output file is left behind.
+The flags that set :class:`evtms.Scenario`, :class:`evtms.optimize.GAConfig`
+and :class:`evtms.parallel.ParallelConfig` fields, their help, defaults and
+error messages are read from the field declarations
+(:func:`evtms.parameters.param`). Bad input exits with status 2 and one line
+naming the flag and its allowed range, before any simulation runs; no
+traceback, and no partial output file is left behind.
 """
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import os
+import re
 import sys
 import tempfile
 from pathlib import Path
 
-from evtms.cycles import CYCLES
-from evtms.parameters import ParameterError
-from evtms.scenario import BOUNDS, SEASONS, WHR_STRATEGIES, FLAGS
+from evtms import __version__
+from evtms.optimize import OBJECTIVES, STRATEGIES, GAConfig
+from evtms.parallel import ParallelConfig
+from evtms.parameters import ParameterError, ParameterSet, describe_allowed, field_kind, format_number, parse_text
+from evtms.scenario import Scenario
 
-__all__ = ["main", "build_parser"]
+__all__ = ["main", "build_parser", "SWEEP_PARAMETERS"]
 
-#: Sweepable flags (without "--") → Scenario field.
-_SWEEP_FLAGS = {flag[2:]: name for name, flag in FLAGS.items() if name in BOUNDS and name not in ("repeats", "duration_seconds", "q_whr_watts")}
+#: Boundary conditions ``evtms sweep`` varies: flag without "--" → Scenario field.
+SWEEP_PARAMETERS = {Scenario.field(name).metadata["flag"][2:]: name for name in (
+    "temp_amb_celsius", "solar_direct_watts_per_square_meter", "solar_diffuse_watts_per_square_meter",
+    "occupants", "absorptivity", "transmittance")}
+
+_EXAMPLES = {
+    "simulate": """examples:
+  evtms simulate --season summer --json
+  evtms simulate --season winter --t-amb -10 --occupants 3
+  evtms simulate --season winter --whr S1 --t-on 63.2 --t-off 11.4 --timeseries s1.csv
+  evtms simulate --cycle parked --duration 7200 --solar-direct 800""",
+    "sweep": """examples:
+  evtms sweep t-amb --values 25,30,35,40,45 --season summer
+  evtms sweep t-amb --values -15,-10,-5,0 --season winter --csv winter.csv
+  evtms sweep transmittance --values 0.2,0.5,0.8 --season summer --backend serial --json""",
+    "optimize": """examples:
+  evtms optimize --whr S1 --t-amb -5                # paper budget: 50 x 40
+  evtms optimize --whr S2 --population 8 --generations 5 --seed 1 --history ga.csv
+  evtms optimize --whr S1 --backend dask --workers 2 --json""",
+    "reproduce": """examples:
+  evtms reproduce                                   # every notebook, full budgets
+  evtms reproduce --quick --only 00 --out /tmp/evtms""",
+}
 
 
 class _Parser(argparse.ArgumentParser):
-    """ArgumentParser whose errors are a single line and exit status 2."""
+    """ArgumentParser whose errors are a single line and exit status 2.
+
+    Tokens such as ``-15,-10`` or ``-1e3`` are values, never options.
+    """
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("formatter_class", argparse.RawDescriptionHelpFormatter)
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = re.compile(r"^-\.?\d")
 
     def error(self, message: str):  # noqa: D401 - argparse API
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def _number(name: str, integer: bool = False):
-    lo, hi, unit = BOUNDS.get(name, (None, None, ""))
-    flag = FLAGS[name]
+def _converter(f: dataclasses.Field):
+    """argparse ``type`` of a declared field: parse and validate (argparse names the flag)."""
 
     def convert(text: str):
         try:
-            x = float(text)
-        except ValueError:
-            rng = f" in [{lo:g}, {hi:g}] {unit}".rstrip() if lo is not None else ""
-            raise argparse.ArgumentTypeError(f"{flag}: expected a number{rng}, got {text!r}") from None
-        if not math.isfinite(x):
-            raise argparse.ArgumentTypeError(f"{flag}: expected a finite number, got {text!r}")
-        if integer:
-            if x != int(x):
-                raise argparse.ArgumentTypeError(f"{flag}: expected a whole number, got {text!r}")
-            return int(x)
-        return x
+            return parse_text(f, text)
+        except ParameterError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+
+    convert.__name__ = f.metadata["flag"]
+    return convert
+
+
+def _help(f: dataclasses.Field, default, text: str | None = None) -> str:
+    meta = f.metadata
+    text = text or meta.get("help") or ""
+    if field_kind(f) in ("number", "integer") and meta.get("bounds") is not None:
+        text += f"; {describe_allowed(f).split(' in ', 1)[1]}"
+    if default is not None and "default" not in text:
+        shown = format_number(default) if isinstance(default, (int, float)) else default
+        text += f" (default: {shown})"
+    return text.replace("%", "%%")
+
+
+def _add_declared(parser: argparse.ArgumentParser, cls: type[ParameterSet], names=None, *, required=(),
+                  choices=None, helps=None, **defaults) -> None:
+    """Add the flags of the declared fields of ``cls`` (all, or ``names``).
+
+    ``required`` names fields whose flag must be given, ``choices`` narrows
+    the choices of a field, ``helps`` replaces help texts and ``defaults``
+    overrides declared defaults.
+    """
+    for f in dataclasses.fields(cls):
+        flag = f.metadata.get("flag")
+        if not flag or (names is not None and f.name not in names):
+            continue
+        default = None if f.name in required else defaults.get(f.name, f.default)
+        kwargs = dict(dest=f.name, default=default, help=_help(f, default, (helps or {}).get(f.name)),
+                      required=f.name in required)
+        if field_kind(f) == "choice":
+            kwargs["choices"] = (choices or {}).get(f.name, f.metadata["choices"])
+        else:
+            kwargs.update(type=_converter(f), metavar=f.metadata.get("metavar"))
+        parser.add_argument(flag, **kwargs)
+
+
+def _path(flag: str):
+    def convert(text: str) -> str:
+        if not text.strip():
+            raise argparse.ArgumentTypeError("expected a path, got ''")
+        return text
 
     convert.__name__ = flag
     return convert
 
 
-def _add_scenario_flags(s: argparse.ArgumentParser) -> None:
-    """Flags that set the fields of :class:`evtms.Scenario`."""
-    s.add_argument("--season", choices=SEASONS, default="off", help="off = thermal management off")
-    s.add_argument("--t-amb", dest="temp_amb_celsius", type=_number("temp_amb_celsius"), help="ambient °C [-40, 55]")
-    s.add_argument("--solar-direct", dest="solar_direct_watts_per_square_meter",
-                   type=_number("solar_direct_watts_per_square_meter"), help="direct irradiance W/m2")
-    s.add_argument("--solar-diffuse", dest="solar_diffuse_watts_per_square_meter",
-                   type=_number("solar_diffuse_watts_per_square_meter"), help="diffuse irradiance W/m2")
-    s.add_argument("--occupants", type=_number("occupants", integer=True), default=1, help="persons incl. driver")
-    s.add_argument("--absorptivity", type=_number("absorptivity"), default=0.5, help="shell absorptivity [0, 1]")
-    s.add_argument("--transmittance", type=_number("transmittance"), default=0.5, help="window transmittance [0, 1]")
-    s.add_argument("--cycle", choices=CYCLES, default="wltc3b")
-    s.add_argument("--repeats", type=_number("repeats", integer=True), default=2)
-    s.add_argument("--duration", dest="duration_seconds", type=_number("duration_seconds"),
-                   help="length of --cycle parked in s")
-    s.add_argument("--vehicle", default="model3-sr", help="model3-sr, a FASTSim vehicle resource, or a YAML path")
-    s.add_argument("--whr", choices=WHR_STRATEGIES, default="S0", help="winter waste-heat recovery strategy")
-    s.add_argument("--t-on", dest="temp_whr_on_celsius", type=_number("temp_whr_on_celsius"), help="S1 T_on °C")
-    s.add_argument("--t-off", dest="temp_whr_off_celsius", type=_number("temp_whr_off_celsius"), help="S1 T_off °C")
-    s.add_argument("--q-whr", dest="q_whr_watts", type=_number("q_whr_watts"), help="S2 Q_whr W [100, 700]")
-
-
 def build_parser() -> argparse.ArgumentParser:
     """The ``evtms`` argument parser."""
-    p = _Parser(prog="evtms", description="EV vehicle/thermal-management co-simulation.")
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    p = _Parser(prog="evtms", description="EV vehicle/thermal-management co-simulation (Zhao, Mohebi & Wang 2025).",
+                epilog="run 'evtms COMMAND --help' for the flags of a command")
+    p.add_argument("--version", action="version", version=f"evtms {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
 
-    s = sub.add_parser("simulate", help="run one scenario")
-    _add_scenario_flags(s)
+    s = sub.add_parser("simulate", help="run one scenario and print its summary", epilog=_EXAMPLES["simulate"],
+                       description="Run one coupled vehicle/thermal simulation.")
+    _add_declared(s, Scenario)
     s.add_argument("--json", action="store_true", help="print the summary as JSON")
-    s.add_argument("--timeseries", metavar="PATH", help="write the time series as CSV")
+    s.add_argument("--timeseries", metavar="PATH", type=_path("--timeseries"), help="write the time series as CSV")
 
-    w = sub.add_parser("sweep", help="single-factor sensitivity sweep of one scenario flag")
-    w.add_argument("parameter", choices=sorted(_SWEEP_FLAGS), help="flag to vary (without the leading --)")
-    w.add_argument("--values", required=True, help="comma-separated values, e.g. 25,30,35,40")
-    _add_scenario_flags(w)
-    w.add_argument("--backend", choices=("serial", "processes", "dask"), default="processes")
-    w.add_argument("--workers", type=int, help="worker processes (default: all cores)")
-    w.add_argument("--csv", metavar="PATH", help="write the sweep table as CSV")
+    w = sub.add_parser("sweep", help="single-factor sensitivity sweep of one scenario flag",
+                       epilog=_EXAMPLES["sweep"], description="Vary one scenario flag, keep the others.")
+    w.add_argument("parameter", choices=list(SWEEP_PARAMETERS), metavar="PARAM",
+                   help=f"flag to vary, without the leading --: {', '.join(SWEEP_PARAMETERS)}")
+    w.add_argument("--values", required=True, metavar="V1,V2,...",
+                   help="comma-separated values of PARAM, e.g. 25,30,35 or -15,-10")
+    _add_declared(w, Scenario)
+    _add_declared(w, ParallelConfig)
+    w.add_argument("--csv", metavar="PATH", type=_path("--csv"), help="write the sweep table as CSV")
     w.add_argument("--json", action="store_true", help="print the sweep table as JSON records")
 
-    o = sub.add_parser("optimize", help="genetic-algorithm tuning of a winter WHR strategy (DEAP eaSimple)")
-    o.add_argument("--whr", choices=("S1", "S2"), required=True, help="S1: [T_on, T_off]; S2: [Q_whr]")
-    o.add_argument("--t-amb", dest="temp_amb_celsius", type=_number("temp_amb_celsius"), default=-5.0,
-                   help="ambient °C [-40, 55] (default -5)")
-    o.add_argument("--population", type=int, default=50, help="individuals per generation (paper: 50)")
-    o.add_argument("--generations", type=int, default=40, help="generations (paper: 40)")
-    o.add_argument("--seed", type=int, default=0)
-    o.add_argument("--objective", choices=("pwr_heat_pump_avg_watts", "pwr_tms_avg_watts"),
-                   default="pwr_heat_pump_avg_watts", help="mean power to minimise (default: heat pump without PTC)")
-    o.add_argument("--backend", choices=("serial", "processes", "dask"), default="processes")
-    o.add_argument("--workers", type=int, help="worker processes (default: all cores)")
-    o.add_argument("--history", metavar="PATH", help="write the per-generation statistics as CSV")
+    o = sub.add_parser("optimize", help="genetic-algorithm tuning of a winter WHR strategy (DEAP eaSimple)",
+                       epilog=_EXAMPLES["optimize"],
+                       description="Tune S1 [T_on, T_off] or S2 [Q_whr] in winter with the paper's GA.")
+    _add_declared(o, Scenario, ("whr", "temp_amb_celsius"), required=("whr",), choices={"whr": STRATEGIES},
+                  helps={"whr": "strategy to tune: S1 genes [T_on, T_off], S2 gene [Q_whr]",
+                         "temp_amb_celsius": "winter ambient temperature"}, temp_amb_celsius=-5.0)
+    o.add_argument("--objective", choices=tuple(OBJECTIVES), default="pwr_heat_pump_avg_watts",
+                   help="mean power to minimise (default: pwr_heat_pump_avg_watts, the heat pump without PTC)")
+    _add_declared(o, GAConfig)
+    _add_declared(o, ParallelConfig)
+    o.add_argument("--history", metavar="PATH", type=_path("--history"),
+                   help="write the per-generation statistics as CSV")
     o.add_argument("--json", action="store_true", help="print the result as JSON")
 
-    r = sub.add_parser("reproduce", help="run the numbered notebooks with papermill")
+    r = sub.add_parser("reproduce", help="run the numbered notebooks with papermill", epilog=_EXAMPLES["reproduce"],
+                       description="Execute notebooks/NN_*.ipynb into OUT/papermill_runs and OUT/figures.")
     r.add_argument("--quick", action="store_true", help="small budgets (CI)")
-    r.add_argument("--only", metavar="NN", action="append", help="only notebook NN (repeatable)")
-    r.add_argument("--out", metavar="DIR", help="output root (default: the repository)")
+    r.add_argument("--only", metavar="NN", action="append", type=_path("--only"),
+                   help="only notebook NN (repeatable)")
+    r.add_argument("--out", metavar="DIR", type=_path("--out"), help="output root (default: the repository)")
     return p
 
 
@@ -143,15 +199,15 @@ def _print_summary(summary: dict) -> None:
             print(f"{key:32s} {value}")
 
 
-def _cmd_simulate(args) -> int:
-    import warnings
+def _fields(args, cls: type[ParameterSet]) -> dict:
+    names = {f.name for f in dataclasses.fields(cls)}
+    return {k: v for k, v in vars(args).items() if k in names}
 
-    warnings.filterwarnings("ignore")
-    from evtms.scenario import Scenario
+
+def _cmd_simulate(args) -> int:
     from evtms.simulation import simulate
 
-    fields = {k: v for k, v in vars(args).items() if k not in ("command", "json", "timeseries")}
-    scenario = Scenario(**fields)
+    scenario = Scenario(**_fields(args, Scenario))
     if args.timeseries and not Path(args.timeseries).resolve().parent.is_dir():
         raise ParameterError(f"--timeseries: folder of {args.timeseries!r} does not exist")
     result = simulate(scenario)
@@ -164,60 +220,57 @@ def _cmd_simulate(args) -> int:
     return 0
 
 
-def _cmd_sweep(args) -> int:
-    import warnings
+def _sweep_values(field: str, text: str) -> list:
+    f = Scenario.field(field)
+    values = []
+    for item in (v for v in text.split(",") if v.strip()):
+        try:
+            values.append(parse_text(f, item.strip()))
+        except ParameterError as exc:
+            raise ParameterError(f"--values: {exc}") from None
+    if not values:
+        raise ParameterError(f"--values: expected comma-separated values, {describe_allowed(f)} each")
+    return values
 
-    warnings.filterwarnings("ignore")
-    from evtms.scenario import Scenario
+
+def _cmd_sweep(args) -> int:
     from evtms.sensitivity import sweep
 
-    field = _SWEEP_FLAGS[args.parameter]
-    convert = _number(field, integer=field == "occupants")
-    try:
-        values = [convert(v) for v in args.values.split(",") if v.strip()]
-    except argparse.ArgumentTypeError as exc:
-        raise ParameterError(f"--values: {exc}") from None
-    skip = ("command", "json", "csv", "parameter", "values", "backend", "workers")
-    fields = {k: v for k, v in vars(args).items() if k not in skip}
-    base = Scenario(**fields)
+    field = SWEEP_PARAMETERS[args.parameter]
+    values = _sweep_values(field, args.values)
+    base = Scenario(**_fields(args, Scenario))
+    run = ParallelConfig(**_fields(args, ParallelConfig))
     if args.csv and not Path(args.csv).resolve().parent.is_dir():
         raise ParameterError(f"--csv: folder of {args.csv!r} does not exist")
-    df = sweep(field, values, base, backend=args.backend, workers=args.workers, progress=sys.stderr.isatty())
+    df = sweep(field, values, base, backend=run.backend, workers=run.workers, progress=sys.stderr.isatty())
     if args.csv:
         _write_atomic(Path(args.csv), lambda p: df.to_csv(p, index=False))
     if args.json:
         print(df.to_json(orient="records", indent=2))
     elif not args.csv:
-        cols = [field, "range_miles", "range_reduction_percent", "pwr_total_watts", "load_total_watts"]
+        cols = [field, "range_miles", "range_reduction_percent", "pwr_tms_avg_watts.total",
+                "load_cabin_avg_watts.total"]
         print(df[[c for c in cols if c in df]].to_string(index=False))
     return 0
 
 
 def _cmd_optimize(args) -> int:
-    import warnings
+    from evtms.optimize import optimize_whr
 
-    warnings.filterwarnings("ignore")
-    from evtms.optimize import GAConfig, optimize_whr
-
-    from evtms.parameters import check_range
-
-    lo, hi, unit = BOUNDS["temp_amb_celsius"]
-    check_range("--t-amb", args.temp_amb_celsius, lo, hi, unit)
-    check_range("--population", args.population, 2, 100000)
-    check_range("--generations", args.generations, 1, 100000)
-    config = GAConfig(population=args.population, generations=args.generations, seed=args.seed)
+    config = GAConfig(**_fields(args, GAConfig))
+    run = ParallelConfig(**_fields(args, ParallelConfig))
     if args.history and not Path(args.history).resolve().parent.is_dir():
         raise ParameterError(f"--history: folder of {args.history!r} does not exist")
     result = optimize_whr(args.whr, args.temp_amb_celsius, config, objective=args.objective,
-                          backend=args.backend, workers=args.workers, progress=sys.stderr.isatty())
+                          backend=run.backend, workers=run.workers, progress=sys.stderr.isatty())
     if args.history:
-        _write_atomic(Path(args.history), lambda p: result.generations.to_csv(p, index=False))
+        _write_atomic(Path(args.history), lambda p: result.generations.to_csv(p, index=True))
     row = {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in result.row().items()}
     if args.json:
         print(json.dumps(row, indent=2, default=float))
     else:
         for k, v in row.items():
-            print(f"{k:28s} {v:.6g}" if isinstance(v, float) else f"{k:28s} {v}")
+            print(f"{k:32s} {v:.6g}" if isinstance(v, float) else f"{k:32s} {v}")
     return 0
 
 
@@ -232,6 +285,9 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``evtms`` console script."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 0
     try:
         if args.command == "simulate":
             return _cmd_simulate(args)

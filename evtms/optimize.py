@@ -8,7 +8,7 @@ Decision variables (paper, "GA-based optimization setup"):
 Objective: the mean power J(θ) of one simulated drive (2 × WLTC Class 3b,
 3600 s). By default J is the heat-pump power without the battery PTC
 (summary key ``pwr_heat_pump_avg_watts``), the quantity the paper reports in
-its WHR comparison; ``objective="pwr_tms_avg_watts"`` optimises the total TMS
+its WHR comparison; ``objective="pwr_tms_avg_watts.total"`` optimises the total TMS
 power instead. The battery PTC does not depend on the WHR strategy, so both
 objectives differ by (nearly) a constant and rank candidates the same way;
 both are reported.
@@ -47,6 +47,7 @@ import pandas as pd
 from evtms import paper
 from evtms.parallel import BACKENDS, Executor, map_parallel, summary_of
 from evtms.parameters import ParameterError, ParameterSet, check_range, param
+from evtms.report import flat_summary
 from evtms.scenario import HYSTERESIS_MIN_KELVIN, TEMP_MOTOR_REF_CELSIUS, Scenario
 
 __all__ = [
@@ -77,7 +78,7 @@ GENE_NAMES = {
 #: Objective name → function of a simulation summary returning watts.
 OBJECTIVES: dict[str, Callable[[dict], float]] = {
     "pwr_heat_pump_avg_watts": lambda s: float(s["pwr_heat_pump_avg_watts"]),
-    "pwr_tms_avg_watts": lambda s: float(s["pwr_tms_avg_watts"]["total"]),
+    "pwr_tms_avg_watts.total": lambda s: float(s["pwr_tms_avg_watts"]["total"]),
 }
 
 
@@ -393,7 +394,12 @@ class WHRResult:
         return 100.0 * self.range_gain_miles / self.range_baseline_miles
 
     def row(self) -> dict[str, Any]:
-        """One flat record of the headline numbers (for tables)."""
+        """One flat record of the headline numbers (for tables).
+
+        The genes by their Scenario field; S0-versus-optimum pairs as
+        ``<quantity>_s0_<unit>`` / ``<quantity>_best_<unit>`` (e.g.
+        ``pwr_heat_pump_s0_watts``), the savings and range gains derived from them.
+        """
         s, b = self.best_summary, self.baseline_summary
         out: dict[str, Any] = {"strategy": self.strategy, "temp_amb_celsius": self.temp_amb_celsius}
         for name in ("temp_whr_on_celsius", "temp_whr_off_celsius", "q_whr_watts"):
@@ -467,7 +473,7 @@ class _Evaluator:
             rec[f"{name}_simulated"] = k
         rec.update(penalty_watts=pen, objective_watts=j, penalised_objective_watts=j + pen,
                    pwr_heat_pump_avg_watts=summary["pwr_heat_pump_avg_watts"],
-                   pwr_tms_avg_watts=summary["pwr_tms_avg_watts"]["total"],
+                   **{"pwr_tms_avg_watts.total": summary["pwr_tms_avg_watts"]["total"]},
                    range_miles=summary["range_miles"], whr_active_seconds=summary["whr_active_seconds"],
                    new_simulation=simulated)
         self.records.append(rec)
@@ -571,7 +577,7 @@ def optimize_whr(
         Winter ambient temperature (°C); paper: −5 °C.
     config : GAConfig
         Budget and operator settings (default: the paper's 50 × 40, cxpb 0.7, mutpb 0.2).
-    objective : {"pwr_heat_pump_avg_watts", "pwr_tms_avg_watts"}
+    objective : {"pwr_heat_pump_avg_watts", "pwr_tms_avg_watts.total"}
         Mean power to minimise: heat pump without the battery PTC (paper's
         WHR comparison, default) or total TMS power. The PTC does not depend
         on the WHR strategy, so both give the same ordering.
@@ -740,7 +746,7 @@ def s2_sweep(
     -------
     pandas.DataFrame
         One row per value: ``q_whr_watts``, ``pwr_heat_pump_avg_watts``, the
-        TMS components (``compressor_watts`` … ``ptc_watts``, ``pwr_tms_avg_watts``),
+        TMS components (``pwr_tms_avg_watts.compressor`` … ``.ptc``, ``.total``),
         ``range_miles`` and ``savings_heat_pump_percent`` versus S0 (whose heat-pump
         power is in ``df.attrs["pwr_heat_pump_s0_watts"]``).
     """
@@ -753,10 +759,11 @@ def s2_sweep(
     rows = []
     hp0 = baseline["pwr_heat_pump_avg_watts"]
     for q, s in zip(q_values, summaries):
-        p = s["pwr_tms_avg_watts"]
+        flat = flat_summary(s)
         rows.append({"q_whr_watts": q, "pwr_heat_pump_avg_watts": s["pwr_heat_pump_avg_watts"],
-                     "compressor_watts": p["compressor"], "fans_watts": p["fans"], "pumps_watts": p["pumps"],
-                     "ptc_watts": p["ptc"], "pwr_tms_avg_watts": p["total"], "range_miles": s["range_miles"],
+                     **{f"pwr_tms_avg_watts.{c}": flat[f"pwr_tms_avg_watts.{c}"]
+                        for c in ("compressor", "fans", "pumps", "ptc", "total")},
+                     "range_miles": s["range_miles"],
                      "savings_heat_pump_percent": 100.0 * (1.0 - s["pwr_heat_pump_avg_watts"] / hp0)})
     df = pd.DataFrame(rows)
     df.attrs["pwr_heat_pump_s0_watts"] = hp0

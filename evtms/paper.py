@@ -60,6 +60,11 @@ NUMBERS: dict[str, PaperValue] = {
     "temp_cabin_min_summer_celsius": PaperValue(23.0, "°C", "≈", "Thermal dynamics (Fig. 3): dips to about 23 °C"),
     "temp_cabin_max_winter_celsius": PaperValue(26.0, "°C", ">", "Thermal dynamics (Fig. 3): initially exceeds 26 °C"),
     "temp_motor_max_celsius": PaperValue(75.0, "°C", "<", "Electric motor: set point 75 °C; Fig. 3 stays well within it"),
+    # --- model validation, Fig. 2 ---
+    "temp_cabin_parked_start_celsius": PaperValue(25.5, "°C", "=", "Model validation (Fig. 2B): parked car, cabin air at 9:45"),
+    "temp_cabin_parked_end_celsius": PaperValue(50.0, "°C", "≈", "Model validation (Fig. 2B): about 50 °C at 13:15"),
+    "heat_pump_validation_points": PaperValue(89, "-", "=", "Model validation (Fig. 2C–H): 89 laboratory runs"),
+    "heat_pump_validation_capacity_watts": PaperValue(2000.0, "W", "=", "Model validation: Midea 31CC rig, rated cooling capacity"),
     # --- operating conditions ---
     "temp_amb_summer_celsius": PaperValue(35.0, "°C", "=", "Driving range assessment: summer 35 °C"),
     "solar_direct_summer_watts_per_square_meter": PaperValue(800.0, "W/m²", "=", f"{_FIG6}: summer reference 800 W/m² direct"),

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from evtms import paper
 from evtms.cabin import CabinParameters, cabin_step
 from evtms.weather import parked_car_boundary
 
@@ -21,7 +22,8 @@ _KELVIN = 273.15
 
 
 def simulate_parked_car(boundary: pd.DataFrame | None = None, cabin_params: CabinParameters | None = None,
-                        temp_initial_celsius: float = 25.5) -> pd.DataFrame:
+                        temp_initial_celsius: float = paper.value("temp_cabin_parked_start_celsius")
+                        ) -> pd.DataFrame:
     """Simulate the cabin of a parked car in the sun.
 
     Parameters

@@ -260,17 +260,17 @@ def plot_sensitivity(df, parameter: str | None = None, title: str = "", label: s
     x = d[parameter].to_numpy(float)
     width = 0.6 * (np.min(np.diff(x)) if x.size > 1 else 1.0)
     ax = axes[0]
-    bottom = _stacked_bars(ax, x, {c: d[f"pwr_{c}_watts"].to_numpy(float) for c in TMS_COMPONENTS}, width,
+    bottom = _stacked_bars(ax, x, {c: d[f"pwr_tms_avg_watts.{c}"].to_numpy(float) for c in TMS_COMPONENTS}, width,
                            label_prefix="TMS ", skip_empty=True, alpha=0.85)
-    sign = 1.0 if d["load_total_watts"].mean() >= 0 else -1.0
+    sign = 1.0 if d["load_cabin_avg_watts.total"].mean() >= 0 else -1.0
     kind = "cooling" if sign > 0 else "heating"
-    ax.plot(x, sign * d["load_total_watts"], "k-o", ms=4, label=f"cabin {kind} load, total")
-    ax.plot(x, sign * d["load_shell_watts"], "k--s", ms=3, lw=1, label=f"cabin {kind} load, shell")
+    ax.plot(x, sign * d["load_cabin_avg_watts.total"], "k-o", ms=4, label=f"cabin {kind} load, total")
+    ax.plot(x, sign * d["load_cabin_avg_watts.shell"], "k--s", ms=3, lw=1, label=f"cabin {kind} load, shell")
     ax.set_xlabel(label)
     ax.set_ylabel("mean power / load (W)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="upper left", ncol=2)
-    ax.set_ylim(0, 1.3 * max(bottom.max(), np.max(sign * d["load_total_watts"])))
+    ax.set_ylim(0, 1.3 * max(bottom.max(), np.max(sign * d["load_cabin_avg_watts.total"])))
     letters = [p.strip() for p in panels.split("&")] if panels else ["", ""]
     letters += [""] * (2 - len(letters))
     pre = [f"({l}) " if l else "" for l in letters]

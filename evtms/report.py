@@ -1,25 +1,45 @@
-"""Paper-vs-evtms comparison of the headline numbers (README table, notebook 03)."""
+"""Result tables: the paper-vs-evtms comparison (README table, notebook 03) and flat summary records.
+
+Column naming, shared by ``simulate``, ``sweep`` and ``optimize`` outputs: a
+column that holds a summary value is named by its summary key, nested keys
+joined with a dot (``pwr_tms_avg_watts.total``, ``load_cabin_avg_watts.shell``,
+the path of the value in ``evtms simulate --json``); see :func:`flat_summary`.
+"""
 from __future__ import annotations
+
+from typing import Any, Mapping
 
 import pandas as pd
 
-__all__ = ["PAPER", "paper_comparison", "tms_power_for_reduction_watts"]
+from evtms import paper
 
-#: Headline numbers of Zhao, Mohebi & Wang (2025), with where they are stated.
-PAPER = {
-    "range_no_tms_miles": 327.99,              # "System power and driving range"
-    "range_reduction_summer_percent": 12.25,   # same; abstract: 12–16 %
-    "range_reduction_winter_percent": 25.43,   # same; abstract: 25–31 %
-    "pwr_tms_summer_min_watts": 1200.0,        # "exceeds 1200 W", compressor > 60 %
-    "compressor_share_summer_min": 0.60,
-    "ptc_share_winter_min": 0.65,              # "more than 65 % of the total"
-    "shell_share_winter_min": 0.80,            # "exceeds 80 %"
-    "time_to_setpoint_seconds": 120.0,         # "approximately 2 minutes"
-    "temp_cabin_min_summer_celsius": 23.0,     # "initially drops to about 23 °C"
-    "temp_cabin_max_winter_celsius": 26.0,     # "initially exceeds 26 °C"
-    "temp_motor_max_celsius": 75.0,            # "remains well within the maximum"
-    "pwr_heat_pump_s0_watts": 772.9,           # WHR section, S0 at −5 °C
-}
+__all__ = ["flat_summary", "paper_comparison", "tms_power_for_reduction_watts"]
+
+
+def flat_summary(summary: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """A summary as one flat record: nested keys joined with ``"."``, the ``scenario`` left out.
+
+    Parameters
+    ----------
+    summary : mapping
+        ``SimulationResult.summary``.
+    prefix : str
+        Put in front of every key (e.g. ``"s0."``).
+
+    Examples
+    --------
+    >>> flat_summary({"range_miles": 300.0, "pwr_tms_avg_watts": {"ptc": 1.0, "total": 2.0}})
+    {'range_miles': 300.0, 'pwr_tms_avg_watts.ptc': 1.0, 'pwr_tms_avg_watts.total': 2.0}
+    """
+    out: dict[str, Any] = {}
+    for key, value in summary.items():
+        if key == "scenario":
+            continue
+        if isinstance(value, Mapping):
+            out.update(flat_summary(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
 
 
 def tms_power_for_reduction_watts(reduction_fraction: float, pwr_traction_watts: float) -> float:
@@ -27,50 +47,71 @@ def tms_power_for_reduction_watts(reduction_fraction: float, pwr_traction_watts:
     return reduction_fraction / (1.0 - reduction_fraction) * pwr_traction_watts
 
 
+def _percent(name: str) -> paper.PaperValue:
+    """A share stated as a fraction, shown in percent (``"> 60 %"``)."""
+    v = paper.get(name)
+    return v._replace(value=100.0 * v.value, unit="%")
+
+
+def _band(season: str) -> str:
+    lo = paper.value(f"range_reduction_{season}_band_low_percent")
+    hi = paper.value(f"range_reduction_{season}_band_high_percent")
+    return f"abstract band {lo:g}–{hi:g} %"
+
+
 def paper_comparison(summer: dict, winter: dict) -> pd.DataFrame:
-    """One row per headline number: paper value, evtms value, and a note.
+    """One row per headline number: the paper's statement, its number, evtms, and a note.
 
     Parameters
     ----------
     summer, winter : dict
         ``SimulationResult.summary`` of the default summer and winter runs.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Indexed by ``quantity``: ``paper`` (as the paper states it, e.g.
+        ``"> 1200 W"``, from :mod:`evtms.paper`), ``paper_value`` (its number),
+        ``evtms`` (rounded to 0.1) and ``note``.
     """
-    p = PAPER
     dur = summer["duration_seconds"]
     p_trac = summer["energy_traction_joules"] / dur
     ps, pw = summer["pwr_tms_avg_watts"], winter["pwr_tms_avg_watts"]
     lw = winter["load_cabin_avg_watts"]
     # share of the net cabin heating load (shell / total), both negative in winter
     shell_share = lw["shell"] / lw["total"] if lw["total"] else float("nan")
+    r_summer = paper.get("range_reduction_summer_percent")
     rows = [
-        ("range without TMS (mi)", p["range_no_tms_miles"], summer["range_no_tms_miles"],
+        ("range without TMS (mi)", paper.get("range_no_tms_miles"), summer["range_no_tms_miles"],
          "FASTSim Model 3 file + 60 kWh, SOC window 0.05–0.98"),
-        ("summer range reduction (%)", p["range_reduction_summer_percent"], summer["range_reduction_percent"],
-         "abstract band 12–16 %"),
-        ("winter range reduction (%)", p["range_reduction_winter_percent"], winter["range_reduction_percent"],
-         "abstract band 25–31 %"),
-        ("summer mean TMS power (W)", p["pwr_tms_summer_min_watts"], ps["total"],
-         f"paper: > 1200 W; 12.25 % at our traction power needs "
-         f"{tms_power_for_reduction_watts(0.1225, p_trac):.0f} W"),
-        ("summer compressor share (%)", 100 * p["compressor_share_summer_min"], 100 * ps["compressor"] / ps["total"],
-         "paper: > 60 %"),
-        ("winter PTC share of TMS energy (%)", 100 * p["ptc_share_winter_min"], 100 * pw["ptc"] / pw["total"],
-         "paper: > 65 %"),
-        ("winter heat pump without PTC, S0 (W)", p["pwr_heat_pump_s0_watts"], winter["pwr_heat_pump_avg_watts"],
-         "paper WHR section"),
-        ("winter shell share of net cabin heating load (%)", 100 * p["shell_share_winter_min"], 100 * shell_share,
-         "paper: > 80 %; shell / total of Eq. (11) terms"),
-        ("time to cabin set point, summer (s)", p["time_to_setpoint_seconds"], summer["time_to_setpoint_seconds"],
-         "first time within 1 K of 25 °C"),
-        ("time to cabin set point, winter (s)", p["time_to_setpoint_seconds"], winter["time_to_setpoint_seconds"],
-         "first time within 1 K of 25 °C"),
-        ("summer cabin minimum (°C)", p["temp_cabin_min_summer_celsius"], summer["temp_cabin_min_celsius"],
+        ("summer range reduction (%)", r_summer, summer["range_reduction_percent"], _band("summer")),
+        ("winter range reduction (%)", paper.get("range_reduction_winter_percent"),
+         winter["range_reduction_percent"], _band("winter")),
+        ("summer mean TMS power (W)", paper.get("pwr_tms_summer_min_watts"), ps["total"],
+         f"{r_summer} at our traction power needs "
+         f"{tms_power_for_reduction_watts(r_summer.value / 100.0, p_trac):.0f} W"),
+        ("summer compressor share (%)", _percent("compressor_share_summer_min"), 100 * ps["compressor"] / ps["total"],
+         "compressor / TMS power"),
+        ("winter PTC share of TMS energy (%)", _percent("ptc_share_winter_min"), 100 * pw["ptc"] / pw["total"],
+         "PTC / TMS power"),
+        ("winter heat pump without PTC, S0 (W)", paper.get("pwr_heat_pump_s0_watts"),
+         winter["pwr_heat_pump_avg_watts"], "paper WHR section"),
+        ("winter shell share of net cabin heating load (%)", _percent("shell_share_winter_min"), 100 * shell_share,
+         "shell / total of Eq. (11) terms"),
+        ("time to cabin set point, summer (s)", paper.get("time_to_setpoint_seconds"),
+         summer["time_to_setpoint_seconds"], "first time within 1 K of 25 °C"),
+        ("time to cabin set point, winter (s)", paper.get("time_to_setpoint_seconds"),
+         winter["time_to_setpoint_seconds"], "first time within 1 K of 25 °C"),
+        ("summer cabin minimum (°C)", paper.get("temp_cabin_min_summer_celsius"), summer["temp_cabin_min_celsius"],
          "after the first 10 s"),
-        ("winter cabin maximum (°C)", p["temp_cabin_max_winter_celsius"], winter["temp_cabin_max_celsius"],
+        ("winter cabin maximum (°C)", paper.get("temp_cabin_max_winter_celsius"), winter["temp_cabin_max_celsius"],
          "after the first 10 s"),
-        ("motor maximum, summer (°C)", p["temp_motor_max_celsius"], summer["temp_motor_max_celsius"], "limit 75 °C"),
-        ("motor maximum, winter (°C)", p["temp_motor_max_celsius"], winter["temp_motor_max_celsius"], "limit 75 °C"),
+        ("motor maximum, summer (°C)", paper.get("temp_motor_max_celsius"), summer["temp_motor_max_celsius"],
+         "motor set point"),
+        ("motor maximum, winter (°C)", paper.get("temp_motor_max_celsius"), winter["temp_motor_max_celsius"],
+         "motor set point"),
     ]
-    df = pd.DataFrame(rows, columns=["quantity", "paper", "evtms", "note"])
-    df["evtms"] = df["evtms"].astype(float).round(1)
+    df = pd.DataFrame([(q, str(pv), float(pv.value), float(ev), note) for q, pv, ev, note in rows],
+                      columns=["quantity", "paper", "paper_value", "evtms", "note"])
+    df["evtms"] = df["evtms"].round(1)
     return df.set_index("quantity")

@@ -29,8 +29,10 @@ from typing import Iterable, Mapping, Sequence
 import numpy as np
 import pandas as pd
 
+from evtms import paper
 from evtms.parallel import map_parallel, summary_of
 from evtms.parameters import ParameterError
+from evtms.report import flat_summary
 from evtms.scenario import BOUNDS, Scenario
 
 __all__ = [
@@ -39,7 +41,6 @@ __all__ = [
     "LOAD_TERMS",
     "SweepSpec",
     "PAPER_SWEEPS",
-    "PAPER_SENSITIVITY",
     "sweep",
     "run_paper_sweeps",
     "r_squared",
@@ -50,9 +51,9 @@ __all__ = [
 #: Scenario fields that can be swept (numeric fields with stated bounds).
 SWEEPABLE = tuple(BOUNDS) + ("temp_whr_on_celsius", "temp_whr_off_celsius")
 
-#: Components of ``summary["pwr_tms_avg_watts"]`` (→ columns ``pwr_<component>_watts``).
+#: Components of ``summary["pwr_tms_avg_watts"]`` (→ columns ``pwr_tms_avg_watts.<component>``).
 TMS_COMPONENTS = ("compressor", "fans", "pumps", "ptc", "total")
-#: Terms of ``summary["load_cabin_avg_watts"]`` (→ columns ``load_<term>_watts``).
+#: Terms of ``summary["load_cabin_avg_watts"]`` (→ columns ``load_cabin_avg_watts.<term>``).
 LOAD_TERMS = ("shell", "interior_mass", "occupants", "ventilation", "electronics", "total")
 
 
@@ -111,24 +112,10 @@ PAPER_SWEEPS: dict[str, SweepSpec] = {
                                   (1, 3, 5), "occupants incl. driver (persons)"),
 }
 
-#: The paper's quantitative statements on Fig. 6 ("Parametric sensitivity analysis").
-PAPER_SENSITIVITY = {
-    "summer_tms_per_5_kelvin_watts": 250.0,          # "every 5 °C increase ... approximately 250 W"
-    "summer_range_30_to_40_percent": -8.0,           # "decreases by over 8 %"
-    "summer_range_30_to_40_miles": -25.0,            # "approximately 25 miles"
-    "summer_range_transmittance_percent": -1.42,     # τ_w 0.2 → 0.8: "only 1.42 %"
-    "summer_range_transmittance_miles": -4.0,        # "about 4 miles"
-    "summer_tms_two_passengers_watts": 100.0,        # "approximately 100 W"
-    "summer_range_two_passengers_miles": -5.0,       # "about 5 miles"
-    "winter_tms_0_to_minus_10_watts": 700.0,         # "approximately 700 W"
-    "winter_range_0_to_minus_10_miles": -36.0,       # "approximately 36 miles"
-    "winter_range_per_minus_5_kelvin_percent": -8.0,  # "more than 8 %" per −5 °C from 0 °C
-    "winter_range_two_passengers_percent": -0.4,     # "only about 0.4 %"
-}
-
+#: Summary values of a sweep row, as ``flat_summary`` columns (the swept value comes first).
 _COLUMNS = (["range_miles", "range_no_tms_miles", "range_reduction_percent"]
-            + [f"pwr_{c}_watts" for c in TMS_COMPONENTS]
-            + [f"load_{t}_watts" for t in LOAD_TERMS]
+            + [f"pwr_tms_avg_watts.{c}" for c in TMS_COMPONENTS]
+            + [f"load_cabin_avg_watts.{t}" for t in LOAD_TERMS]
             + ["pwr_heat_pump_avg_watts"])
 
 
@@ -149,16 +136,8 @@ def _scenarios(parameter: str, values: Iterable, base: Scenario) -> tuple[list, 
 
 
 def _row(parameter: str, scenario: Scenario, summary: Mapping) -> dict:
-    row = {parameter: scenario.resolved()[parameter]}
-    row["range_miles"] = summary["range_miles"]
-    row["range_no_tms_miles"] = summary["range_no_tms_miles"]
-    row["range_reduction_percent"] = summary["range_reduction_percent"]
-    for c in TMS_COMPONENTS:
-        row[f"pwr_{c}_watts"] = summary["pwr_tms_avg_watts"][c]
-    for t in LOAD_TERMS:
-        row[f"load_{t}_watts"] = summary["load_cabin_avg_watts"][t]
-    row["pwr_heat_pump_avg_watts"] = summary["pwr_heat_pump_avg_watts"]
-    return row
+    flat = flat_summary(summary)
+    return {parameter: scenario.resolved()[parameter], **{c: flat[c] for c in _COLUMNS}}
 
 
 def _frame(parameter: str, scenarios: Sequence[Scenario], summaries: Sequence[Mapping],
@@ -214,10 +193,12 @@ def sweep(
     pandas.DataFrame
         One row per value, in the given order: the swept value (column named
         ``parameter``), ``range_miles``, ``range_no_tms_miles``,
-        ``range_reduction_percent``, ``pwr_<component>_watts`` for the mean TMS
-        power components (compressor, fans, pumps, ptc, total),
-        ``load_<term>_watts`` for the mean cabin load terms of Eq. (11)
-        (positive = heat into the cabin air) and ``pwr_heat_pump_avg_watts``.
+        ``range_reduction_percent``, ``pwr_tms_avg_watts.<component>`` for the
+        mean TMS power components (compressor, fans, pumps, ptc, total),
+        ``load_cabin_avg_watts.<term>`` for the mean cabin load terms of Eq. (11)
+        (positive = heat into the cabin air) and ``pwr_heat_pump_avg_watts``:
+        the summary keys, nested ones joined with a dot
+        (:func:`evtms.report.flat_summary`).
         ``df.attrs`` holds ``parameter`` and the resolved ``base``.
 
     Raises
@@ -319,12 +300,12 @@ def linearity_table(results: Mapping[str, pd.DataFrame]) -> pd.DataFrame:
         p = df.attrs.get("parameter", df.columns[0])
         x = df[p].to_numpy(float)
         row = {"sweep": key, "parameter": p, "from": x.min(), "to": x.max()}
-        for col, name, unit in (("range_miles", "range", "miles"), ("pwr_total_watts", "tms_power", "watts"),
-                                ("load_total_watts", "cabin_load", "watts")):
+        for col, name, unit in (("range_miles", "range", "miles"), ("pwr_tms_avg_watts.total", "tms_power", "watts"),
+                                ("load_cabin_avg_watts.total", "cabin_load", "watts")):
             y = df[col].to_numpy(float)
             row[f"slope_{name}_{unit}_per_unit"] = float(np.polyfit(x, y, 1)[0]) if x.size >= 2 else np.nan
-        for col, name in (("range_miles", "range"), ("pwr_total_watts", "tms_power"),
-                          ("load_total_watts", "cabin_load")):
+        for col, name in (("range_miles", "range"), ("pwr_tms_avg_watts.total", "tms_power"),
+                          ("load_cabin_avg_watts.total", "cabin_load")):
             row[f"r_squared_{name}"] = r_squared(x, df[col])
         rows.append(row)
     return pd.DataFrame(rows).set_index("sweep")
@@ -363,53 +344,59 @@ def paper_sensitivity_comparison(results: Mapping[str, pd.DataFrame]) -> pd.Data
     Returns
     -------
     pandas.DataFrame
-        Indexed by the statement: ``paper`` (the stated value, signed),
-        ``evtms``, ``ratio`` (evtms / paper) and ``note``.
+        Indexed by the statement: ``paper`` (as stated, from :mod:`evtms.paper`,
+        signed, e.g. ``"< -8 %"``), ``paper_value`` (its number), ``evtms``,
+        ``ratio`` (evtms / paper_value) and ``note``.
     """
-    p = PAPER_SENSITIVITY
+    p = paper.get
     st, sa, so = (results.get(k) for k in ("summer_temp_amb", "summer_transmittance", "summer_occupants"))
     wt, wo = results.get("winter_temp_amb"), results.get("winter_occupants")
     sab = results.get("summer_absorptivity")
-    tms, rng = "pwr_total_watts", "range_miles"
+    tms, rng = "pwr_tms_avg_watts.total", "range_miles"
     per5_w = 0.5 * _change(st, tms, 30.0, 40.0)
     rows = [
-        ("summer: TMS power per +5 °C, 30→40 °C mean (W)", p["summer_tms_per_5_kelvin_watts"], per5_w,
+        ("summer: TMS power per +5 °C, 30→40 °C mean (W)", p("summer_tms_per_5_kelvin_watts"), per5_w,
          "“every 5 °C increase … approximately 250 W”"),
-        ("summer: TMS power 30→35 °C (W)", p["summer_tms_per_5_kelvin_watts"], _change(st, tms, 30.0, 35.0),
+        ("summer: TMS power 30→35 °C (W)", p("summer_tms_per_5_kelvin_watts"), _change(st, tms, 30.0, 35.0),
          "same statement, lower step"),
-        ("summer: TMS power 35→40 °C (W)", p["summer_tms_per_5_kelvin_watts"], _change(st, tms, 35.0, 40.0),
+        ("summer: TMS power 35→40 °C (W)", p("summer_tms_per_5_kelvin_watts"), _change(st, tms, 35.0, 40.0),
          "same statement, upper step"),
-        ("summer: range 30→35 °C (%)", 0.5 * p["summer_range_30_to_40_percent"], _change(st, rng, 30.0, 35.0, True),
+        ("summer: range 30→35 °C (%)", _half(p("summer_range_30_to_40_percent")), _change(st, rng, 30.0, 35.0, True),
          "half of the “over 8 %” for 30→40 °C; band −4 to −8 % per 5 K"),
-        ("summer: range 35→40 °C (%)", 0.5 * p["summer_range_30_to_40_percent"], _change(st, rng, 35.0, 40.0, True),
+        ("summer: range 35→40 °C (%)", _half(p("summer_range_30_to_40_percent")), _change(st, rng, 35.0, 40.0, True),
          "half of the “over 8 %” for 30→40 °C; band −4 to −8 % per 5 K"),
-        ("summer: range 30→40 °C (%)", p["summer_range_30_to_40_percent"], _change(st, rng, 30.0, 40.0, True),
+        ("summer: range 30→40 °C (%)", p("summer_range_30_to_40_percent"), _change(st, rng, 30.0, 40.0, True),
          "paper: “over 8 %”"),
-        ("summer: range 30→40 °C (mi)", p["summer_range_30_to_40_miles"], _change(st, rng, 30.0, 40.0),
+        ("summer: range 30→40 °C (mi)", p("summer_range_30_to_40_miles"), _change(st, rng, 30.0, 40.0),
          "paper: “approximately 25 miles”"),
-        ("summer: range τ_w 0.2→0.8 (%)", p["summer_range_transmittance_percent"], _change(sa, rng, 0.2, 0.8, True),
+        ("summer: range τ_w 0.2→0.8 (%)", p("summer_range_transmittance_percent"), _change(sa, rng, 0.2, 0.8, True),
          "paper: “only 1.42 %”"),
-        ("summer: range τ_w 0.2→0.8 (mi)", p["summer_range_transmittance_miles"], _change(sa, rng, 0.2, 0.8),
+        ("summer: range τ_w 0.2→0.8 (mi)", p("summer_range_transmittance_miles"), _change(sa, rng, 0.2, 0.8),
          "paper: “about 4 miles”"),
-        ("summer: range α_sh 0.2→0.8 (%)", float("nan"), _change(sab, rng, 0.2, 0.8, True),
+        ("summer: range α_sh 0.2→0.8 (%)", None, _change(sab, rng, 0.2, 0.8, True),
          "paper: smaller than the ambient effect (no number)"),
-        ("summer: TMS power +2 passengers, 1→3 (W)", p["summer_tms_two_passengers_watts"],
+        ("summer: TMS power +2 passengers, 1→3 (W)", p("summer_tms_two_passengers_watts"),
          _change(so, tms, 1, 3), "paper: “approximately 100 W”"),
-        ("summer: range +2 passengers, 1→3 (mi)", p["summer_range_two_passengers_miles"], _change(so, rng, 1, 3),
+        ("summer: range +2 passengers, 1→3 (mi)", p("summer_range_two_passengers_miles"), _change(so, rng, 1, 3),
          "paper: “about 5 miles”"),
-        ("winter: TMS power 0→−10 °C (W)", p["winter_tms_0_to_minus_10_watts"], _change(wt, tms, 0.0, -10.0),
+        ("winter: TMS power 0→−10 °C (W)", p("winter_tms_0_to_minus_10_watts"), _change(wt, tms, 0.0, -10.0),
          "paper: “approximately 700 W”"),
-        ("winter: range 0→−10 °C (mi)", p["winter_range_0_to_minus_10_miles"], _change(wt, rng, 0.0, -10.0),
+        ("winter: range 0→−10 °C (mi)", p("winter_range_0_to_minus_10_miles"), _change(wt, rng, 0.0, -10.0),
          "paper: “approximately 36 miles”"),
-        ("winter: range 0→−5 °C (%)", p["winter_range_per_minus_5_kelvin_percent"],
+        ("winter: range 0→−5 °C (%)", p("winter_range_per_minus_5_kelvin_percent"),
          _change(wt, rng, 0.0, -5.0, True), "paper: “more than 8 %” per −5 °C"),
-        ("winter: range −5→−10 °C (%)", p["winter_range_per_minus_5_kelvin_percent"],
+        ("winter: range −5→−10 °C (%)", p("winter_range_per_minus_5_kelvin_percent"),
          _change(wt, rng, -5.0, -10.0, True), "paper: “more than 8 %” per −5 °C"),
-        ("winter: range +2 passengers, 1→3 (%)", p["winter_range_two_passengers_percent"],
+        ("winter: range +2 passengers, 1→3 (%)", p("winter_range_two_passengers_percent"),
          _change(wo, rng, 1, 3, True), "paper: “only about 0.4 %” reduction"),
     ]
-    df = pd.DataFrame(rows, columns=["quantity", "paper", "evtms", "note"]).set_index("quantity")
-    df["paper"] = df["paper"].astype(float)
-    df["evtms"] = df["evtms"].astype(float)
-    df["ratio"] = (df["evtms"] / df["paper"]).where(df["paper"].abs() > 0)
-    return df[["paper", "evtms", "ratio", "note"]].round({"paper": 2, "evtms": 2, "ratio": 2})
+    df = pd.DataFrame([(q, "" if pv is None else str(pv), np.nan if pv is None else float(pv.value), float(ev), note)
+                       for q, pv, ev, note in rows],
+                      columns=["quantity", "paper", "paper_value", "evtms", "note"]).set_index("quantity")
+    df["ratio"] = (df["evtms"] / df["paper_value"]).where(df["paper_value"].abs() > 0)
+    return df[["paper", "paper_value", "evtms", "ratio", "note"]].round({"paper_value": 2, "evtms": 2, "ratio": 2})
+
+
+def _half(statement: "paper.PaperValue") -> "paper.PaperValue":
+    """Half of a stated change (a 10 K statement applied to one 5 K step)."""
+    return statement._replace(value=0.5 * statement.value)

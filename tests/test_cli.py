@@ -38,6 +38,9 @@ BAD = [
     (["--transmittance", "-0.1"], "[0, 1]"),
     (["--repeats", "0"], "--repeats"),
     (["--q-whr", "300"], "--q-whr"),
+    (["--occupants", "1e308"], "1e+308 is outside the allowed range [0, 5]"),
+    (["--timeseries", ""], "--timeseries"),
+    (["--repeats", "nan"], "--repeats"),
 ]
 
 
@@ -88,9 +91,93 @@ def test_optimize_small_budget_and_errors(tmp_path):
     r = json.loads(p.stdout)
     assert 100 <= r["q_whr_watts"] <= 700
     assert r["pwr_heat_pump_best_watts"] <= r["pwr_heat_pump_s0_watts"] * 1.001
-    assert hist.read_text().count("\n") >= 2
+    lines = hist.read_text().splitlines()
+    assert lines[0].split(",")[0] == "generation" and [line.split(",")[0] for line in lines[1:]] == ["0", "1"]
     for args, needle in ((["--whr", "S1", "--population", "1"], "--population"),
                          (["--whr", "S1", "--t-amb", "80"], "--t-amb"),
                          (["--whr", "S0"], "--whr")):
         p = run("optimize", *args, "--backend", "serial")
         assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1 and needle in p.stderr
+
+
+def _one_line_error(p, needle):
+    lines = p.stderr.strip().splitlines()
+    assert p.returncode == 2 and len(lines) == 1 and "Traceback" not in p.stderr, p.stderr
+    assert needle in lines[0], lines[0]
+    return lines[0]
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["optimize", "--whr", "S1", "--seed", "-1"], "argument --seed: -1 is outside the allowed range [0, 4294967295]"),
+    (["optimize", "--whr", "S1", "--seed", "5e9"], "[0, 4294967295]"),
+    (["optimize", "--whr", "S1", "--workers", "300"], "argument --workers: 300 is outside the allowed range [1, 256]"),
+    (["optimize", "--whr", "S1", "--workers", "0"], "[1, 256]"),
+    (["sweep", "t-amb", "--values", "1", "--workers", "300"], "[1, 256]"),
+    (["optimize", "--whr", "S1", "--history", ""], "--history"),
+    (["simulate", "--t-amb", "60"], "argument --t-amb: 60 is outside the allowed range [-40, 55] °C"),
+    (["sweep", "t-amb", "--values", ""], "--values"),
+])
+def test_errors_name_the_flag_once(args, needle):
+    line = _one_line_error(run(*args), needle)
+    flag = needle.split(":")[0].split()[-1] if needle.startswith("argument") else None
+    if flag:
+        assert line.count(flag) == 1
+
+
+def test_sweep_accepts_negative_values(tmp_path):
+    out = tmp_path / "w.csv"
+    p = run("sweep", "t-amb", "--values", "-15,-10", "--season", "winter", "--backend", "serial", "--csv", str(out))
+    assert p.returncode == 0, p.stderr
+    lines = out.read_text().splitlines()
+    # one naming with simulate: summary keys, nested ones joined with a dot
+    assert {"pwr_tms_avg_watts.total", "load_cabin_avg_watts.total"} <= set(lines[0].split(","))
+    assert [float(line.split(",")[0]) for line in lines[1:]] == [-15.0, -10.0]
+
+
+def test_optimize_population_two():
+    p = run("optimize", "--whr", "S2", "--population", "2", "--generations", "1", "--backend", "serial", "--json")
+    assert p.returncode == 0, p.stderr
+    assert json.loads(p.stdout)["simulations"] >= 1
+
+
+def test_help_shows_defaults_examples_and_version():
+    from evtms import __version__
+
+    bare = run()
+    assert bare.returncode == 0 and all(c in bare.stdout for c in ("simulate", "sweep", "optimize", "reproduce"))
+    assert run("--version").stdout.strip() == f"evtms {__version__}"
+    helps = {c: run(c, "--help").stdout for c in ("simulate", "sweep", "optimize", "reproduce")}
+    for text in helps.values():
+        assert "examples:" in text
+    assert "(default: off)" in helps["simulate"] and "(default: 2)" in helps["simulate"]
+    assert "(default: 50)" in helps["optimize"] and "[0, 4294967295] (default: 0)" in helps["optimize"]
+    assert "[T_amb+3, 75]" in helps["simulate"] and "T_on-3]" in helps["simulate"]
+    assert "SOLAR_DIRECT_WATTS" not in helps["simulate"] and "--solar-direct W/M2" in helps["simulate"]
+
+
+def test_every_flag_has_help():
+    from evtms.cli import build_parser
+
+    parser = build_parser()
+    subparsers = next(a for a in parser._actions if a.dest == "command").choices
+    for name, sub in subparsers.items():
+        for action in sub._actions:
+            assert action.help, (name, action.option_strings)
+
+
+def test_flags_and_messages_come_from_the_declarations():
+    import dataclasses
+
+    from evtms.cli import build_parser
+    from evtms.optimize import GAConfig
+    from evtms.parallel import ParallelConfig
+    from evtms.scenario import Scenario
+
+    parser = build_parser()
+    subparsers = next(a for a in parser._actions if a.dest == "command").choices
+    flags = {s for a in subparsers["simulate"]._actions for s in a.option_strings}
+    assert set(Scenario.flags().values()) <= flags
+    opt = {s for a in subparsers["optimize"]._actions for s in a.option_strings}
+    assert set(GAConfig.flags().values()) | set(ParallelConfig.flags().values()) <= opt
+    for f in dataclasses.fields(Scenario):
+        assert f.metadata["flag"] and f.metadata["help"] and f.metadata["source"], f.name

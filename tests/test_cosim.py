@@ -13,6 +13,7 @@ import pandas as pd
 import pytest
 
 import evtms
+from evtms import paper
 from evtms.battery import BatteryParameters
 from evtms.cabin import CabinParameters
 from evtms.cosim import ControlParameters
@@ -24,9 +25,10 @@ MOTOR = MotorParameters().constants()
 CONTROL = ControlParameters()
 
 #: Paper's optimal S1 thresholds at -5 °C ("WHR mode definition", GA result).
-S1_OPT = dict(temp_whr_on_celsius=63.2, temp_whr_off_celsius=11.4)
+S1_OPT = dict(temp_whr_on_celsius=paper.value("temp_whr_on_s1_celsius"),
+              temp_whr_off_celsius=paper.value("temp_whr_off_s1_celsius"))
 #: Paper's optimal S2 recovery heat at -5 °C.
-S2_OPT = dict(q_whr_watts=402.6)
+S2_OPT = dict(q_whr_watts=paper.value("q_whr_s2_watts"))
 
 #: Passive case: thermal management off, parked, no sun, nobody on board, no electronics.
 PASSIVE = dict(season="off", cycle="parked", occupants=0,
@@ -268,7 +270,7 @@ def test_winter_ptc_preheats_pack(runs):
 def test_motor_stays_below_setpoint(runs, case):
     """The motor loop keeps the motor below its 75 °C control temperature over 2 x WLTC."""
     t_mot = runs[case].timeseries["temp_motor_celsius"].to_numpy()
-    assert t_mot.max() < 75.0
+    assert t_mot.max() < paper.value("temp_motor_max_celsius")
     assert runs[case].summary["temp_motor_max_celsius"] == pytest.approx(t_mot.max())
 
 
@@ -276,16 +278,17 @@ def test_motor_stays_below_setpoint(runs, case):
 # 7. waste heat recovery
 # --------------------------------------------------------------------------- #
 def test_whr_s1_saves_heat_pump_power(runs):
-    """S1 (T_on 63.2, T_off 11.4) lowers the heat-pump power vs S0.
+    """S1 at the paper's optimum (T_on 63.2, T_off 11.4 °C) lowers the heat-pump power vs S0.
 
     Paper: -16 % (772.9 → 649.0 W). Our saving (measured -17 %) must lie
-    within 16 % ± 6 points: the paper's component parameters are
+    within the paper's saving ± 6 points: the paper's component parameters are
     unpublished, ours are sourced independently.
     """
     p0 = runs["winter"].summary["pwr_heat_pump_avg_watts"]
     p1 = runs["winter_s1"].summary["pwr_heat_pump_avg_watts"]
     assert p1 < p0
-    assert 10.0 <= 100.0 * (1.0 - p1 / p0) <= 22.0
+    saving = paper.value("savings_s1_percent")
+    assert saving - 6.0 <= 100.0 * (1.0 - p1 / p0) <= saving + 6.0
     assert runs["winter_s1"].summary["whr_active_seconds"] > 0.0
     # WHR does not touch the PTC or the cabin
     assert runs["winter_s1"].summary["pwr_tms_avg_watts"]["ptc"] == pytest.approx(
@@ -492,3 +495,19 @@ def test_cli_whr_constraint_error():
     assert "--t-on" in lines[0]
     assert "Traceback" not in p.stderr
     assert p.stdout == ""
+
+
+# --------------------------------------------------------------------------- #
+# 8. paper comparison table
+# --------------------------------------------------------------------------- #
+def test_paper_table_states_bounds_as_the_paper(runs):
+    from evtms.report import paper_comparison
+
+    table = paper_comparison(runs["summer"].summary, runs["winter"].summary)
+    assert table.loc["summer mean TMS power (W)", "paper"] == "> 1200 W"
+    assert table.loc["summer compressor share (%)", "paper"] == "> 60 %"
+    assert table.loc["motor maximum, summer (°C)", "paper"] == "< 75 °C"
+    assert table.loc["range without TMS (mi)", "paper_value"] == paper.value("range_no_tms_miles")
+    assert table.loc["summer compressor share (%)", "paper_value"] == 100 * paper.value("compressor_share_summer_min")
+    assert table.loc["winter range reduction (%)", "evtms"] == pytest.approx(
+        runs["winter"].summary["range_reduction_percent"], abs=0.05)

@@ -4,12 +4,14 @@ Small budgets and fixed seeds; serial backend so the tests do not depend on
 the number of cores.
 """
 import numpy as np
+import pandas as pd
 import pytest
 
 import evtms
 from evtms.optimize import (GAConfig, constraint_violations, fuzzy_crossover, gene_bounds, optimize_whr, penalty,
                             project, s2_sweep)
-from evtms.scenario import BOUNDS, HYSTERESIS_MIN_KELVIN, TEMP_MOTOR_REF_CELSIUS
+from evtms import paper
+from evtms.scenario import HYSTERESIS_MIN_KELVIN, TEMP_MOTOR_REF_CELSIUS, Scenario
 
 T_AMB = -5.0
 SMALL = GAConfig(population=6, generations=2, seed=3)
@@ -63,7 +65,7 @@ def test_result_bookkeeping(s1_run):
 
 def test_penalty_positive_exactly_for_infeasible_genes():
     cfg = GAConfig()
-    lo_q, hi_q, _ = BOUNDS["q_whr_watts"]
+    lo_q, hi_q = Scenario.bounds("q_whr_watts")
     feasible = {"S1": [(T_AMB + HYSTERESIS_MIN_KELVIN, T_AMB), (TEMP_MOTOR_REF_CELSIUS, T_AMB), (60.0, 11.0),
                        (TEMP_MOTOR_REF_CELSIUS, TEMP_MOTOR_REF_CELSIUS - HYSTERESIS_MIN_KELVIN)],
                 "S2": [(lo_q,), (hi_q,), (400.0,)]}
@@ -90,9 +92,11 @@ def test_projection_of_narrow_band_is_simulatable():
 
 
 def test_gene_bounds_read_from_scenario():
-    assert gene_bounds("S2", T_AMB) == [tuple(float(b) for b in BOUNDS["q_whr_watts"][:2])]
+    assert gene_bounds("S2", T_AMB) == [(paper.value("q_whr_min_watts"), paper.value("q_whr_max_watts"))]
     (on_lo, on_hi), (off_lo, off_hi) = gene_bounds("S1", T_AMB)
     assert (on_lo, on_hi, off_lo) == (T_AMB + HYSTERESIS_MIN_KELVIN, TEMP_MOTOR_REF_CELSIUS, T_AMB)
+    assert (HYSTERESIS_MIN_KELVIN, TEMP_MOTOR_REF_CELSIUS) == (paper.value("whr_hysteresis_min_kelvin"),
+                                                           paper.value("temp_whr_max_celsius"))
 
 
 def test_fuzzy_crossover_stays_near_parents():
@@ -113,13 +117,14 @@ def test_s2_sweep_one_row_per_value():
     assert list(df["q_whr_watts"]) == q
     assert len(df) == len(q)
     assert np.all(df["pwr_heat_pump_avg_watts"] > 0)
-    np.testing.assert_allclose(df["compressor_watts"] + df["fans_watts"] + df["pumps_watts"],
-                               df["pwr_heat_pump_avg_watts"], rtol=1e-9)
+    np.testing.assert_allclose(df["pwr_tms_avg_watts.compressor"] + df["pwr_tms_avg_watts.fans"]
+                               + df["pwr_tms_avg_watts.pumps"], df["pwr_heat_pump_avg_watts"], rtol=1e-9)
 
 
 @pytest.mark.parametrize("changes", [dict(population=1), dict(population=2.5), dict(cxpb=1.2), dict(mutpb=-0.1),
-                                     dict(generations=-1), dict(tournament_size=0),
-                                     dict(elites=6, population=6)])
+                                     dict(generations=-1), dict(tournament_size=0), dict(tournament_size=7, population=6),
+                                     dict(elites=6, population=6), dict(seed=-1), dict(seed=2**32),
+                                     dict(population=None), dict(cxpb="0.7"), dict(population=10**400)])
 def test_bad_config_raises_one_line_parameter_error(changes):
     with pytest.raises(evtms.ParameterError) as err:
         GAConfig(**changes)
@@ -145,3 +150,63 @@ def test_process_backend_matches_serial(s1_run):
     parallel = optimize_whr("S1", T_AMB, SMALL, backend="processes", workers=2, progress=False)
     assert parallel.best_genes == s1_run.best_genes
     assert parallel.simulations == s1_run.simulations
+
+
+def test_default_config_is_the_paper_budget():
+    cfg = GAConfig()
+    assert (cfg.population, cfg.generations, cfg.cxpb, cfg.mutpb) == (
+        paper.value("ga_population"), paper.value("ga_generations"), paper.value("ga_crossover_probability"),
+        paper.value("ga_mutation_probability"))
+    # tournament size and elitism follow the population when not given
+    assert (cfg.tournament, cfg.elitism) == (3, 2)
+    assert (GAConfig(population=2).tournament, GAConfig(population=2).elitism) == (2, 1)
+
+
+def test_seed_message_names_the_full_range():
+    with pytest.raises(evtms.ParameterError, match=r"GAConfig.seed\) = -1 is outside the allowed range \[0, 4294967295\]"):
+        GAConfig(seed=-1)
+
+
+def test_population_two_runs():
+    r = optimize_whr("S2", T_AMB, GAConfig(population=2, generations=1, seed=1), backend="serial", progress=False)
+    assert list(r.generations.index) == [0, 1] and r.generations["nevals"].iloc[0] == 2
+    assert 100.0 <= r.best_genes["q_whr_watts"] <= 700.0
+
+
+@pytest.fixture(scope="module")
+def tiny_runs():
+    """S1, population 4, 2 generations, seed 1, on each backend (the global random state disturbed in between)."""
+    import random
+
+    cfg = GAConfig(population=4, generations=2, seed=1)
+    out = {}
+    for backend in ("serial", "processes", "dask"):
+        random.seed(12345)  # the GA must not depend on the module random state
+        out[backend] = optimize_whr("S1", T_AMB, cfg, backend=backend, workers=2, progress=False)
+    return out
+
+
+@pytest.mark.parametrize("backend", ["processes", "dask"])
+def test_backends_give_identical_logbooks_and_optima(tiny_runs, backend):
+    serial, other = tiny_runs["serial"], tiny_runs[backend]
+    pd.testing.assert_frame_equal(other.generations, serial.generations, check_exact=True)
+    pd.testing.assert_frame_equal(other.evaluations, serial.evaluations, check_exact=True)
+    assert other.best_genes == serial.best_genes
+    assert other.best_objective_watts == serial.best_objective_watts
+
+
+def test_one_pool_per_optimisation(monkeypatch):
+    from evtms import parallel
+
+    started = []
+    real = parallel.ProcessPoolExecutor
+
+    def counting(*args, **kwargs):
+        started.append(1)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(parallel, "ProcessPoolExecutor", counting)
+    r = optimize_whr("S1", T_AMB, GAConfig(population=4, generations=3, seed=2), backend="processes", workers=2,
+                     progress=False)
+    assert (r.generations["simulations"] > 1).sum() >= 2  # several generations used the pool
+    assert started == [1]

@@ -2,10 +2,11 @@
 import numpy as np
 import pytest
 
+from evtms import paper
 from evtms.parameters import ParameterError
 from evtms.powertrain import METERS_PER_MILE, PackParameters, drive_trace, load_vehicle, range_meters
 
-PAPER_RANGE_NO_TMS_MILES = 327.99  # paper, "System power and driving range"
+PAPER_RANGE_NO_TMS_MILES = paper.value("range_no_tms_miles")
 
 
 def test_no_tms_range_within_five_percent_of_paper():

@@ -4,6 +4,7 @@ import pandas as pd
 import pytest
 
 import evtms
+from evtms import paper
 from evtms.sensitivity import (
     PAPER_SWEEPS,
     linearity_table,
@@ -40,12 +41,12 @@ def test_summer_range_decreases(results, key):
     assert (_strictly_monotonic(results[key]) < 0).all(), results[key][[results[key].attrs["parameter"],
                                                                          "range_miles"]]
     # more cabin heat, more TMS power
-    assert (_strictly_monotonic(results[key], "pwr_total_watts") > 0).all()
+    assert (_strictly_monotonic(results[key], "pwr_tms_avg_watts.total") > 0).all()
 
 
 def test_winter_range_increases_with_ambient(results):
     assert (_strictly_monotonic(results["winter_temp_amb"]) > 0).all()
-    assert (_strictly_monotonic(results["winter_temp_amb"], "pwr_total_watts") < 0).all()
+    assert (_strictly_monotonic(results["winter_temp_amb"], "pwr_tms_avg_watts.total") < 0).all()
 
 
 def test_winter_passengers_change_range_little(results):
@@ -80,18 +81,24 @@ def test_r_squared_detects_nonlinearity():
 def test_frame_layout_and_comparison(results):
     df = results["summer_occupants"]
     assert list(df["occupants"]) == [1, 2, 3, 4, 5]
-    for col in ("range_miles", "range_no_tms_miles", "range_reduction_percent", "pwr_heat_pump_avg_watts",
-                "pwr_compressor_watts", "pwr_fans_watts", "pwr_pumps_watts", "pwr_ptc_watts", "pwr_total_watts",
-                "load_shell_watts", "load_interior_mass_watts", "load_occupants_watts", "load_ventilation_watts",
-                "load_electronics_watts", "load_total_watts"):
-        assert col in df.columns
-    parts = df[["pwr_compressor_watts", "pwr_fans_watts", "pwr_pumps_watts", "pwr_ptc_watts"]].sum(axis=1)
-    np.testing.assert_allclose(parts, df["pwr_total_watts"], rtol=1e-9)
+    # one naming with simulate: the summary keys, nested ones joined with a dot
+    assert list(df.columns) == ["occupants", "range_miles", "range_no_tms_miles", "range_reduction_percent",
+                                *(f"pwr_tms_avg_watts.{c}" for c in ("compressor", "fans", "pumps", "ptc", "total")),
+                                *(f"load_cabin_avg_watts.{t}" for t in ("shell", "interior_mass", "occupants",
+                                                                        "ventilation", "electronics", "total")),
+                                "pwr_heat_pump_avg_watts"]
+    parts = df[[f"pwr_tms_avg_watts.{c}" for c in ("compressor", "fans", "pumps", "ptc")]].sum(axis=1)
+    np.testing.assert_allclose(parts, df["pwr_tms_avg_watts.total"], rtol=1e-9)
     # Eq. (11): occupants' metabolic heat, 150 W driver + 100 W per passenger
-    np.testing.assert_allclose(df["load_occupants_watts"], 150 + 100 * (df["occupants"] - 1))
+    np.testing.assert_allclose(df["load_cabin_avg_watts.occupants"], 150 + 100 * (df["occupants"] - 1))
     cmp = paper_sensitivity_comparison(results)
     assert cmp["evtms"].notna().all()
     assert cmp.loc["winter: range 0→−10 °C (mi)", "evtms"] < 0
+    # the paper's statements come from evtms.paper, as stated
+    row = cmp.loc["summer: range 30→40 °C (%)"]
+    assert row["paper"] == str(paper.get("summer_range_30_to_40_percent")) == "< -8 %"
+    assert row["paper_value"] == paper.value("summer_range_30_to_40_percent")
+    assert cmp.loc["summer: range 30→35 °C (%)", "paper_value"] == 0.5 * paper.value("summer_range_30_to_40_percent")
 
 
 def test_quick_sweeps_cover_the_paper_statements():
@@ -111,9 +118,11 @@ def test_processes_equal_serial():
 
 @pytest.mark.parametrize("parameter, values, expected", [
     ("colour", [0.5], "allowed: temp_amb_celsius"),
-    ("transmittance", [0.5, 1.5], "--transmittance (transmittance) = 1.5 is outside the allowed range [0, 1]"),
+    ("transmittance", [0.5, 1.5], "--transmittance (Scenario.transmittance) = 1.5 is outside the allowed range [0, 1]"),
     ("temp_amb_celsius", [-60.0], "outside the allowed range [-40, 55]"),
-    ("occupants", [2.5], "must be a whole number"),
+    ("occupants", [2.5], "expected a whole number in [0, 5] persons, got 2.5"),
+    ("occupants", [None], "expected a whole number"),
+    ("occupants", [10**400], "= 1e+400 is outside the allowed range [0, 5]"),
     ("occupants", [], "no values"),
     ("absorptivity", 0.5, "expected a sequence"),
 ])
