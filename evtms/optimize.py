@@ -701,11 +701,14 @@ def optimize_whr(
 
     objective_fn = OBJECTIVES[objective]
     best_key = min(evaluator.cache, key=lambda k: (objective_fn(evaluator.cache[k]), k))
-    generations = pd.DataFrame(logbook).rename(columns={"gen": "generation"})
-    generations["simulations"] = evaluator.simulations_per_generation[: len(generations)]
-    generations = generations.rename(columns={"min": "penalised_objective_min_watts",
-                                              "mean": "penalised_objective_mean_watts",
-                                              "max": "penalised_objective_max_watts"})
+    generations = pd.DataFrame({
+        "generation": logbook.select("gen"),
+        "nevals": logbook.select("nevals"),
+        "penalised_objective_min_watts": logbook.select("min"),
+        "penalised_objective_mean_watts": logbook.select("mean"),
+        "penalised_objective_max_watts": logbook.select("max"),
+        "simulations": evaluator.simulations_per_generation[: len(logbook)],
+    })
     return WHRResult(
         strategy=strategy,
         temp_amb_celsius=temp_amb,

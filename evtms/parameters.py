@@ -127,18 +127,20 @@ def check_range(name: str | None, value: Any, low: float, high: float, unit: str
         Require a whole number.
     """
     what = "a whole number" if integer else "a number"
-    rng = _range_text(low, high, unit)
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+    if isinstance(value, bool) or not isinstance(value, (int, float, numbers.Real)):
+        rng = _range_text(low, high, unit)
         raise ParameterError(_named(name, f"expected {what} in {rng}, got {_show(value)}", ": "))
     try:
         x = float(value)
     except OverflowError:
         x = math.inf if value > 0 else -math.inf
     if not math.isfinite(x) or x < low or x > high:
+        rng = _range_text(low, high, unit)
         raise ParameterError(_named(name, f"= {format_number(value)} is outside the allowed range {rng}")
                              if name else f"{format_number(value)} is outside the allowed range {rng}")
     if integer:
         if x != int(x):
+            rng = _range_text(low, high, unit)
             raise ParameterError(_named(name, f"expected {what} in {rng}, got {format_number(value)}", ": "))
         return int(x)
     return x
@@ -226,7 +228,10 @@ class ParameterSet:
             if "unit" not in f.metadata:
                 continue
             value = getattr(self, f.name)
-            checked = check_value(self.label(f.name), f, value)
+            try:
+                checked = check_value(None, f, value)
+            except ParameterError:  # again with the name in the message (built only on failure)
+                checked = check_value(self.label(f.name), f, value)
             if checked is not value:
                 object.__setattr__(self, f.name, checked)
 

@@ -11,6 +11,7 @@ from evtms.control import PID
 from evtms.motor import (MotorParameters, motor_coolant_available_heat, motor_cooling_command,
                          motor_heat_generation_watts, motor_step)
 from evtms.parameters import ParameterError
+from evtms import paper
 from evtms.parked import simulate_parked_car
 
 K = 273.15
@@ -304,10 +305,11 @@ def test_pid_derivative_on_measurement_no_setpoint_kick():
 def test_parked_car_warms_well_above_ambient():
     df = simulate_parked_car()
     assert df["time_seconds"].iloc[-1] == pytest.approx(3.5 * 3600.0)
-    assert df["temp_cabin_celsius"].iloc[0] == pytest.approx(25.5)
+    assert df["temp_cabin_celsius"].iloc[0] == pytest.approx(paper.value("temp_cabin_parked_start_celsius"))
     end = df.iloc[-1]
     assert end["temp_cabin_celsius"] > end["temp_amb_celsius"] + 10.0
-    assert 40.0 < end["temp_cabin_celsius"] < 70.0
+    # paper: about 50 °C at 13:15; our clear-sky boundary is not the measured day (±20 K)
+    assert abs(end["temp_cabin_celsius"] - paper.value("temp_cabin_parked_end_celsius")) < 20.0
     # sun-heated interior mass hottest; shell between ambient and air
     assert end["temp_interior_celsius"] > end["temp_cabin_celsius"] > end["temp_shell_celsius"] > end["temp_amb_celsius"]
     assert df["temp_cabin_celsius"].diff().iloc[1:].min() > -1e-6  # monotone rise
