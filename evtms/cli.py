@@ -113,10 +113,12 @@ def _add_declared(parser: argparse.ArgumentParser, cls: type[ParameterSet], name
         parser.add_argument(flag, **kwargs)
 
 
-def _path(flag: str):
+def _nonempty(flag: str, what: str = "a path"):
+    """argparse ``type`` that rejects an empty value."""
+
     def convert(text: str) -> str:
         if not text.strip():
-            raise argparse.ArgumentTypeError("expected a path, got ''")
+            raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}")
         return text
 
     convert.__name__ = flag
@@ -134,7 +136,7 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Run one coupled vehicle/thermal simulation.")
     _add_declared(s, Scenario)
     s.add_argument("--json", action="store_true", help="print the summary as JSON")
-    s.add_argument("--timeseries", metavar="PATH", type=_path("--timeseries"), help="write the time series as CSV")
+    s.add_argument("--timeseries", metavar="PATH", type=_nonempty("--timeseries"), help="write the time series as CSV")
 
     w = sub.add_parser("sweep", help="single-factor sensitivity sweep of one scenario flag",
                        epilog=_EXAMPLES["sweep"], description="Vary one scenario flag, keep the others.")
@@ -144,7 +146,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="comma-separated values of PARAM, e.g. 25,30,35 or -15,-10")
     _add_declared(w, Scenario)
     _add_declared(w, ParallelConfig)
-    w.add_argument("--csv", metavar="PATH", type=_path("--csv"), help="write the sweep table as CSV")
+    w.add_argument("--csv", metavar="PATH", type=_nonempty("--csv"), help="write the sweep table as CSV")
     w.add_argument("--json", action="store_true", help="print the sweep table as JSON records")
 
     o = sub.add_parser("optimize", help="genetic-algorithm tuning of a winter WHR strategy (DEAP eaSimple)",
@@ -157,16 +159,16 @@ def build_parser() -> argparse.ArgumentParser:
                    help="mean power to minimise (default: pwr_heat_pump_avg_watts, the heat pump without PTC)")
     _add_declared(o, GAConfig)
     _add_declared(o, ParallelConfig)
-    o.add_argument("--history", metavar="PATH", type=_path("--history"),
+    o.add_argument("--history", metavar="PATH", type=_nonempty("--history"),
                    help="write the per-generation statistics as CSV")
     o.add_argument("--json", action="store_true", help="print the result as JSON")
 
     r = sub.add_parser("reproduce", help="run the numbered notebooks with papermill", epilog=_EXAMPLES["reproduce"],
                        description="Execute notebooks/NN_*.ipynb into OUT/papermill_runs and OUT/figures.")
     r.add_argument("--quick", action="store_true", help="small budgets (CI)")
-    r.add_argument("--only", metavar="NN", action="append", type=_path("--only"),
+    r.add_argument("--only", metavar="NN", action="append", type=_nonempty("--only", "a notebook number such as 00"),
                    help="only notebook NN (repeatable)")
-    r.add_argument("--out", metavar="DIR", type=_path("--out"), help="output root (default: the repository)")
+    r.add_argument("--out", metavar="DIR", type=_nonempty("--out"), help="output root (default: the repository)")
     return p
 
 
