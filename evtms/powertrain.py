@@ -22,6 +22,9 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import hashlib
+import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -38,6 +41,9 @@ __all__ = [
     "load_vehicle",
     "drive_trace",
     "range_meters",
+    "max_repeats",
+    "check_repeats",
+    "check_vehicle",
     "METERS_PER_MILE",
 ]
 
@@ -122,8 +128,31 @@ def _strip_thermal(d: dict) -> dict:
     return d
 
 
+def _read_vehicle_file(vehicle: str) -> str:
+    """Text of a vehicle YAML file (one read, so the cache key and the loaded vehicle agree)."""
+    try:
+        return Path(vehicle).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ParameterError(f"--vehicle: cannot read {vehicle!r} ({exc.__class__.__name__})") from None
+
+
+def _vehicle_key(vehicle: str) -> tuple[str, str | None]:
+    """Cache key of a vehicle: its name, plus the SHA-256 of the file's content for a YAML path.
+
+    Keying by content (not by path) means that editing a vehicle file between
+    two runs in one process is seen by the second run.
+    """
+    if vehicle != MODEL3_SR and Path(vehicle).suffix in (".yaml", ".yml") and Path(vehicle).is_file():
+        return vehicle, hashlib.sha256(_read_vehicle_file(vehicle).encode("utf-8")).hexdigest()
+    return vehicle, None
+
+
 def load_vehicle(vehicle: str = MODEL3_SR, pack: PackParameters | None = None):
     """Build a FASTSim ``Vehicle`` with its thermal models switched off.
+
+    Every numeric field that the powertrain uses is checked (finite, in a
+    physically sensible range, see :func:`check_vehicle`) before FASTSim
+    simulates anything with it.
 
     Parameters
     ----------
@@ -142,8 +171,9 @@ def load_vehicle(vehicle: str = MODEL3_SR, pack: PackParameters | None = None):
     elif vehicle in names:
         veh = fastsim.Vehicle.from_resource(vehicle)
     elif Path(vehicle).suffix in (".yaml", ".yml") and Path(vehicle).is_file():
+        text = _read_vehicle_file(vehicle)
         try:
-            veh = fastsim.Vehicle.from_file(str(vehicle))
+            veh = fastsim.Vehicle.from_yaml(text)
         except Exception as exc:  # FASTSim raises plain exceptions on bad files
             raise ParameterError(f"--vehicle: cannot read {vehicle!r} as a FASTSim vehicle ({exc})".splitlines()[0]) from None
     else:
@@ -158,7 +188,113 @@ def load_vehicle(vehicle: str = MODEL3_SR, pack: PackParameters | None = None):
     if vehicle == MODEL3_SR:
         pack = pack or PackParameters()
         d["pt_type"]["BEV"]["res"]["energy_capacity_joules"] = float(pack.energy_capacity_joules)
-    return fastsim.Vehicle.from_dict(d)
+    check_vehicle(d, vehicle)
+    try:
+        return fastsim.Vehicle.from_dict(d)
+    except Exception as exc:  # FASTSim rejects inconsistent files with plain exceptions
+        raise ParameterError(f"--vehicle: {vehicle!r} is not a valid FASTSim vehicle ({exc})".splitlines()[0]) from None
+
+
+#: Numeric vehicle fields the powertrain uses: dotted path → (low, high, unit, required).
+#: Inclusive ranges that every road vehicle meets; FASTSim itself checks none of them
+#: (a NaN drag coefficient crashes it, a zero capacity fails inside the solver).
+VEHICLE_FIELDS: dict[str, tuple[float, float, str, bool]] = {
+    "mass_kilograms": (100.0, 60000.0, "kg", False),
+    "pwr_aux_base_watts": (0.0, 50000.0, "W", True),
+    "chassis.drag_coef": (0.05, 2.0, "", True),
+    "chassis.frontal_area_square_meters": (0.3, 20.0, "m2", True),
+    "chassis.wheel_rr_coef": (0.0, 0.1, "", True),
+    "chassis.wheel_inertia_kilogram_square_meters": (0.0, 100.0, "kg m2", True),
+    "chassis.num_wheels": (2.0, 64.0, "", True),
+    "chassis.wheel_radius_meters": (0.1, 2.0, "m", True),
+    "chassis.cg_height_meters": (-5.0, 5.0, "m", True),
+    "chassis.wheel_fric_coef": (0.05, 2.0, "", True),
+    "chassis.drive_axle_weight_frac": (0.0, 1.0, "", True),
+    "chassis.wheel_base_meters": (0.5, 30.0, "m", True),
+    "chassis.mass_kilograms": (0.0, 60000.0, "kg", False),
+    "chassis.glider_mass_kilograms": (0.0, 60000.0, "kg", False),
+    "chassis.cargo_mass_kilograms": (0.0, 60000.0, "kg", False),
+    "pt_type.BEV.mass_kilograms": (0.0, 60000.0, "kg", False),
+    "pt_type.BEV.res.energy_capacity_joules": (1e6, 1e10, "J", True),
+    "pt_type.BEV.res.pwr_out_max_watts": (1e4, 1e7, "W", True),
+    "pt_type.BEV.res.min_soc": (0.0, 0.99, "", True),
+    "pt_type.BEV.res.max_soc": (0.01, 1.0, "", True),
+    "pt_type.BEV.res.mass_kilograms": (0.0, 60000.0, "kg", False),
+    "pt_type.BEV.res.specific_energy_joules_per_kilogram": (1e3, 1e8, "J/kg", False),
+    "pt_type.BEV.res.eff_interp": (0.5, 1.0, "", True),
+    "pt_type.BEV.em.pwr_out_max_watts": (1e4, 5e6, "W", True),
+    "pt_type.BEV.em.mass_kilograms": (0.0, 10000.0, "kg", False),
+    "pt_type.BEV.em.specific_pwr_watts_per_kilogram": (1.0, 1e5, "W/kg", False),
+    "pt_type.BEV.em.eff_interp_achieved": (0.1, 1.0, "", True),
+    "pt_type.BEV.em.eff_interp_at_max_input": (0.1, 1.0, "", False),
+    "pt_type.BEV.transmission.eff_interp": (0.5, 1.0, "", True),
+    "pt_type.BEV.transmission.mass_kilograms": (0.0, 10000.0, "kg", False),
+}
+
+
+def _interp_values(x) -> list:
+    """The efficiency values of a FASTSim interpolator: a number, ``{"Constant": x}`` or a table."""
+    if not isinstance(x, dict):
+        return [x]
+    if "Constant" in x:
+        return [x["Constant"]]
+    out = []
+    for key, value in x.items():
+        if key == "values" and isinstance(value, dict) and "data" in value:
+            out.extend(np.asarray(value["data"], dtype=object).ravel().tolist())
+        elif isinstance(value, dict):
+            out.extend(_interp_values(value))
+    return out
+
+
+def _non_finite(x, path: str):
+    """First (path, value) below ``x`` that is a non-finite number (the run state and history are skipped)."""
+    if isinstance(x, bool):
+        return None
+    if isinstance(x, float) and not math.isfinite(x):
+        return path, x
+    items = x.items() if isinstance(x, dict) else enumerate(x) if isinstance(x, list) else ()
+    for key, value in items:
+        if key in ("state", "history"):
+            continue
+        sub = f"{path}.{key}" if isinstance(key, str) else f"{path}[{key}]"
+        found = _non_finite(value, sub.lstrip("."))
+        if found:
+            return found
+    return None
+
+
+def check_vehicle(d: dict, vehicle: str) -> None:
+    """Check the numeric fields of a FASTSim BEV dict that the powertrain uses.
+
+    Raises :class:`ParameterError` with one line naming ``--vehicle``, the
+    field (dotted path in the FASTSim file) and its allowed range.
+    """
+    for path, (lo, hi, unit, required) in VEHICLE_FIELDS.items():
+        node = d
+        for part in path.split("."):
+            node = node.get(part) if isinstance(node, dict) else None
+        if node is None:
+            if required:
+                raise ParameterError(f"--vehicle {vehicle!r}: {path} is missing; allowed range [{lo:g}, {hi:g}] {unit}".rstrip())
+            continue
+        values = _interp_values(node) if path.endswith(("eff_interp", "eff_interp_achieved", "eff_interp_at_max_input")) else [node]
+        for value in values:
+            ok = isinstance(value, (int, float)) and not isinstance(value, bool) and lo <= value <= hi
+            if not ok:
+                u = f" {unit}" if unit else ""
+                raise ParameterError(
+                    f"--vehicle {vehicle!r}: {path} = {value!r} is outside the allowed range [{lo:g}, {hi:g}]{u}"
+                )
+    found = _non_finite(d, "")
+    if found:
+        raise ParameterError(f"--vehicle {vehicle!r}: {found[0]} = {found[1]} is not a finite number")
+    res = d["pt_type"]["BEV"]["res"]
+    if res["max_soc"] - res["min_soc"] < 0.01:
+        raise ParameterError(
+            f"--vehicle {vehicle!r}: pt_type.BEV.res.min_soc = {res['min_soc']} must be at least 0.01 below "
+            f"max_soc = {res['max_soc']}"
+        )
 
 
 def _build_cycle(speed: np.ndarray):
@@ -182,16 +318,88 @@ def _build_cycle(speed: np.ndarray):
     )
 
 
-@functools.lru_cache(maxsize=32)
 def drive_trace(
     vehicle: str = MODEL3_SR, cycle: str = "wltc3b", repeats: int = 2, duration_seconds: float | None = None
 ) -> DriveTrace:
     """Run FASTSim on a cycle and return the 1 Hz powertrain trace (cached).
 
     The trace does not depend on the thermal state, so it is computed once
-    per (vehicle, cycle, repeats, duration) and reused, e.g. by every
-    evaluation of a genetic-algorithm run.
+    per (vehicle content, cycle, repeats, duration) and reused, e.g. by every
+    evaluation of a genetic-algorithm run. A vehicle file is keyed by its
+    content, so an edited file is simulated afresh.
+
+    Raises :class:`ParameterError` (one line) if the vehicle cannot follow
+    the cycle, or if ``repeats`` laps need more than the usable battery
+    energy (see :func:`max_repeats`); FASTSim is never left to fail.
     """
+    key = _vehicle_key(vehicle)
+    if cycle != "parked" and repeats > 1:
+        check_repeats(vehicle, cycle, repeats)
+    try:
+        return _drive_trace(vehicle, key, cycle, repeats, duration_seconds)
+    except RuntimeError as exc:  # FASTSim's solver could not follow the speed trace
+        raise ParameterError(_follow_error(vehicle, cycle, repeats, str(exc))) from None
+
+
+def check_repeats(vehicle: str = MODEL3_SR, cycle: str = "wltc3b", repeats: int = 2) -> None:
+    """Raise :class:`ParameterError` unless ``vehicle`` can drive ``repeats`` laps of ``cycle``.
+
+    Checks the vehicle file, that the vehicle follows one lap, and the lap
+    limit of :func:`max_repeats`; cheap after the first call (one cached
+    one-lap FASTSim run). Use it before a sweep or optimisation so that the
+    error comes before any work starts.
+    """
+    if cycle == "parked":
+        load_vehicle(vehicle)
+        return
+    limit = max_repeats(vehicle, cycle)
+    if repeats > limit:
+        lap = drive_trace(vehicle, cycle, 1)
+        allowed = f"allowed range [1, {limit}]" if limit else "not even one lap"
+        raise ParameterError(
+            f"--repeats = {repeats} is more than vehicle {vehicle!r} can drive on --cycle {cycle}: "
+            f"{_lap_energy_joules(lap) / 3.6e6:.3g} kWh per lap from {lap.energy_usable_joules / 3.6e6:.3g} kWh "
+            f"usable (SOC {lap.soc_min:g}-{lap.soc_max:g}); {allowed}"
+        )
+
+
+def _follow_error(vehicle: str, cycle: str, repeats: int, text: str) -> str:
+    """One line for a FASTSim run that failed to follow the cycle."""
+    step = re.search(r"time step: (\d+)", text)
+    prescribed = re.search(r"prescribed speed: ([-\d.e+]+) mph", text)
+    achieved = re.search(r"achieved speed: ([-\d.e+]+) mph", text)
+    where = f" at t = {step.group(1)} s" if step else ""
+    if prescribed and achieved:
+        where += (f" (reaches {float(achieved.group(1)) * 1.609344:.3g} of the prescribed "
+                  f"{float(prescribed.group(1)) * 1.609344:.3g} km/h)")
+    laps = f" --repeats {repeats}" if repeats > 1 else ""
+    return f"--vehicle {vehicle!r} cannot follow --cycle {cycle}{laps}: FASTSim fails{where}"
+
+
+def _lap_energy_joules(lap: DriveTrace) -> float:
+    """Chemical battery energy of one lap, from FASTSim's SOC (battery losses included)."""
+    return float(lap.soc[0] - lap.soc[-1]) * lap.energy_capacity_joules
+
+
+def max_repeats(vehicle: str = MODEL3_SR, cycle: str = "wltc3b") -> int:
+    """Most back-to-back laps of ``cycle`` the usable battery energy lasts (FASTSim, without TMS).
+
+    ``floor(E_usable / E_lap)`` with ``E_lap`` the SOC drop of one lap (cached
+    one-lap FASTSim run) times the capacity; for the Model 3 SR this is 21 WLTC
+    3b, 49 UDDS and 33 HWFET laps, exactly where FASTSim's own run stops
+    meeting the trace. Raises :class:`ParameterError` if the vehicle cannot
+    follow one lap.
+    """
+    lap = drive_trace(vehicle, cycle, 1)
+    energy = _lap_energy_joules(lap)
+    if energy <= 0.0:  # a lap that recharges the battery (downhill) never depletes it
+        return 10**9
+    return max(0, int(lap.energy_usable_joules // energy))
+
+
+@functools.lru_cache(maxsize=32)
+def _drive_trace(vehicle: str, vehicle_key: tuple, cycle: str, repeats: int, duration_seconds: float | None) -> DriveTrace:
+    """:func:`drive_trace` for one vehicle content (``vehicle_key``, from :func:`_vehicle_key`)."""
     import fastsim
 
     speed = cycle_speed_meters_per_second(cycle, repeats, duration_seconds)
