@@ -10,9 +10,9 @@ import json
 import math
 import os
 import sys
-import tempfile
-from pathlib import Path
+from contextlib import redirect_stdout
 
+from evtms import outputs
 from evtms.cycles import CYCLES
 from evtms.parameters import ParameterError
 from evtms.scenario import BOUNDS, SEASONS, WHR_STRATEGIES, FLAGS
@@ -114,22 +114,6 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _write_atomic(path: Path, writer) -> None:
-    """Write via a temporary file in the same folder, then rename (nothing half-written)."""
-    path = Path(path)
-    if path.parent and not path.parent.exists():
-        raise ParameterError(f"--timeseries: folder {str(path.parent)!r} does not exist")
-    fd, tmp = tempfile.mkstemp(dir=path.parent or ".", prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        writer(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def _print_summary(summary: dict) -> None:
     for key, value in summary.items():
         if key == "scenario":
@@ -152,15 +136,15 @@ def _cmd_simulate(args) -> int:
 
     fields = {k: v for k, v in vars(args).items() if k not in ("command", "json", "timeseries")}
     scenario = Scenario(**fields)
-    if args.timeseries and not Path(args.timeseries).resolve().parent.is_dir():
-        raise ParameterError(f"--timeseries: folder of {args.timeseries!r} does not exist")
+    outputs.check_output_path(args.timeseries, "--timeseries")
     result = simulate(scenario)
     if args.timeseries:
-        _write_atomic(Path(args.timeseries), lambda p: result.timeseries.to_csv(p, index=False))
-    if args.json:
-        print(json.dumps(result.summary, indent=2))
-    else:
-        _print_summary(result.summary)
+        outputs.write_output(args.timeseries, lambda f: result.timeseries.to_csv(f, index=False))
+    with redirect_stdout(outputs.summary_stream(args.timeseries)):
+        if args.json:
+            print(json.dumps(result.summary, indent=2))
+        else:
+            _print_summary(result.summary)
     return 0
 
 
@@ -169,6 +153,7 @@ def _cmd_sweep(args) -> int:
 
     warnings.filterwarnings("ignore")
     from evtms.scenario import Scenario
+    from evtms.powertrain import check_repeats
     from evtms.sensitivity import sweep
 
     field = _SWEEP_FLAGS[args.parameter]
@@ -180,13 +165,13 @@ def _cmd_sweep(args) -> int:
     skip = ("command", "json", "csv", "parameter", "values", "backend", "workers")
     fields = {k: v for k, v in vars(args).items() if k not in skip}
     base = Scenario(**fields)
-    if args.csv and not Path(args.csv).resolve().parent.is_dir():
-        raise ParameterError(f"--csv: folder of {args.csv!r} does not exist")
+    outputs.check_output_path(args.csv, "--csv")
+    check_repeats(base.vehicle, base.cycle, base.repeats)
     df = sweep(field, values, base, backend=args.backend, workers=args.workers, progress=sys.stderr.isatty())
     if args.csv:
-        _write_atomic(Path(args.csv), lambda p: df.to_csv(p, index=False))
+        outputs.write_output(args.csv, lambda f: df.to_csv(f, index=False))
     if args.json:
-        print(df.to_json(orient="records", indent=2))
+        print(df.to_json(orient="records", indent=2), file=outputs.summary_stream(args.csv))
     elif not args.csv:
         cols = [field, "range_miles", "range_reduction_percent", "pwr_total_watts", "load_total_watts"]
         print(df[[c for c in cols if c in df]].to_string(index=False))
@@ -206,30 +191,32 @@ def _cmd_optimize(args) -> int:
     check_range("--population", args.population, 2, 100000)
     check_range("--generations", args.generations, 1, 100000)
     config = GAConfig(population=args.population, generations=args.generations, seed=args.seed)
-    if args.history and not Path(args.history).resolve().parent.is_dir():
-        raise ParameterError(f"--history: folder of {args.history!r} does not exist")
+    outputs.check_output_path(args.history, "--history")
     result = optimize_whr(args.whr, args.temp_amb_celsius, config, objective=args.objective,
                           backend=args.backend, workers=args.workers, progress=sys.stderr.isatty())
     if args.history:
-        _write_atomic(Path(args.history), lambda p: result.generations.to_csv(p, index=False))
+        outputs.write_output(args.history, lambda f: result.generations.to_csv(f, index=False))
     row = {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in result.row().items()}
-    if args.json:
-        print(json.dumps(row, indent=2, default=float))
-    else:
-        for k, v in row.items():
-            print(f"{k:28s} {v:.6g}" if isinstance(v, float) else f"{k:28s} {v}")
+    with redirect_stdout(outputs.summary_stream(args.history)):
+        if args.json:
+            print(json.dumps(row, indent=2, default=float))
+        else:
+            for k, v in row.items():
+                print(f"{k:28s} {v:.6g}" if isinstance(v, float) else f"{k:28s} {v}")
     return 0
 
 
 def _cmd_reproduce(args) -> int:
     from evtms.reproduce import reproduce
 
+    outputs.check_output_dir(args.out, "--out")
     reproduce(quick=args.quick, only=args.only, out=args.out)
     return 0
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``evtms`` console script."""
+    outputs.install_signal_handlers()
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
@@ -246,6 +233,8 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # e.g. `evtms simulate --json | head`
         sys.stderr.close()
         return 0
+    except (KeyboardInterrupt, outputs.Terminated) as exc:  # temporary files are already removed
+        return outputs.interrupted(args.command, exc)
 
 
 if __name__ == "__main__":  # pragma: no cover
