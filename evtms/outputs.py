@@ -241,5 +241,5 @@ def interrupted(command: str, exc: BaseException) -> int:
     """Print the one-line message of an interrupted command; return its exit status (130 or 143)."""
     name, status = ("SIGTERM", 143) if isinstance(exc, Terminated) else ("SIGINT", 130)
     with contextlib.suppress(Exception):
-        print(f"evtms {command}: interrupted by {name}; unfinished output removed", file=sys.stderr, flush=True)
+        print(f"evtms {command}: interrupted by {name}; no partial output left behind", file=sys.stderr, flush=True)
     return status

@@ -119,6 +119,6 @@ def test_signal_during_write_cleans_up(tmp_path, sig, status, name):
         if p.poll() is None:
             p.kill()
     assert p.returncode == status, err[-2000:]
-    assert err.strip().splitlines() == [f"evtms simulate: interrupted by {name}; unfinished output removed"]
+    assert err.strip().splitlines() == [f"evtms simulate: interrupted by {name}; no partial output left behind"]
     assert out == ""
     assert list(tmp_path.iterdir()) == []
