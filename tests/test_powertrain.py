@@ -79,3 +79,27 @@ def test_vehicle_from_yaml_path(tmp_path):
     bad.write_text("name: broken\n")
     with pytest.raises(ParameterError, match="--vehicle: cannot read"):
         load_vehicle(str(bad))
+
+
+def test_repeats_limit_is_where_fastsim_stops():
+    """21 WLTC 3b laps are the most the usable energy lasts: FASTSim follows 21 and fails on the 22nd."""
+    from evtms.powertrain import _drive_trace, _vehicle_key, max_repeats
+
+    assert max_repeats("model3-sr", "wltc3b") == 21
+    assert drive_trace("model3-sr", "wltc3b", 21).soc[-1] >= 0.05
+    with pytest.raises(RuntimeError, match="failed|solver"):
+        _drive_trace("model3-sr", _vehicle_key("model3-sr"), "wltc3b", 22, None)
+    with pytest.raises(ParameterError, match=r"--repeats = 22 .* allowed range \[1, 21\]"):
+        drive_trace("model3-sr", "wltc3b", 22)
+
+
+def test_tms_energy_beyond_the_soc_window_does_not_crash():
+    """With TMS on, 21 winter laps need more than the usable energy: the run completes, SOC ends below the window.
+
+    Reporting the depletion (distance at minimum SOC) is left to the energy-accounting work.
+    """
+    import evtms
+
+    s = evtms.simulate(evtms.Scenario(season="winter", repeats=21)).summary
+    assert s["soc_final"] < 0.05
+    assert s["range_miles"] < s["range_no_tms_miles"]
