@@ -16,7 +16,7 @@ import sys
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, event, given, settings
 from hypothesis import strategies as st
 
 import evtms
@@ -35,7 +35,8 @@ def _within(name):
 @st.composite
 def valid_scenarios(draw):
     """A random valid scenario on a short cycle (UDDS, HWFET once, or up to 30 min parked)."""
-    season = draw(st.sampled_from(["off", "summer", "winter"]))
+    season, whr = draw(st.sampled_from([("winter", "S1"), ("winter", "S2"), ("summer", "S0"), ("winter", "S0"),
+                                        ("off", "S0")]))
     fields = dict(
         season=season,
         temp_amb_celsius=draw(st.none() | _within("temp_amb_celsius")),
@@ -45,7 +46,7 @@ def valid_scenarios(draw):
         absorptivity=draw(_within("absorptivity")),
         transmittance=draw(_within("transmittance")),
     )
-    cycle = draw(st.sampled_from(["udds", "hwfet", "parked"]))
+    cycle = draw(st.sampled_from(["udds", "hwfet", "parked"]))  # the first is the one shrinking goes to
     fields["cycle"] = cycle
     if cycle == "parked":
         fields["duration_seconds"] = draw(st.floats(1.0, 1800.0))
@@ -53,10 +54,10 @@ def valid_scenarios(draw):
         fields["repeats"] = 1
     if season == "winter":
         t_amb = evtms.Scenario(**fields).temp_amb
-        whr = draw(st.sampled_from(["S0", "S1", "S2"]))
         fields["whr"] = whr
         if whr == "S1":
             t_on = draw(st.floats(t_amb + HYSTERESIS_MIN_KELVIN, TEMP_MOTOR_REF_CELSIUS))
+            assume(t_on - HYSTERESIS_MIN_KELVIN >= t_amb)  # (t_amb + 3) - 3 may round below t_amb
             fields["temp_whr_on_celsius"] = t_on
             fields["temp_whr_off_celsius"] = draw(st.floats(t_amb, t_on - HYSTERESIS_MIN_KELVIN))
         elif whr == "S2":
@@ -76,6 +77,7 @@ def _numbers(x):
 @settings(FAST, max_examples=150)
 @given(valid_scenarios())
 def test_valid_scenarios_finite_balanced_and_complete(scenario):
+    event(f"{scenario.season} {scenario.whr} {scenario.cycle}")
     result = evtms.simulate(scenario)
     s, ts = result.summary, result.timeseries
     # every contract key, JSON without NaN/inf, and every number finite
@@ -159,6 +161,7 @@ def invalid_fields(draw):
         if t_amb + HYSTERESIS_MIN_KELVIN > TEMP_MOTOR_REF_CELSIUS:
             t_amb = 0.0
         t_on = draw(st.floats(t_amb + HYSTERESIS_MIN_KELVIN, TEMP_MOTOR_REF_CELSIUS))
+        assume(t_on - HYSTERESIS_MIN_KELVIN >= t_amb)
         t_off = draw(st.floats(-100.0, t_amb, exclude_max=True)
                      | st.floats(t_on - HYSTERESIS_MIN_KELVIN, 200.0, exclude_min=True))
         return dict(season="winter", temp_amb_celsius=t_amb, whr="S1", temp_whr_on_celsius=t_on,
