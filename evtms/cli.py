@@ -10,7 +10,6 @@ import json
 import math
 import os
 import sys
-from contextlib import redirect_stdout
 
 from evtms import outputs
 from evtms.cycles import CYCLES
@@ -140,11 +139,10 @@ def _cmd_simulate(args) -> int:
     result = simulate(scenario)
     if args.timeseries:
         outputs.write_output(args.timeseries, lambda f: result.timeseries.to_csv(f, index=False))
-    with redirect_stdout(outputs.summary_stream(args.timeseries)):
-        if args.json:
-            print(json.dumps(result.summary, indent=2))
-        else:
-            _print_summary(result.summary)
+    if args.json:
+        print(json.dumps(result.summary, indent=2))
+    else:
+        _print_summary(result.summary)
     return 0
 
 
@@ -171,7 +169,7 @@ def _cmd_sweep(args) -> int:
     if args.csv:
         outputs.write_output(args.csv, lambda f: df.to_csv(f, index=False))
     if args.json:
-        print(df.to_json(orient="records", indent=2), file=outputs.summary_stream(args.csv))
+        print(df.to_json(orient="records", indent=2))
     elif not args.csv:
         cols = [field, "range_miles", "range_reduction_percent", "pwr_total_watts", "load_total_watts"]
         print(df[[c for c in cols if c in df]].to_string(index=False))
@@ -197,12 +195,11 @@ def _cmd_optimize(args) -> int:
     if args.history:
         outputs.write_output(args.history, lambda f: result.generations.to_csv(f, index=False))
     row = {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in result.row().items()}
-    with redirect_stdout(outputs.summary_stream(args.history)):
-        if args.json:
-            print(json.dumps(row, indent=2, default=float))
-        else:
-            for k, v in row.items():
-                print(f"{k:28s} {v:.6g}" if isinstance(v, float) else f"{k:28s} {v}")
+    if args.json:
+        print(json.dumps(row, indent=2, default=float))
+    else:
+        for k, v in row.items():
+            print(f"{k:28s} {v:.6g}" if isinstance(v, float) else f"{k:28s} {v}")
     return 0
 
 
@@ -219,6 +216,7 @@ def main(argv: list[str] | None = None) -> int:
     outputs.install_signal_handlers()
     parser = build_parser()
     args = parser.parse_args(argv)
+    outputs.reserve_stdout(args)  # an output file on standard output sends the summary to standard error
     try:
         if args.command == "simulate":
             return _cmd_simulate(args)
@@ -235,6 +233,8 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     except (KeyboardInterrupt, outputs.Terminated) as exc:  # temporary files are already removed
         return outputs.interrupted(args.command, exc)
+    finally:
+        outputs.release_stdout()
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -12,7 +12,7 @@
   (``0666`` minus the umask), a replaced file keeps its mode; a symbolic
   link is kept and its target replaced. Special files (FIFO, character
   device, ``/dev/stdout``) are written directly, and ``-`` means standard
-  output.
+  output (:func:`reserve_stdout` then sends the summary to standard error).
 * :func:`install_signal_handlers` turns SIGTERM into an exception so that the
   temporary file is removed on SIGTERM as on SIGINT; :func:`interrupted`
   gives the one-line message and exit status (130 SIGINT, 143 SIGTERM).
@@ -35,7 +35,8 @@ __all__ = [
     "check_output_path",
     "check_output_dir",
     "write_output",
-    "summary_stream",
+    "reserve_stdout",
+    "release_stdout",
     "install_signal_handlers",
     "interrupted",
 ]
@@ -177,8 +178,9 @@ def write_output(path: str | os.PathLike, write: Callable[[TextIO], None]) -> No
     """
     path = os.fspath(path)
     if path == STDOUT:
-        write(sys.stdout)
-        sys.stdout.flush()
+        stream = _RESERVED[-1] if _RESERVED else sys.stdout
+        write(stream)
+        stream.flush()
         return
     st = _stat(path, "output")
     if _is_special(path, st):
@@ -209,10 +211,31 @@ def write_output(path: str | os.PathLike, write: Callable[[TextIO], None]) -> No
                 os.unlink(tmp)
 
 
-def summary_stream(*paths: str | None) -> TextIO:
-    """Where the human/JSON summary goes: standard error if an output file is standard output (``-``)."""
-    stdout = {STDOUT, "/dev/stdout", "/dev/fd/1", "/proc/self/fd/1"}
-    return sys.stderr if any(p is not None and (p == STDOUT or os.path.abspath(p) in stdout) for p in paths) else sys.stdout
+#: Command-line attributes that hold output file paths.
+OUTPUT_ARGS = ("timeseries", "csv", "history")
+_STDOUT_PATHS = ("/dev/stdout", "/dev/fd/1", "/proc/self/fd/1")
+_RESERVED: list[TextIO] = []  # the real standard output while it carries an output file
+
+
+def _is_stdout(path) -> bool:
+    return isinstance(path, str) and (path == STDOUT or os.path.abspath(path) in _STDOUT_PATHS)
+
+
+def reserve_stdout(args) -> None:
+    """If an output file of ``args`` is standard output, print everything else to standard error.
+
+    Until :func:`release_stdout`, ``sys.stdout`` is standard error, and
+    :func:`write_output` writes ``-`` to the real standard output.
+    """
+    if any(_is_stdout(getattr(args, name, None)) for name in OUTPUT_ARGS):
+        _RESERVED.append(sys.stdout)
+        sys.stdout = sys.stderr
+
+
+def release_stdout() -> None:
+    """Undo :func:`reserve_stdout`."""
+    if _RESERVED:
+        sys.stdout = _RESERVED.pop()
 
 
 _MAIN_PID: list[int] = []
