@@ -16,10 +16,8 @@ import math
 import os
 import re
 import sys
-import tempfile
-from pathlib import Path
 
-from evtms import __version__
+from evtms import __version__, outputs
 from evtms.optimize import OBJECTIVES, STRATEGIES, GAConfig
 from evtms.parallel import ParallelConfig
 from evtms.parameters import ParameterError, ParameterSet, describe_allowed, field_kind, format_number, parse_text
@@ -172,22 +170,6 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _write_atomic(path: Path, writer) -> None:
-    """Write via a temporary file in the same folder, then rename (nothing half-written)."""
-    path = Path(path)
-    if path.parent and not path.parent.exists():
-        raise ParameterError(f"--timeseries: folder {str(path.parent)!r} does not exist")
-    fd, tmp = tempfile.mkstemp(dir=path.parent or ".", prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        writer(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def _print_summary(summary: dict) -> None:
     for key, value in summary.items():
         if key == "scenario":
@@ -210,11 +192,10 @@ def _cmd_simulate(args) -> int:
     from evtms.simulation import simulate
 
     scenario = Scenario(**_fields(args, Scenario))
-    if args.timeseries and not Path(args.timeseries).resolve().parent.is_dir():
-        raise ParameterError(f"--timeseries: folder of {args.timeseries!r} does not exist")
+    outputs.check_output_path(args.timeseries, "--timeseries")
     result = simulate(scenario)
     if args.timeseries:
-        _write_atomic(Path(args.timeseries), lambda p: result.timeseries.to_csv(p, index=False))
+        outputs.write_output(args.timeseries, lambda f: result.timeseries.to_csv(f, index=False))
     if args.json:
         print(json.dumps(result.summary, indent=2))
     else:
@@ -236,17 +217,18 @@ def _sweep_values(field: str, text: str) -> list:
 
 
 def _cmd_sweep(args) -> int:
+    from evtms.powertrain import check_repeats
     from evtms.sensitivity import sweep
 
     field = SWEEP_PARAMETERS[args.parameter]
     values = _sweep_values(field, args.values)
     base = Scenario(**_fields(args, Scenario))
     run = ParallelConfig(**_fields(args, ParallelConfig))
-    if args.csv and not Path(args.csv).resolve().parent.is_dir():
-        raise ParameterError(f"--csv: folder of {args.csv!r} does not exist")
+    outputs.check_output_path(args.csv, "--csv")
+    check_repeats(base.vehicle, base.cycle, base.repeats)
     df = sweep(field, values, base, backend=run.backend, workers=run.workers, progress=sys.stderr.isatty())
     if args.csv:
-        _write_atomic(Path(args.csv), lambda p: df.to_csv(p, index=False))
+        outputs.write_output(args.csv, lambda f: df.to_csv(f, index=False))
     if args.json:
         print(df.to_json(orient="records", indent=2))
     elif not args.csv:
@@ -261,12 +243,11 @@ def _cmd_optimize(args) -> int:
 
     config = GAConfig(**_fields(args, GAConfig))
     run = ParallelConfig(**_fields(args, ParallelConfig))
-    if args.history and not Path(args.history).resolve().parent.is_dir():
-        raise ParameterError(f"--history: folder of {args.history!r} does not exist")
+    outputs.check_output_path(args.history, "--history")
     result = optimize_whr(args.whr, args.temp_amb_celsius, config, objective=args.objective,
                           backend=run.backend, workers=run.workers, progress=sys.stderr.isatty())
     if args.history:
-        _write_atomic(Path(args.history), lambda p: result.generations.to_csv(p, index=True))
+        outputs.write_output(args.history, lambda f: result.generations.to_csv(f, index=True))
     row = {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in result.row().items()}
     if args.json:
         print(json.dumps(row, indent=2, default=float))
@@ -279,17 +260,20 @@ def _cmd_optimize(args) -> int:
 def _cmd_reproduce(args) -> int:
     from evtms.reproduce import reproduce
 
+    outputs.check_output_dir(args.out, "--out")
     reproduce(quick=args.quick, only=args.only, out=args.out)
     return 0
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``evtms`` console script."""
+    outputs.install_signal_handlers()
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.command is None:
         parser.print_help()
         return 0
+    outputs.reserve_stdout(args)  # an output file on standard output sends the summary to standard error
     try:
         if args.command == "simulate":
             return _cmd_simulate(args)
@@ -304,6 +288,10 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # e.g. `evtms simulate --json | head`
         sys.stderr.close()
         return 0
+    except (KeyboardInterrupt, outputs.Terminated) as exc:  # temporary files are already removed
+        return outputs.interrupted(args.command, exc)
+    finally:
+        outputs.release_stdout()
 
 
 if __name__ == "__main__":  # pragma: no cover
