@@ -55,7 +55,7 @@ ROWS = [
     ("timeseries-proc", ["simulate", "--timeseries", "/proc/x.csv"], 2, "--timeseries: cannot create files in folder"),
     ("timeseries-folder", ["simulate", "--timeseries", "{here}"], 2, "--timeseries: '{here}' is a folder"),
     ("timeseries-long-name", ["simulate", "--timeseries", LONG_NAME], 2, "--timeseries: a file name of 304 characters"),
-    ("timeseries-empty", ["simulate", "--timeseries", ""], 2, "--timeseries: expected a file path"),
+    ("timeseries-empty", ["simulate", "--timeseries", ""], 2, "--timeseries: expected a path"),
     ("csv-proc", ["sweep", "t-amb", "--values", "30,40", "--backend", "serial", "--csv", "/proc/x.csv"], 2, "--csv"),
     ("history-folder", ["optimize", "--whr", "S2", "--population", "4", "--generations", "1", "--backend",
                         "serial", "--history", "{here}"], 2, "--history: '{here}' is a folder"),

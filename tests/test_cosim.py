@@ -18,6 +18,8 @@ from evtms.battery import BatteryParameters
 from evtms.cabin import CabinParameters
 from evtms.cosim import ControlParameters
 from evtms.motor import MotorParameters
+from evtms.powertrain import METERS_PER_MILE, range_meters
+from evtms.simulation import trace_for
 
 CABIN = CabinParameters().constants()
 BATTERY = BatteryParameters().constants()
@@ -380,8 +382,10 @@ def test_summary_contract(runs, case):
     assert loads["total"] == pytest.approx(sum(v for k, v in loads.items() if k != "total"), rel=1e-12)
     assert s["duration_seconds"] == 3600.0
     assert s["energy_tms_joules"] == pytest.approx(pwr["total"] * s["duration_seconds"], rel=1e-6, abs=1e-6)
-    e_trac, e_tms = s["energy_traction_joules"], s["energy_tms_joules"]
-    assert s["range_miles"] == pytest.approx(s["range_no_tms_miles"] * e_trac / (e_trac + e_tms), rel=1e-9)
+    tr = trace_for(runs[case].scenario)
+    assert s["range_miles"] * METERS_PER_MILE == pytest.approx(
+        range_meters(tr, runs[case].timeseries["pwr_tms_watts"].to_numpy()), rel=1e-9)
+    assert s["energy_battery_chemical_joules"] > s["energy_traction_joules"] + s["energy_tms_joules"]
     assert s["range_reduction_percent"] == pytest.approx(100.0 * (1.0 - s["range_miles"] / s["range_no_tms_miles"]),
                                                          rel=1e-9, abs=1e-9)
     ts = runs[case].timeseries

@@ -4,15 +4,17 @@ import pytest
 
 from evtms import paper
 from evtms.parameters import ParameterError
-from evtms.powertrain import METERS_PER_MILE, PackParameters, drive_trace, load_vehicle, range_meters
+from evtms.powertrain import (METERS_PER_MILE, PackParameters, chemical_power_watts, drive_trace, load_vehicle,
+                              range_meters)
 
 PAPER_RANGE_NO_TMS_MILES = paper.value("range_no_tms_miles")
 
 
-def test_no_tms_range_within_five_percent_of_paper():
-    # ±5 %: the paper's vehicle parameters (Table S1) are not published; ours come from FASTSim's file.
+def test_no_tms_range_within_eight_percent_of_paper():
+    # The paper's vehicle parameters (Table S1) are not published; ours come from FASTSim's file (-3.1 %
+    # on terminal energy), and evtms counts the battery's chemical energy (-2.6 % more): 8 % band.
     r = range_meters(drive_trace()) / METERS_PER_MILE
-    assert 0.95 * PAPER_RANGE_NO_TMS_MILES <= r <= 1.05 * PAPER_RANGE_NO_TMS_MILES
+    assert 0.92 * PAPER_RANGE_NO_TMS_MILES <= r <= 1.08 * PAPER_RANGE_NO_TMS_MILES
 
 
 def test_pack_configuration():
@@ -43,10 +45,13 @@ def test_trace_energy_bookkeeping():
 def test_tms_load_reduces_range_as_energy_ratio():
     tr = drive_trace()
     r0 = range_meters(tr)
-    e = np.dot(tr.pwr_battery_watts, tr.dt_seconds)
     p = 1000.0
     r1 = range_meters(tr, np.full(tr.time_seconds.shape, p))
-    assert r1 / r0 == pytest.approx(e / (e + p * 3600.0), rel=1e-9)
+    e0 = np.sum((chemical_power_watts(tr, tr.pwr_battery_watts) * tr.dt_seconds)[1:])
+    e1 = np.sum((chemical_power_watts(tr, tr.pwr_battery_watts + p) * tr.dt_seconds)[1:])
+    assert r1 / r0 == pytest.approx(e0 / e1, rel=1e-9)
+    # battery losses: 1 kW more at the terminals costs more than 1 kW of chemical energy
+    assert e1 - e0 > p * float(np.sum(tr.dt_seconds[1:]))
 
 
 def test_trace_is_cached_and_read_only():
@@ -95,12 +100,10 @@ def test_repeats_limit_is_where_fastsim_stops():
 
 
 def test_tms_energy_beyond_the_soc_window_does_not_crash():
-    """With TMS on, 21 winter laps need more than the usable energy: the run completes, SOC ends below the window.
-
-    Reporting the depletion (distance at minimum SOC) is left to the energy-accounting work.
-    """
+    """With TMS on, 21 winter laps need more than the usable energy: the run completes and reports the depletion."""
     import evtms
 
     s = evtms.simulate(evtms.Scenario(season="winter", repeats=21)).summary
-    assert s["soc_final"] < 0.05
+    assert s["depleted"] is True
+    assert s["soc_final"] == pytest.approx(0.05)
     assert s["range_miles"] < s["range_no_tms_miles"]

@@ -7,7 +7,10 @@ It was re-recorded once, deliberately, when the air and coolant properties
 got one home (evtms.fluids.FluidParameters): the heat pump's air specific
 heat moved from 1006 to 1007 J/(kg K), the value the cabin and motor
 already used, which changes the TMS energy of these runs by -0.017 % to
--0.037 %.  Regenerate only on a deliberate change of the physics:
+-0.037 %.  Re-recorded when range and SOC came to count the battery's
+chemical energy (FASTSim's battery efficiency): only ``soc`` and the range
+and SOC summary keys moved (no-TMS range 317.7 -> 309.4 mi); every thermal
+column was unchanged to 1e-9.  Regenerate only on a deliberate change of the physics:
 
     python tests/data/make_regression.py
 """
