@@ -219,7 +219,7 @@ def drive_trace(
         )
     else:
         sd = fastsim.SimDrive(veh, _build_cycle(speed))
-        sd.walk()
+        sd.run()
         df = sd.to_dataframe()
         em = "veh.pt_type.BEV.em.history."
         rs = "veh.pt_type.BEV.res.history."

@@ -23,6 +23,7 @@ rebuilt from physical models with stated inputs:
 """
 from __future__ import annotations
 
+import calendar
 import math
 
 import numpy as np
@@ -69,6 +70,28 @@ def ambient_temperature_celsius(hours_local, temp_min_celsius=21.0, temp_max_cel
     return temp_min_celsius + (temp_max_celsius - temp_min_celsius) * frac
 
 
+def linke_turbidity(day_of_year, year, latitude, longitude):
+    """Linke turbidity on the given days: pvlib's monthly climatology interpolated between mid-months.
+
+    The same interpolation as ``pvlib.clearsky.lookup_linke_turbidity(..., interp_turbidity=True)``,
+    on day-of-year numbers instead of a ``DatetimeIndex``.
+    """
+    import pvlib
+
+    mid_month = pd.DatetimeIndex([pd.Timestamp(year, m, 15, tz="UTC") for m in range(1, 13)])
+    monthly = pvlib.clearsky.lookup_linke_turbidity(mid_month, latitude, longitude,
+                                                    interp_turbidity=False).to_numpy()
+    mdays = np.array(calendar.mdays[1:], dtype=float)
+    ydays = 365
+    if calendar.isleap(year):
+        mdays[1] += 1
+        ydays = 366
+    middles = np.concatenate([[-calendar.mdays[-1] / 2.0], np.cumsum(mdays) - mdays / 2.0,
+                              [ydays + calendar.mdays[1] / 2.0]])
+    return np.interp(np.asarray(day_of_year, dtype=float), middles,
+                     np.concatenate([[monthly[-1]], monthly, [monthly[0]]]))
+
+
 def parked_car_boundary(date="2019-07-15", start="09:45", end="13:15", step_seconds=1.0,
                         latitude=VALENCIA_LATITUDE_DEGREES, longitude=VALENCIA_LONGITUDE_DEGREES,
                         altitude=VALENCIA_ALTITUDE_METERS, timezone="Europe/Madrid"):
@@ -100,7 +123,12 @@ def parked_car_boundary(date="2019-07-15", start="09:45", end="13:15", step_seco
     duration = (t1 - t0).total_seconds()
     coarse = pd.date_range(t0, t1, freq="60s")
     loc = pvlib.location.Location(latitude, longitude, tz=timezone, altitude=altitude)
-    cs = loc.get_clearsky(coarse, model="ineichen")
+    # Linke turbidity and extraterrestrial irradiance from the UTC day of year, computed here with
+    # ``DatetimeIndex.day_of_year``: pvlib's own lookups call the deprecated ``dayofyear``.
+    doy = coarse.tz_convert("UTC").day_of_year.to_numpy()
+    cs = loc.get_clearsky(coarse, model="ineichen",
+                          linke_turbidity=pd.Series(linke_turbidity(doy, t0.year, latitude, longitude), index=coarse),
+                          dni_extra=pvlib.irradiance.get_extra_radiation(doy))
     zen = loc.get_solarposition(coarse)["apparent_zenith"].to_numpy()
     beam_h = cs["dni"].to_numpy() * np.clip(np.cos(np.radians(zen)), 0.0, None)
     diff_h = cs["dhi"].to_numpy()
