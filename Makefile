@@ -13,18 +13,26 @@ $(PY):
 	$(PYTHON) -m venv $(VENV)
 
 $(STAMP): $(PY) requirements.lock pyproject.toml
-	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -r requirements.lock
-	$(PY) -m pip install --quiet --no-deps --no-build-isolation -e .
-	$(PY) -m ipykernel install --sys-prefix --name python3 --display-name "Python 3 (evtms)" >/dev/null
-	touch $(STAMP)
+	@echo "[install 1/4] upgrading pip in $(VENV)"
+	@$(PY) -m pip install --quiet --upgrade pip
+	@echo "[install 2/4] installing the pinned packages of requirements.lock into $(VENV)"
+	@echo "              (about 1.3 GB; typically 2 minutes without output, longer on a slow connection)"
+	@$(PY) -m pip install --quiet -r requirements.lock
+	@echo "[install 3/4] installing evtms in editable mode (the repository on the venv's path)"
+	@$(PY) -m pip install --quiet --no-deps --no-build-isolation -e .
+	@echo "[install 4/4] registering the venv's Jupyter kernel 'python3' for the notebooks"
+	@$(PY) -m ipykernel install --sys-prefix --name python3 --display-name "Python 3 (evtms)" >/dev/null
+	@touch $(STAMP)
+	@echo "[install] done: $(VENV)"
 
 install: $(STAMP)
 
 test: $(STAMP)
+	@echo "[test] pytest, including every notebook in quick mode (about 4 minutes on two cores)"
 	$(PY) -m pytest -q
 
 reproduce: $(STAMP)
+	@echo "[reproduce] every numbered notebook at the paper's budgets (about 6 minutes on two cores)"
 	$(VENV)/bin/evtms reproduce
 
 reproduce-quick: $(STAMP)

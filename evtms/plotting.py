@@ -1,16 +1,21 @@
 """Figure helpers: each function returns ``(fig, ax)`` or ``(fig, axes)``.
 
-Notebooks call these and save the figures with :func:`save`.
+Every figure uses one style (:func:`apply_style`: seaborn ``whitegrid`` theme, paper context, panel
+letters in bold like the paper's, units in brackets).  Notebooks save the figures with :func:`save`:
+a 300 dpi PNG and a vector PDF of each, both byte-for-byte reproducible.
 """
 from __future__ import annotations
 
 from pathlib import Path
 
-
+import matplotlib
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.ticker import MaxNLocator
 
-__all__ = ["save", "plot_powertrain", "plot_range_bars", "PAPER_COLORS"]
+from evtms import paper, paths
+
+__all__ = ["save", "apply_style", "panel_letter", "plot_powertrain", "plot_range_bars", "PAPER_COLORS"]
 
 PAPER_COLORS = {
     "cabin": "#1f77b4",
@@ -22,68 +27,126 @@ PAPER_COLORS = {
     "ptc": "#d62728",
 }
 
+#: Legend/axis names of the TMS components.
+COMPONENT_LABELS = {"compressor": "compressor", "fans": "fans", "pumps": "pumps", "ptc": "PTC heater"}
 
-def save(fig, figures_dir: str | Path, name: str, dpi: int = 130) -> Path:
-    """Save ``fig`` as ``figures_dir/name.png`` and return the path."""
-    figures_dir = Path(figures_dir)
-    figures_dir.mkdir(parents=True, exist_ok=True)
-    path = figures_dir / f"{name}.png"
-    fig.savefig(path, dpi=dpi, bbox_inches="tight")
-    return path
+#: Raster resolution of the PNG copies.
+DPI = 300
+
+#: Metadata that would change on every run (creation date) is left out of the PDF copies.
+_PDF_METADATA = {"CreationDate": None, "ModDate": None}
+
+
+def apply_style() -> None:
+    """The evtms figure style: seaborn whitegrid theme, TrueType fonts in vector output."""
+    import seaborn as sns
+
+    sns.set_theme(context="paper", style="whitegrid", font_scale=1.15)
+    matplotlib.rcParams.update({
+        "pdf.fonttype": 42,
+        "svg.hashsalt": "evtms",
+        "axes.titlesize": "medium",
+        "axes.titleweight": "normal",
+        "legend.frameon": True,
+        "legend.framealpha": 0.9,
+        "figure.dpi": 100,
+        "savefig.dpi": DPI,
+    })
+
+
+apply_style()
+
+
+def panel_letter(ax, letter: str, x: float = -0.02, y: float = 1.02) -> None:
+    """Bold panel letter ("A", "B", …) at the top left of ``ax``, as in the paper's figures."""
+    ax.text(x, y, letter, transform=ax.transAxes, fontsize="x-large", fontweight="bold", ha="right", va="bottom")
+
+
+def save(fig, figures_dir: str | Path | None, name: str) -> None:
+    """Save ``fig`` as ``name.png`` (300 dpi) and ``name.pdf`` in :func:`evtms.paths.figures_dir` of ``figures_dir``.
+
+    Returns nothing, so a notebook cell that ends with ``save(...)`` shows no output.
+    """
+    folder = paths.figures_dir(figures_dir)
+    fig.savefig(folder / f"{name}.png", dpi=DPI, bbox_inches="tight", metadata={"Software": None})
+    fig.savefig(folder / f"{name}.pdf", bbox_inches="tight", metadata=_PDF_METADATA)
+
+_SYMBOLS = {"τ_w": r"$\tau_w$", "α_sh": r"$\alpha_{sh}$"}
+
+
+def _units_in_brackets(label: str) -> str:
+    """``"ambient temperature (°C)"`` → ``"ambient temperature [°C]"`` (a trailing unit in parentheses)."""
+    label = str(label)
+    for plain, math in _SYMBOLS.items():
+        label = label.replace(plain, math)
+    if label.endswith(")") and "(" in label:
+        head, _, unit = label[:-1].rpartition("(")
+        return f"{head.rstrip()} [{unit}]"
+    return label
+
+
+def _finish(fig):
+    fig.tight_layout()
+    return fig
 
 
 def plot_powertrain(timeseries, title: str = "Tesla Model 3 SR on 2×WLTC Class 3b (FASTSim 3)"):
-    """Speed, battery power and motor power/heat over the cycle (three stacked panels)."""
+    """Speed, battery power and motor power/heat over the cycle (three stacked panels A–C)."""
     t = np.asarray(timeseries["time_seconds"])
     fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
     axes[0].plot(t, np.asarray(timeseries["speed_meters_per_second"]) * 3.6, color="k", lw=0.8)
-    axes[0].set_ylabel("speed (km/h)")
+    axes[0].set_ylabel("speed [km/h]")
     axes[1].plot(t, np.asarray(timeseries["pwr_battery_traction_watts"]) / 1e3, color=PAPER_COLORS["battery"], lw=0.6)
     axes[1].axhline(0, color="0.5", lw=0.5)
-    axes[1].set_ylabel("battery power (kW)")
+    axes[1].set_ylabel("battery power [kW]")
     axes[2].plot(t, np.asarray(timeseries["pwr_motor_in_watts"]) / 1e3, lw=0.6, label="electrical input $P_{mot,in}$")
-    axes[2].plot(t, np.asarray(timeseries["pwr_motor_out_watts"]) / 1e3, lw=0.6, label="mechanical output $P_{mot,out}$")
+    axes[2].plot(t, np.asarray(timeseries["pwr_motor_out_watts"]) / 1e3, lw=0.6,
+                 label="mechanical output $P_{mot,out}$")
     axes[2].plot(t, np.asarray(timeseries["pwr_motor_heat_watts"]) / 1e3, lw=0.8, color="k",
                  label="heat $Q_{mot}$ (Eq. 18)")
-    axes[2].set_ylabel("motor power (kW)")
-    axes[2].set_xlabel("time (s)")
-    axes[2].legend(loc="upper left", fontsize=8, ncol=3)
+    axes[2].set_ylabel("motor power [kW]")
+    axes[2].set_xlabel("time [s]")
+    axes[2].legend(loc="upper left", ncol=3)
     axes[0].set_title(title)
-    for ax in axes:
-        ax.grid(alpha=0.3)
-    fig.tight_layout()
-    return fig, axes
+    for ax, letter in zip(axes, "ABC"):
+        panel_letter(ax, letter)
+        ax.set_xlim(t[0], t[-1])
+    return _finish(fig), axes
 
 
 def plot_range_bars(values: dict[str, float], reference: dict[str, float] | None = None,
-                    ylabel: str = "range (miles)", title: str = ""):
+                    ylabel: str = "driving range [mi]", title: str = "", letter: str = ""):
     """Bar chart of ranges (evtms) with optional paper values as hatched bars next to them."""
     labels = list(values)
     x = np.arange(len(labels))
-    fig, ax = plt.subplots(figsize=(1.6 + 1.4 * len(labels), 4))
+    fig, ax = plt.subplots(figsize=(2.0 + 1.5 * len(labels), 4))
     w = 0.38 if reference else 0.6
     bars = ax.bar(x - (w / 2 if reference else 0), [values[k] for k in labels], w, label="evtms", color="#4c72b0")
     for b in bars:
         ax.annotate(f"{b.get_height():.1f}", (b.get_x() + b.get_width() / 2, b.get_height()),
-                    ha="center", va="bottom", fontsize=9)
+                    ha="center", va="bottom")
+    top = max(values.values())
     if reference:
         ref = [reference.get(k, np.nan) for k in labels]
         rb = ax.bar(x + w / 2, ref, w, label="paper", color="white", edgecolor="#dd8452", hatch="//")
         for b, v in zip(rb, ref):
             if np.isfinite(v):
-                ax.annotate(f"{v:.1f}", (b.get_x() + b.get_width() / 2, v), ha="center", va="bottom", fontsize=9)
-        ax.legend()
+                ax.annotate(f"{v:.1f}", (b.get_x() + b.get_width() / 2, v), ha="center", va="bottom")
+        top = max(top, np.nanmax(ref))
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=2)
+    ax.set_ylim(0, 1.12 * top)
     ax.set_xticks(x, labels)
     ax.set_ylabel(ylabel)
     if title:
         ax.set_title(title)
-    ax.grid(axis="y", alpha=0.3)
-    fig.tight_layout()
-    return fig, ax
+    if letter:
+        panel_letter(ax, letter)
+    return _finish(fig), ax
 
 
-def plot_temperatures(timeseries, title: str = "", ax=None):
-    """Cabin, battery and motor temperatures over time (paper Fig. 3 style)."""
+def plot_temperatures(timeseries, title: str = "", ax=None, letter: str = "",
+                      setpoint_cabin_celsius: float = 25.0, limit_motor_celsius: float = 75.0):
+    """Cabin, battery and motor temperatures over time with the set-point lines (paper Fig. 3)."""
     if ax is None:
         fig, ax = plt.subplots(figsize=(8, 4.2))
     else:
@@ -94,17 +157,19 @@ def plot_temperatures(timeseries, title: str = "", ax=None):
     ax.plot(t, timeseries["temp_motor_celsius"], color=PAPER_COLORS["motor"], label="motor")
     if "temp_amb_celsius" in timeseries:
         ax.plot(t, timeseries["temp_amb_celsius"], color="0.4", ls="--", lw=0.8, label="ambient")
-    ax.axhline(25.0, color="0.6", ls=":", lw=0.8)
-    ax.axhline(75.0, color=PAPER_COLORS["motor"], ls=":", lw=0.8)
-    ax.set_xlabel("time (s)")
-    ax.set_ylabel("temperature (°C)")
+    ax.axhline(setpoint_cabin_celsius, color=PAPER_COLORS["cabin"], ls=":", lw=1.0,
+               label=f"cabin set point {setpoint_cabin_celsius:g} °C")
+    ax.axhline(limit_motor_celsius, color=PAPER_COLORS["motor"], ls=":", lw=1.0,
+               label=f"motor set point {limit_motor_celsius:g} °C")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("temperature [°C]")
     ax.set_xlim(t[0], t[-1])
-    ax.grid(alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
+    ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5))
     if title:
         ax.set_title(title)
-    fig.tight_layout()
-    return fig, ax
+    if letter:
+        panel_letter(ax, letter)
+    return _finish(fig), ax
 
 
 CABIN_LOAD_TERMS = ("shell", "interior_mass", "occupants", "ventilation", "electronics")
@@ -112,47 +177,65 @@ CABIN_LOAD_LABELS = {"shell": "cabin shell", "interior_mass": "interior mass", "
                      "ventilation": "ventilation", "electronics": "electronics"}
 
 
-def plot_cabin_loads(loads_summer: dict, loads_winter: dict):
-    """Cabin thermal load terms, values and shares (paper Fig. 4A–D).
+def cabin_load_shares(loads: dict, sign: float = 1.0) -> dict:
+    """Each Eq. (11) term as a percentage of the net cabin load (the terms sum to 100 %).
 
-    ``loads_*`` are the ``load_cabin_avg_watts`` summary dicts (positive = heating
-    the cabin air). As in the paper, summer loads are shown as cooling loads
-    (heat into the air) and the winter signs are reversed (heat the HVAC must supply).
+    ``sign`` = −1 for winter (heating load); terms that offset the load come out negative.
     """
-    fig, axes = plt.subplots(2, 2, figsize=(10, 7.5))
-    colors = sns_palette(len(CABIN_LOAD_TERMS))
-    for row, (name, loads, sign) in enumerate((("summer", loads_summer, 1.0), ("winter", loads_winter, -1.0))):
+    total = sign * loads["total"]
+    return {k: 100.0 * sign * loads[k] / total for k in CABIN_LOAD_TERMS}
+
+
+def plot_cabin_loads(loads_summer: dict, loads_winter: dict):
+    """Cabin thermal load terms (A, C) and their shares of the net load (B, D) (paper Fig. 4).
+
+    ``loads_*`` are the ``load_cabin_avg_watts`` summary dicts (positive = heating the cabin air).
+    Summer terms are shown as cooling load (heat into the air), winter terms as heating load (heat
+    the HVAC must supply, i.e. with the signs reversed, as in the paper).  The share panels give
+    each term as a percentage of the net load, so terms that offset it (e.g. occupants in winter)
+    are negative and the bars sum to 100 %.
+    """
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7.5), gridspec_kw={"width_ratios": [1.15, 1]})
+    colors = dict(zip(CABIN_LOAD_TERMS, sns_palette(len(CABIN_LOAD_TERMS))))
+    names = [CABIN_LOAD_LABELS[k] for k in CABIN_LOAD_TERMS]
+    for row, (name, loads, sign, kind) in enumerate((("summer", loads_summer, 1.0, "cooling"),
+                                                      ("winter", loads_winter, -1.0, "heating"))):
         vals = np.array([sign * loads[k] for k in CABIN_LOAD_TERMS])
         ax = axes[row, 0]
-        bars = ax.bar([CABIN_LOAD_LABELS[k] for k in CABIN_LOAD_TERMS], vals, color=colors)
+        bars = ax.bar(names, vals, color=[colors[k] for k in CABIN_LOAD_TERMS])
+        span = vals.max() - min(vals.min(), 0.0)
         for b, v in zip(bars, vals):
-            ax.annotate(f"{v:.0f} W", (b.get_x() + b.get_width() / 2, max(v, 0)), ha="center", va="bottom", fontsize=8)
+            ax.annotate(f"{v:.0f} W", (b.get_x() + b.get_width() / 2, v), ha="center",
+                        va="bottom" if v >= 0 else "top", xytext=(0, 2 if v >= 0 else -2), textcoords="offset points")
+        ax.set_ylim(min(vals.min(), 0.0) - 0.12 * span, vals.max() + 0.12 * span)
         ax.axhline(0, color="0.3", lw=0.6)
-        ax.set_ylabel("mean load (W)" + (" (sign reversed)" if sign < 0 else ""))
-        ax.set_title(f"({'AC'[row]}) {name}: values")
-        ax.tick_params(axis="x", rotation=25)
-        ax.grid(axis="y", alpha=0.3)
+        ax.set_ylabel(f"mean {kind} load [W]")
+        ax.set_title(f"{name}: {kind} load by term (net {sign * loads['total']:.0f} W)")
+        ax.tick_params(axis="x", rotation=20)
+        panel_letter(ax, "AC"[row])
         ax = axes[row, 1]
-        pos = np.clip(vals, 0, None)
-        total = pos.sum()
-        if total > 0:
-            wedges, *_ = ax.pie(pos, colors=colors, autopct=lambda p: f"{p:.1f}%" if p > 1.5 else "",
-                                startangle=90, counterclock=False, pctdistance=0.75)
-            ax.legend(wedges, [CABIN_LOAD_LABELS[k] for k in CABIN_LOAD_TERMS], fontsize=7, loc="center left",
-                      bbox_to_anchor=(0.95, 0.5))
-        ax.set_title(f"({'BD'[row]}) {name}: share of the load")
-    fig.tight_layout()
-    return fig, axes
+        shares = cabin_load_shares(loads, sign)
+        y = np.arange(len(CABIN_LOAD_TERMS))[::-1]
+        sv = np.array([shares[k] for k in CABIN_LOAD_TERMS])
+        ax.barh(y, sv, color=[colors[k] for k in CABIN_LOAD_TERMS], height=0.6)
+        for yi, v in zip(y, sv):
+            ax.annotate(f"{v:.1f} %", (v, yi), va="center", ha="left" if v >= 0 else "right",
+                        xytext=(3 if v >= 0 else -3, 0), textcoords="offset points")
+        ax.set_yticks(y, names)
+        ax.axvline(0, color="0.3", lw=0.6)
+        lo, hi = min(sv.min(), 0.0), max(sv.max(), 0.0)
+        ax.set_xlim(lo - 0.25 * (hi - lo) if lo < 0 else 0.0, hi + 0.22 * (hi - lo))
+        ax.set_xlabel(f"share of the net {kind} load [%]")
+        ax.set_title(f"{name}: shares (sum 100 %)")
+        panel_letter(ax, "BD"[row])
+    return _finish(fig), axes
 
 
 def sns_palette(n: int):
-    """Seaborn's muted palette (falls back to matplotlib's cycle)."""
-    try:
-        import seaborn as sns
+    """Seaborn's muted palette."""
+    import seaborn as sns
 
-        return sns.color_palette("muted", n)
-    except ImportError:  # pragma: no cover
-        return [f"C{i}" for i in range(n)]
+    return sns.color_palette("muted", n)
 
 
 TMS_COMPONENTS = ("compressor", "fans", "pumps", "ptc")
@@ -165,37 +248,40 @@ def _stacked_bars(ax, x, values_by_component: dict, width: float, label_prefix: 
     for comp, vals in values_by_component.items():
         vals = np.asarray(vals, dtype=float)
         if not skip_empty or np.any(vals > 0.5):
-            ax.bar(x, vals, width, bottom=bottom, label=f"{label_prefix}{comp}", color=PAPER_COLORS[comp],
-                   alpha=alpha)
+            ax.bar(x, vals, width, bottom=bottom, label=f"{label_prefix}{COMPONENT_LABELS[comp]}",
+                   color=PAPER_COLORS[comp], alpha=alpha)
         bottom += vals
     return bottom
 
 
-def plot_tms_power(power_by_case: dict[str, dict], ax=None, title: str = "Mean TMS power by component"):
+def plot_tms_power(power_by_case: dict[str, dict], ax=None, title: str = "Mean TMS power by component",
+                   letter: str = "A"):
     """Stacked bars of the mean TMS power by component (paper Fig. 5A).
 
     ``power_by_case`` maps a case label to its ``pwr_tms_avg_watts`` summary dict.
     """
     if ax is None:
-        fig, ax = plt.subplots(figsize=(6, 4.5))
+        fig, ax = plt.subplots(figsize=(6.4, 4.5))
     else:
         fig = ax.figure
     labels = list(power_by_case)
     x = np.arange(len(labels))
     bottom = _stacked_bars(ax, x, {c: [power_by_case[k].get(c, 0.0) for k in labels] for c in TMS_COMPONENTS}, 0.55)
     for i, total in enumerate(bottom):
-        ax.annotate(f"{total:.0f} W", (i, total), ha="center", va="bottom", fontsize=9)
+        ax.annotate(f"{total:.0f} W", (i, total), ha="center", va="bottom")
     ax.set_xticks(x, labels)
-    ax.set_ylabel("mean power over the cycle (W)")
+    ax.set_xlim(-0.6, len(labels) - 0.4)
+    ax.set_ylim(0, 1.15 * bottom.max())
+    ax.set_ylabel("mean power over the cycle [W]")
     ax.set_title(title)
-    ax.legend(fontsize=8)
-    ax.grid(axis="y", alpha=0.3)
-    fig.tight_layout()
-    return fig, ax
+    ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5))
+    if letter:
+        panel_letter(ax, letter)
+    return _finish(fig), ax
 
 
 def plot_parked_validation(df, paper_start_celsius: float = 25.5, paper_end_celsius: float = 50.0):
-    """Parked car in the sun: cabin air, shell and interior temperatures (paper Fig. 2B analogue).
+    """Parked car in the sun: cabin air, shell and interior temperatures (A) and irradiance (B) (Fig. 2B analogue).
 
     ``df`` is the output of :func:`evtms.parked.simulate_parked_car`. The
     paper's reported start (25.5 °C) and end (~50 °C) cabin-air values are
@@ -208,19 +294,28 @@ def plot_parked_validation(df, paper_start_celsius: float = 25.5, paper_end_cels
     ax.plot(hours, df["temp_interior_celsius"], color="#8c564b", label="interior mass (evtms)")
     ax.plot(hours, df["temp_amb_celsius"], color="0.5", ls="--", lw=0.9, label="ambient (stated profile)")
     ax.scatter([hours[0], hours[-1]], [paper_start_celsius, paper_end_celsius], marker="D", s=60, color="#d62728",
-               zorder=5, label="paper: reported start / end of cabin air")
-    ax.set_ylabel("temperature (°C)")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="upper left")
+               zorder=5, clip_on=False, label="paper: reported start / end of cabin air")
+    ax.set_ylabel("temperature [°C]")
+    ax.legend(loc="upper left")
     ax.set_title("Parked car in the sun, 9:45–13:15 (clear-sky boundary, TMS off)")
     ax2.plot(hours, df["solar_direct_watts_per_square_meter"], label="direct (beam, horizontal)")
     ax2.plot(hours, df["solar_diffuse_watts_per_square_meter"], label="diffuse (horizontal)")
-    ax2.set_ylabel("irradiance (W/m²)")
-    ax2.set_xlabel("hours after 9:45 local time")
-    ax2.grid(alpha=0.3)
-    ax2.legend(fontsize=8)
-    fig.tight_layout()
-    return fig, (ax, ax2)
+    ax2.set_ylabel("irradiance [W/m²]")
+    ax2.set_xlabel("time after 9:45 local time [h]")
+    ax2.set_xlim(hours[0], hours[-1])
+    ax2.legend(loc="center right")
+    panel_letter(ax, "A")
+    panel_letter(ax2, "B")
+    return _finish(fig), (ax, ax2)
+
+
+#: Columns of an :func:`evtms.sensitivity.sweep` frame read by the sensitivity plots (one place to rename).
+SWEEP_COLUMNS = {
+    "range": "range_miles",
+    "load_total": "load_total_watts",
+    "load_shell": "load_shell_watts",
+    **{f"pwr_{c}": f"pwr_{c}_watts" for c in TMS_COMPONENTS + ("total",)},
+}
 
 
 def plot_sensitivity(df, parameter: str | None = None, title: str = "", label: str | None = None,
@@ -229,7 +324,7 @@ def plot_sensitivity(df, parameter: str | None = None, title: str = "", label: s
 
     Left: mean TMS power by component (stacked bars) with the total and the
     shell cabin thermal load (lines; summer as cooling load, winter as heating
-    load, i.e. sign reversed). Right: driving range.
+    load). Right: driving range, with the change from the first to the last value.
 
     Parameters
     ----------
@@ -250,8 +345,9 @@ def plot_sensitivity(df, parameter: str | None = None, title: str = "", label: s
     -------
     fig, axes
     """
+    col = SWEEP_COLUMNS
     parameter = parameter or df.attrs.get("parameter", df.columns[0])
-    label = label or df.attrs.get("label", parameter)
+    label = _units_in_brackets(label or df.attrs.get("label", parameter))
     panels = panels if panels is not None else df.attrs.get("panels", "")
     if axes is None:
         fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
@@ -260,43 +356,44 @@ def plot_sensitivity(df, parameter: str | None = None, title: str = "", label: s
     x = d[parameter].to_numpy(float)
     width = 0.6 * (np.min(np.diff(x)) if x.size > 1 else 1.0)
     ax = axes[0]
-    bottom = _stacked_bars(ax, x, {c: d[f"pwr_{c}_watts"].to_numpy(float) for c in TMS_COMPONENTS}, width,
-                           label_prefix="TMS ", skip_empty=True, alpha=0.85)
-    sign = 1.0 if d["load_total_watts"].mean() >= 0 else -1.0
+    _stacked_bars(ax, x, {c: d[col[f"pwr_{c}"]].to_numpy(float) for c in TMS_COMPONENTS}, width,
+                  label_prefix="TMS: ", skip_empty=True, alpha=0.85)
+    load_total = d[col["load_total"]].to_numpy(float)
+    sign = 1.0 if load_total.mean() >= 0 else -1.0
     kind = "cooling" if sign > 0 else "heating"
-    ax.plot(x, sign * d["load_total_watts"], "k-o", ms=4, label=f"cabin {kind} load, total")
-    ax.plot(x, sign * d["load_shell_watts"], "k--s", ms=3, lw=1, label=f"cabin {kind} load, shell")
+    ax.plot(x, sign * load_total, "k-o", ms=4, label=f"cabin {kind} load, total")
+    ax.plot(x, sign * d[col["load_shell"]].to_numpy(float), "k--s", ms=3, lw=1, label=f"cabin {kind} load, shell")
     ax.set_xlabel(label)
-    ax.set_ylabel("mean power / load (W)")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, loc="upper left", ncol=2)
-    ax.set_ylim(0, 1.3 * max(bottom.max(), np.max(sign * d["load_total_watts"])))
+    ax.set_ylabel("mean power, load [W]")
+    ax.legend(loc="upper left", ncol=2, fontsize="small")
     letters = [p.strip() for p in panels.split("&")] if panels else ["", ""]
     letters += [""] * (2 - len(letters))
-    pre = [f"({l}) " if l else "" for l in letters]
-    ax.set_title(f"{pre[0]}{title + ': ' if title else ''}TMS power and cabin load", fontsize=10)
+    ax.set_title(f"{title + ': ' if title else ''}TMS power and cabin load")
+    if letters[0]:
+        panel_letter(ax, letters[0])
     ax = axes[1]
-    r = d["range_miles"].to_numpy(float)
+    r = d[col["range"]].to_numpy(float)
     ax.plot(x, r, "-o", color="#4c72b0", ms=5, label="range with TMS")
-    for xi, ri in zip(x, r):
-        ax.annotate(f"{ri:.0f}", (xi, ri), textcoords="offset points", xytext=(0, 5), ha="center", fontsize=7)
+    delta = r[-1] - r[0]
+    ax.text(0.97, 0.93, f"{x[0]:g} → {x[-1]:g}: {delta:+.1f} mi ({100 * delta / r[0]:+.1f} %)",
+            transform=ax.transAxes, ha="right", va="top",
+            bbox=dict(boxstyle="round,pad=0.3", fc="white", ec="0.7"))
     ax.set_xlabel(label)
-    ax.set_ylabel("driving range (miles)")
-    span = max(r.max() - r.min(), 5.0)
-    ax.set_ylim(r.min() - 0.25 * span, r.max() + 0.35 * span)
-    ax.grid(alpha=0.3)
-    ax.set_title(f"{pre[1]}{title + ': ' if title else ''}driving range", fontsize=10)
+    ax.set_ylabel("driving range [mi]")
+    ax.set_title(f"{title + ': ' if title else ''}driving range")
+    if letters[1]:
+        panel_letter(ax, letters[1])
     if np.allclose(x, np.round(x)):
-        from matplotlib.ticker import MaxNLocator
-
         for a in axes:
             a.xaxis.set_major_locator(MaxNLocator(integer=True))
-    fig.tight_layout()
-    return fig, axes
+    return _finish(fig), axes
 
 
 def plot_sensitivity_grid(results: dict, season: str | None = None, title: str = ""):
     """Several sweeps, one row each (panel pairs of the paper's Fig. 6).
+
+    All power panels share one y-scale and all range panels another, so effects of different
+    size look different in size.
 
     Parameters
     ----------
@@ -315,14 +412,25 @@ def plot_sensitivity_grid(results: dict, season: str | None = None, title: str =
     keys = [k for k, df in results.items() if season is None or df.attrs.get("season") == season]
     if not keys:
         raise ValueError(f"no sweeps for season {season!r}")
-    fig, axes = plt.subplots(len(keys), 2, figsize=(11, 3.6 * len(keys)), squeeze=False)
+    fig, axes = plt.subplots(len(keys), 2, figsize=(11, 3.5 * len(keys)), squeeze=False, sharey="col")
     for row, key in enumerate(keys):
         df = results[key]
         plot_sensitivity(df, axes=axes[row], title=df.attrs.get("season", ""))
+    col = SWEEP_COLUMNS
+    frames = [results[k] for k in keys]
+    top = max(max(f[col["pwr_total"]].max(), abs(f[col["load_total"]]).max()) for f in frames)
+    axes[0, 0].set_ylim(0, 1.35 * top)
+    lo = min(f[col["range"]].min() for f in frames)
+    hi = max(f[col["range"]].max() for f in frames)
+    pad = 0.08 * (hi - lo)
+    axes[0, 1].set_ylim(lo - pad, hi + 2.5 * pad)
+    for ax in axes[:, 1]:
+        ax.yaxis.set_tick_params(labelleft=True)
+    for ax in axes[:, 0]:
+        ax.yaxis.set_tick_params(labelleft=True)
     if title:
-        fig.suptitle(title, fontsize=12)
-    fig.tight_layout()
-    return fig, axes
+        fig.suptitle(title, fontsize="large")
+    return _finish(fig), axes
 
 
 # Waste-heat recovery (paper Fig. 7) ---------------------------------------------
@@ -330,7 +438,7 @@ HEAT_PUMP_COMPONENTS = ("compressor", "fans", "pumps")
 
 
 def plot_whr_energy(power_by_case: dict[str, dict], reference_watts: dict[str, float] | None = None,
-                    ax=None, title: str = "(A) Heat-pump power without battery PTC"):
+                    ax=None, title: str = "Heat-pump power without battery PTC"):
     """Stacked heat-pump power by component for S0 and the optimal S1/S2, with savings (paper Fig. 7A).
 
     ``power_by_case`` maps a label (first = baseline) to its ``pwr_tms_avg_watts``
@@ -338,7 +446,7 @@ def plot_whr_energy(power_by_case: dict[str, dict], reference_watts: dict[str, f
     (label → W) draws the paper's totals as markers.
     """
     if ax is None:
-        fig, ax = plt.subplots(figsize=(6.2, 4.6))
+        fig, ax = plt.subplots(figsize=(7.4, 4.6))
     else:
         fig = ax.figure
     labels = list(power_by_case)
@@ -349,25 +457,27 @@ def plot_whr_energy(power_by_case: dict[str, dict], reference_watts: dict[str, f
         text = f"{total:.0f} W"
         if i > 0:
             text += f"\n{-100.0 * (1.0 - total / bottom[0]):+.1f} %"
-        ax.annotate(text, (i, total), ha="center", va="bottom", fontsize=9)
+        ax.annotate(text, (i, total), ha="center", va="bottom")
+    top = bottom.max()
     if reference_watts:
         ref = [reference_watts.get(k, np.nan) for k in labels]
         ax.scatter(x + 0.36, ref, marker="D", color="k", zorder=5, label="paper total")
+        top = max(top, np.nanmax(ref))
     ax.set_xticks(x, labels)
-    ax.set_ylim(0, 1.22 * max(bottom.max(), np.nanmax(list((reference_watts or {0: 0}).values()))))
-    ax.set_ylabel("mean power over the cycle (W)")
+    ax.set_xlim(-0.6, len(labels) - 0.3)
+    ax.set_ylim(0, 1.22 * top)
+    ax.set_ylabel("mean power over the cycle [W]")
     ax.set_title(title)
-    ax.legend(fontsize=8, loc="lower right")
-    ax.grid(axis="y", alpha=0.3)
-    fig.tight_layout()
-    return fig, ax
+    ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5))
+    panel_letter(ax, "A")
+    return _finish(fig), ax
 
 
 def plot_whr_range(range_by_case: dict[str, float], reference_gain_percent: dict[str, float] | None = None,
-                   ax=None, title: str = "(B) Driving range with WHR"):
-    """Range for S0 and the optimal S1/S2 with the gain versus the first case (paper Fig. 7B)."""
+                   ax=None, title: str = "Driving range with WHR"):
+    """Range for S0 and the optimal S1/S2 on a zero-based axis, gains versus the first case (paper Fig. 7B)."""
     if ax is None:
-        fig, ax = plt.subplots(figsize=(5.6, 4.4))
+        fig, ax = plt.subplots(figsize=(6.0, 4.4))
     else:
         fig = ax.figure
     labels = list(range_by_case)
@@ -376,27 +486,26 @@ def plot_whr_range(range_by_case: dict[str, float], reference_gain_percent: dict
     for i, (b, v) in enumerate(zip(bars, vals)):
         text = f"{v:.1f} mi"
         if i > 0:
-            text += f"\n+{v - vals[0]:.1f} mi ({100.0 * (v / vals[0] - 1.0):+.1f} %)"
+            text += f"\n{v - vals[0]:+.1f} mi ({100.0 * (v / vals[0] - 1.0):+.1f} %)"
             if reference_gain_percent and labels[i] in reference_gain_percent:
                 text += f"\npaper {reference_gain_percent[labels[i]]:+.1f} %"
-        ax.annotate(text, (b.get_x() + b.get_width() / 2, v), ha="center", va="bottom", fontsize=8)
-    lo = vals.min()
-    ax.set_ylim(lo - 0.06 * lo, vals.max() + 0.05 * lo)
-    ax.set_ylabel("range (miles)")
+        ax.annotate(text, (b.get_x() + b.get_width() / 2, v), ha="center", va="bottom")
+    ax.set_ylim(0, 1.3 * vals.max())
+    ax.set_ylabel("driving range [mi]")
     ax.set_title(title)
-    ax.grid(axis="y", alpha=0.3)
-    fig.tight_layout()
-    return fig, ax
+    panel_letter(ax, "B")
+    return _finish(fig), ax
 
 
 def plot_s2_sweep(sweep, best_q_watts: float | None = None, reference_q_watts: float | None = None,
-                  ax=None, title: str = "(C) S2: heat-pump power versus recovery heat"):
-    """Mean heat-pump power versus Q_whr with the optimum marked (paper Fig. 7C).
+                  ax=None, title: str = "S2: heat-pump power versus recovery heat",
+                  bounds_watts: tuple[float, float] | None = None):
+    """Mean heat-pump power versus Q_whr with the GA optimum and the paper's optimum (paper Fig. 7C).
 
     ``sweep`` is the DataFrame of :func:`evtms.optimize.s2_sweep`.
     """
     if ax is None:
-        fig, ax = plt.subplots(figsize=(6.2, 4.2))
+        fig, ax = plt.subplots(figsize=(6.6, 4.2))
     else:
         fig = ax.figure
     q = np.asarray(sweep["q_whr_watts"])
@@ -405,52 +514,76 @@ def plot_s2_sweep(sweep, best_q_watts: float | None = None, reference_q_watts: f
     if "pwr_heat_pump_s0_watts" in sweep.attrs:
         ax.axhline(sweep.attrs["pwr_heat_pump_s0_watts"], color="0.4", ls="--", lw=0.9, label="S0 (no recovery)")
     if best_q_watts is not None:
-        ax.axvline(best_q_watts, color="#d62728", lw=1.0)
+        at_bound = bounds_watts is not None and np.isclose(best_q_watts, bounds_watts[1])
+        ax.axvline(best_q_watts, color="#d62728", lw=1.0,
+                   label=f"GA optimum {best_q_watts:.0f} W" + (" (upper bound)" if at_bound else ""))
         ax.scatter([best_q_watts], [np.interp(best_q_watts, q, p)], marker="*", s=160, color="#d62728", zorder=5,
-                   label=f"GA optimum {best_q_watts:.0f} W")
+                   clip_on=False)
     if reference_q_watts is not None:
-        ax.axvline(reference_q_watts, color="k", ls=":", lw=1.0, label=f"paper optimum {reference_q_watts:.1f} W")
-    ax.set_xlabel("recovery heat $Q_{whr}$ (W)")
-    ax.set_ylabel("mean heat-pump power (W)")
+        ax.axvline(reference_q_watts, color="k", ls=":", lw=1.0, label=f"paper optimum {reference_q_watts:g} W")
+    ax.set_xlabel("recovery heat $Q_{whr}$ [W]")
+    ax.set_ylabel("mean heat-pump power [W]")
     ax.set_title(title)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    return fig, ax
+    ax.legend(loc="upper right")
+    panel_letter(ax, "C")
+    return _finish(fig), ax
 
 
-def plot_best_parameters(best, title: str = "(D) Best WHR parameters versus ambient"):
+def _pad_limits(ax, lo: float, hi: float, frac: float = 0.08) -> None:
+    span = hi - lo
+    ax.set_ylim(lo - frac * span, hi + frac * span)
+
+
+def plot_best_parameters(best, title: str = "Best WHR parameters versus ambient", note: str = ""):
     """Optimal T_on/T_off (S1), Q_whr (S2) and heat-pump power versus ambient (paper Fig. 7D).
 
-    ``best`` is the DataFrame of :func:`evtms.optimize.optimize_over_ambients`.
+    ``best`` is the DataFrame of :func:`evtms.optimize.optimize_over_ambients`; the parameter bounds
+    are drawn as grey lines and the axes extend beyond them, so optima on a bound stay visible.
+    ``note`` is printed under the panels (e.g. the GA budget).
     """
-    fig, axes = plt.subplots(1, 3, figsize=(13, 4))
+    fig, axes = plt.subplots(1, 3, figsize=(13, 4.3))
     s1 = best[best["strategy"] == "S1"].sort_values("temp_amb_celsius")
     s2 = best[best["strategy"] == "S2"].sort_values("temp_amb_celsius")
     ax = axes[0]
-    ax.plot(s1["temp_amb_celsius"], s1["temp_whr_on_celsius"], "o-", color="#d62728", label="$T_{on}$")
-    ax.plot(s1["temp_amb_celsius"], s1["temp_whr_off_celsius"], "s-", color="#1f77b4", label="$T_{off}$")
-    ax.set_ylabel("S1 threshold (°C)")
+    ax.plot(s1["temp_amb_celsius"], s1["temp_whr_on_celsius"], "o-", color="#d62728", label="$T_{on}$", clip_on=False)
+    ax.plot(s1["temp_amb_celsius"], s1["temp_whr_off_celsius"], "s-", color="#1f77b4", label="$T_{off}$",
+            clip_on=False)
+    amb = s1["temp_amb_celsius"].to_numpy(float)
+    if len(amb):
+        ax.plot(amb, amb, color="0.6", ls="--", lw=0.9, label="lower bound of $T_{off}$: $T_{amb}$")
+        lo = min(amb.min(), s1["temp_whr_off_celsius"].min())
+        t_max = paper.value("temp_whr_max_celsius")
+        hi = max(t_max, s1["temp_whr_on_celsius"].max())
+        ax.axhline(t_max, color="0.6", ls="-.", lw=0.9, label=f"upper bound of $T_{{on}}$: {t_max:g} °C")
+        _pad_limits(ax, lo, hi)
+    ax.set_ylabel("S1 threshold [°C]")
     ax.set_title("S1 thresholds")
     ax = axes[1]
-    ax.plot(s2["temp_amb_celsius"], s2["q_whr_watts"], "o-", color=PAPER_COLORS["motor"], label="$Q_{whr}$")
+    ax.plot(s2["temp_amb_celsius"], s2["q_whr_watts"], "o-", color=PAPER_COLORS["motor"], label="$Q_{whr}$",
+            clip_on=False)
     if "q_whr_bounds_watts" in best.attrs:
-        ax.set_ylim(*best.attrs["q_whr_bounds_watts"])
-    ax.set_ylabel("S2 recovery heat (W)")
+        qlo, qhi = best.attrs["q_whr_bounds_watts"]
+        for b in (qlo, qhi):
+            ax.axhline(b, color="0.6", ls="--", lw=0.9)
+        ax.plot([], [], color="0.6", ls="--", lw=0.9, label=f"bounds {qlo:g}–{qhi:g} W")
+        _pad_limits(ax, qlo, qhi)
+    ax.set_ylabel("S2 recovery heat $Q_{whr}$ [W]")
     ax.set_title("S2 recovery heat")
     ax = axes[2]
     ref = best.drop_duplicates("temp_amb_celsius").sort_values("temp_amb_celsius")
     ax.plot(ref["temp_amb_celsius"], ref["pwr_heat_pump_s0_watts"], "k--o", ms=4, label="S0")
     for name, df, color in (("S1", s1, "#d62728"), ("S2", s2, PAPER_COLORS["motor"])):
         ax.plot(df["temp_amb_celsius"], df["pwr_heat_pump_best_watts"], "o-", color=color, label=f"{name} optimum")
-    ax.set_ylabel("mean heat-pump power (W)")
+    ax.set_ylabel("mean heat-pump power [W]")
     ax.set_title("Heat-pump power")
-    for ax in axes:
-        ax.set_xlabel("ambient temperature (°C)")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
+    for ax, letter in zip(axes, ("D1", "D2", "D3")):
+        ax.set_xlabel("ambient temperature [°C]")
+        ax.legend(loc="best", fontsize="small")
+        panel_letter(ax, letter)
     fig.suptitle(title)
     fig.tight_layout()
+    if note:
+        fig.text(0.5, -0.01, note, ha="center", va="top", fontsize="small", wrap=True)
     return fig, axes
 
 
@@ -460,7 +593,7 @@ def plot_ga_convergence(generations_by_case: dict, title: str = "GA convergence"
     ``generations_by_case`` maps a label to ``WHRResult.generations``.
     """
     n = len(generations_by_case)
-    fig, axes = plt.subplots(1, n, figsize=(4.6 * n, 3.8), squeeze=False)
+    fig, axes = plt.subplots(1, n, figsize=(4.8 * n, 3.8), squeeze=False)
     axes = axes[0]
     for i, (ax, (label, gen)) in enumerate(zip(axes, generations_by_case.items())):
         best = np.asarray(gen["penalised_objective_min_watts"])
@@ -471,10 +604,10 @@ def plot_ga_convergence(generations_by_case: dict, title: str = "GA convergence"
         span = max(top - best.min(), 1.0)
         ax.set_ylim(best.min() - 0.05 * span, top + 0.05 * span)
         ax.set_xlabel("generation")
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
         ax.set_title(label)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-    axes[0].set_ylabel("penalised mean heat-pump power $\\hat J$ (W)")
+        ax.legend(loc="upper right")
+        panel_letter(ax, "AB"[i] if n <= 2 else chr(65 + i))
+    axes[0].set_ylabel("penalised mean heat-pump power $\\hat J$ [W]")
     fig.suptitle(title)
-    fig.tight_layout()
-    return fig, axes
+    return _finish(fig), axes

@@ -28,18 +28,23 @@ import pandas as pd
 from evtms.heat_pump import CompressorParameters, HeatPumpParameters, heating_step
 from evtms.refrigerant import cycle_point
 
-__all__ = ["TespyCycle", "tespy_parity", "plot_tespy_parity", "max_relative_errors", "PARITY_QUANTITIES"]
+__all__ = ["TespyCycle", "tespy_parity", "plot_tespy_parity", "max_relative_errors", "temp_cond_difference_kelvin",
+           "PARITY_QUANTITIES", "BOOKKEEPING_QUANTITIES"]
 
 _KELVIN = 273.15
 
 #: (column stem, axis label) of the parity panels.
 PARITY_QUANTITIES = (
     ("mass_flow_kilograms_per_second", "refrigerant mass flow [g/s]"),
-    ("temp_cond_celsius", "condensing temperature [degC]"),
+    ("temp_cond_celsius", "condensing temperature [°C]"),
     ("h_discharge_kilojoules_per_kilogram", "compressor outlet enthalpy [kJ/kg]"),
     ("pwr_compressor_watts", "compressor power [W]"),
-    ("cop_heating", "heating COP [-]"),
+    ("cop_heating", "heating COP [–]"),
 )
+
+#: Quantities that agree by construction: both sides evaluate the same CoolProp states.
+BOOKKEEPING_QUANTITIES = ("mass_flow_kilograms_per_second", "h_discharge_kilojoules_per_kilogram",
+                          "pwr_compressor_watts", "cop_heating")
 
 
 class TespyCycle:
@@ -219,8 +224,19 @@ def max_relative_errors(df: pd.DataFrame) -> dict:
     return out
 
 
-def plot_tespy_parity(df: pd.DataFrame):
-    """Parity panels (x = TESPy, y = evtms) with 1:1 line and +-5 % band.
+def temp_cond_difference_kelvin(df: pd.DataFrame) -> pd.Series:
+    """Condensing temperature of evtms minus TESPy's moving-boundary condenser, K."""
+    return df["temp_cond_celsius_evtms"] - df["temp_cond_celsius_tespy"]
+
+
+def plot_tespy_parity(df: pd.DataFrame, band_percent: float = 5.0, band_kelvin: float = 5.0):
+    """Parity of the heat-pump model with TESPy (cf. the paper's Fig. 2C-F), six panels in two rows.
+
+    Top row, the independent check: condensing temperature against TESPy's moving-boundary condenser
+    (A, with a ±``band_kelvin`` band) and its difference in kelvin against the heat duty (B).
+    The other panels (C-F: mass flow, discharge enthalpy, compressor power, COP) are bookkeeping
+    checks: both sides evaluate the same CoolProp states, so they agree to round-off; their legends
+    give the maximum relative difference, the grey band is ±``band_percent`` %.
 
     Returns
     -------
@@ -229,25 +245,48 @@ def plot_tespy_parity(df: pd.DataFrame):
     import matplotlib.pyplot as plt
     import numpy as np
 
+    from evtms.plotting import panel_letter
+
     errs = max_relative_errors(df)
-    n = len(PARITY_QUANTITIES)
-    fig, axes = plt.subplots(1, n, figsize=(3.2 * n, 3.4), constrained_layout=True)
-    for ax, (stem, label) in zip(axes, PARITY_QUANTITIES):
-        x = df[f"{stem}_tespy"].to_numpy(dtype=float)
-        y = df[f"{stem}_evtms"].to_numpy(dtype=float)
+    labels = dict(PARITY_QUANTITIES)
+    fig, axes = plt.subplots(2, 3, figsize=(12.5, 7.6))
+    flat = axes.ravel()
+
+    def parity(ax, stem, band, band_label, legend):
         scale = 1e3 if stem.startswith("mass_flow") else 1.0
-        x, y = x * scale, y * scale
+        x = df[f"{stem}_tespy"].to_numpy(dtype=float) * scale
+        y = df[f"{stem}_evtms"].to_numpy(dtype=float) * scale
         lo = float(min(x.min(), y.min())) if len(x) else 0.0
         hi = float(max(x.max(), y.max())) if len(x) else 1.0
-        pad = 0.05 * (hi - lo if hi > lo else 1.0)
+        pad = 0.06 * (hi - lo if hi > lo else 1.0)
         line = np.linspace(lo - pad, hi + pad, 2)
-        ax.fill_between(line, 0.95 * line, 1.05 * line, color="0.85", label="+-5 %")
+        ax.fill_between(line, *band(line), color="0.88", label=band_label)
         ax.plot(line, line, "k-", lw=0.8, label="1:1")
-        unit = " (K)" if stem.startswith("temp_") else ""
-        ax.plot(x, y, "o", ms=4, label=f"max rel. err {100 * errs[stem]:.2f} %{unit}")
-        ax.set_xlabel(f"TESPy: {label}")
-        ax.set_ylabel(f"evtms: {label}")
+        ax.plot(x, y, "o", ms=4, label=legend)
+        ax.set_xlabel(f"TESPy: {labels[stem]}")
+        ax.set_ylabel(f"evtms: {labels[stem]}")
         ax.set_xlim(line[0], line[1])
         ax.set_ylim(line[0], line[1])
-        ax.legend(fontsize=7, loc="upper left")
+        ax.legend(loc="upper left", fontsize="small")
+
+    dt = temp_cond_difference_kelvin(df)
+    parity(flat[0], "temp_cond_celsius", lambda v: (v - band_kelvin, v + band_kelvin), f"±{band_kelvin:g} K",
+           f"max |ΔT| {dt.abs().max():.1f} K, mean {dt.mean():+.1f} K")
+    flat[0].set_title("independent check: condenser model")
+    ax = flat[1]
+    ax.axhline(0, color="k", lw=0.8)
+    ax.plot(df["q_supply_watts"] / 1e3, dt, "o", ms=4)
+    ax.set_xlabel("supplied heat [kW]")
+    ax.set_ylabel("$T_{cond}$ evtms − TESPy [K]")
+    ax.set_title("condensing-temperature difference")
+    for ax, stem in zip(flat[2:], BOOKKEEPING_QUANTITIES):
+        f = band_percent / 100.0
+        parity(ax, stem, lambda v: ((1 - f) * v, (1 + f) * v), f"±{band_percent:g} %",
+               f"max rel. diff. {errs[stem]:.1e}")
+        ax.set_title("bookkeeping check")
+    for ax, letter in zip(flat, "ABCDEF"):
+        panel_letter(ax, letter)
+    fig.suptitle("R134a heat pump against TESPy. A–B: evtms single-zone condenser vs TESPy moving-boundary "
+                 "condenser (same UA); C–F: same CoolProp states on both sides", fontsize="medium")
+    fig.tight_layout()
     return fig, axes

@@ -1,4 +1,4 @@
-"""Every numbered notebook runs under papermill in quick mode and writes its figures.
+"""Every numbered notebook runs under papermill in quick mode and writes its figures (PNG and PDF).
 
 Adding ``notebooks/NN_*.ipynb`` without an entry in ``EXPECTED`` fails
 ``test_every_notebook_has_a_test``.
@@ -9,7 +9,7 @@ import pytest
 
 from evtms.reproduce import numbered_notebooks, run_notebook
 
-#: notebook number → figures (PNG stems) it must write.
+#: notebook number → figures (file stems) it must write.
 EXPECTED = {
     "00": ["00_powertrain_trace", "00_range_no_tms"],
     "01": ["01_parked_car_validation", "01_heat_pump_tespy_parity"],
@@ -43,3 +43,10 @@ def test_notebook_runs_quick(number, tmp_path):
     assert out.exists()
     for stem in EXPECTED[number]:
         assert (tmp_path / "figures" / f"{stem}.png").stat().st_size > 5000
+        assert (tmp_path / "figures" / f"{stem}.pdf").read_bytes().startswith(b"%PDF")
+    nb = json.loads(out.read_text())
+    for cell in nb["cells"]:
+        for output in cell.get("outputs", []):
+            text = "".join(output.get("text", "")) + "".join(output.get("data", {}).get("text/plain", ""))
+            assert "PosixPath" not in text, f"{number}: a cell shows a path object"
+            assert output.get("name") != "stderr", f"{number}: stderr in the executed notebook: {text[:200]}"
