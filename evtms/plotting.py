@@ -15,7 +15,7 @@ from matplotlib.ticker import MaxNLocator
 
 from evtms import paper, paths
 
-__all__ = ["save", "apply_style", "panel_letter", "plot_powertrain", "plot_range_bars", "PAPER_COLORS"]
+__all__ = ["save", "apply_style", "panel_letter", "number", "plot_powertrain", "plot_range_bars", "PAPER_COLORS"]
 
 PAPER_COLORS = {
     "cabin": "#1f77b4",
@@ -83,6 +83,11 @@ def _units_in_brackets(label: str) -> str:
         head, _, unit = label[:-1].rpartition("(")
         return f"{head.rstrip()} [{unit}]"
     return label
+
+
+def number(value: float, spec: str = "g") -> str:
+    """``value`` formatted with ``spec`` and a typographic minus sign (for titles and labels)."""
+    return format(value, spec).replace("-", "\u2212")
 
 
 def _finish(fig):

@@ -3,8 +3,10 @@ carry no run-specific metadata, output folders come from the repository, data fi
 import hashlib
 import json
 import re
+import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import nbformat
 import pytest
@@ -46,8 +48,9 @@ def test_failed_notebook_leaves_nothing_and_names_the_cell(tmp_path):
     message = str(info.value)
     assert "\n" not in message
     assert "99_fails.ipynb" in message and "cell 3" in message and "RuntimeError: boom" in message
-    log = re.search(r"traceback in (\S+)$", message).group(1)
-    assert "boom" in open(log).read()
+    log = Path(re.search(r"traceback in (\S+)$", message).group(1))
+    assert "boom" in log.read_text()
+    shutil.rmtree(log.parent)
     assert not out.exists()  # neither the executed copy nor the figure written before the failure
 
 
