@@ -433,7 +433,7 @@ def _drive_trace(vehicle: str, vehicle_key: tuple, cycle: str, repeats: int, dur
         )
     else:
         sd = fastsim.SimDrive(veh, _build_cycle(speed))
-        sd.walk()
+        sd.run()
         df = sd.to_dataframe()
         em = "veh.pt_type.BEV.em.history."
         rs = "veh.pt_type.BEV.res.history."
