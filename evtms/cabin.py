@@ -41,6 +41,7 @@ import math
 from typing import NamedTuple
 
 from evtms._jit import njit
+from evtms.control import MODE_COOLING, MODE_HEATING, MODE_IDLE, MODE_VENTILATION
 from evtms.fluids import FluidParameters
 from evtms.parameters import ParameterSet, param
 
@@ -50,7 +51,8 @@ __all__ = [
     "CabinConstants",
     "CABIN_STEP_FIELDS",
     "CabinStep",
-    "supply_air_heat_request_watts",
+    "ClimateCommand",
+    "cabin_climate_command",
     "h_exterior_watts_per_square_meter_kelvin",
     "occupant_terms",
     "supply_temperature_for_heat",
@@ -416,14 +418,84 @@ def supply_temperature_for_heat(temp_shell_k, temp_interior_k, temp_cabin_k, tem
     return t_cab + q_supply_watts / (mass_flow_supply_kgps * cp_air)
 
 
-@njit
-def supply_air_heat_request_watts(mass_flow_supply_kgps, temp_cabin_k, temp_supply_k, cooling, const):
-    """Heat the supply air must carry at flow ``m`` and supply temperature ``T_sup`` (Eq. 10).
+class ClimateCommand(NamedTuple):
+    """Result of :func:`cabin_climate_command`."""
 
-    Heating: ``m c (T_sup - T_cab)``; cooling: ``m c (T_cab - T_sup)`` (heat
-    removed); both clipped at 0 (no demand when the supply air would act in
-    the wrong direction).
+    mode: int  # evtms.control.MODE_*
+    direction: int  # +1 heat demand, -1 cooling demand, 0 none (the hysteresis state)
+    mass_flow_supply_kgps: float
+    temp_supply_k: float  # target supply temperature (outside air in ventilation)
+    q_request_watts: float  # heat the supply air should carry: > 0 heating, < 0 cooling
+    supply_limited: bool  # blower at its maximum flow and the supply temperature at its limit
+
+
+@njit
+def cabin_climate_command(direction_prev, mode_prev, demand_watts, temp_cabin_k, temp_amb_k, ctl, const):
+    """Cabin climate mode, supply-air flow and temperature from the heat demand (Eq. 10).
+
+    Parameters
+    ----------
+    direction_prev, mode_prev : int
+        The previous step's demand direction and mode (hysteresis).
+    demand_watts : float
+        Heat to add to the cabin air (PI output; negative = to remove).
+    temp_cabin_k, temp_amb_k : float
+        Cabin air and ambient temperatures, K.
+    ctl : evtms.control.ControlConstants
+    const : CabinConstants
+
+    Returns
+    -------
+    ClimateCommand
+
+    Notes
+    -----
+    A heating (cooling) demand starts once it exceeds
+    ``pwr_cabin_mode_on_watts`` and lasts until the demand changes sign;
+    otherwise the HVAC idles (recirculation off, only the occupants' fresh
+    air, which the cabin model always carries).  A demand is met with
+    outside air (ventilation, no heat pump) when the ambient is at least
+    ``temp_economizer_margin_kelvin`` on the right side of the cabin and the
+    blower can carry it; otherwise by the heat pump, at the supply
+    temperature limit (12 °C cooling, 50 °C heating) with the flow that
+    carries the demand, between the blower's minimum and maximum flow.  At
+    the minimum flow the supply temperature approaches the cabin instead; at
+    the maximum flow the delivered heat is capped (``supply_limited``).
     """
-    g = mass_flow_supply_kgps * const.specific_heat_air
-    q = g * (temp_cabin_k - temp_supply_k) if cooling else g * (temp_supply_k - temp_cabin_k)
-    return q if q > 0.0 else 0.0
+    cp = const.specific_heat_air
+    q_on = ctl.pwr_cabin_mode_on_watts
+    direction = 0
+    if direction_prev != 0 and demand_watts * direction_prev > 0.0:
+        direction = direction_prev
+    elif demand_watts > q_on:
+        direction = 1
+    elif demand_watts < -q_on:
+        direction = -1
+    if direction == 0:
+        return ClimateCommand(MODE_IDLE, 0, 0.0, temp_cabin_k, 0.0, False)
+    q = abs(demand_watts)
+    m_max = ctl.mass_flow_supply_max_kilograms_per_second
+    # outside air (economizer), with hysteresis against the heat-pump mode
+    d_out = direction * (temp_amb_k - temp_cabin_k)  # > 0: outside air acts in the wanted direction
+    if d_out >= ctl.temp_economizer_margin_kelvin:
+        m = q / (cp * d_out)
+        m_allowed = m_max if mode_prev == MODE_VENTILATION else 0.8 * m_max
+        if m <= m_allowed:
+            return ClimateCommand(MODE_VENTILATION, direction, m, temp_amb_k, direction * q, False)
+    t_lim = ctl.temp_supply_heating_kelvin if direction > 0 else ctl.temp_supply_cooling_kelvin
+    d_sup = direction * (t_lim - temp_cabin_k)  # supply-air temperature lift available
+    if d_sup <= 0.0:
+        # the supply-air limit is on the wrong side of the cabin: the heat pump cannot help this way
+        return ClimateCommand(MODE_IDLE, direction, 0.0, temp_cabin_k, 0.0, True)
+    m = q / (cp * d_sup)
+    limited = False
+    if m > m_max:
+        m = m_max
+        q = m * cp * d_sup
+        limited = True
+    m_min = ctl.mass_flow_supply_min_kilograms_per_second
+    if m < m_min:
+        m = m_min
+    t_sup = temp_cabin_k + direction * q / (m * cp)
+    mode = MODE_HEATING if direction > 0 else MODE_COOLING
+    return ClimateCommand(mode, direction, m, t_sup, direction * q, limited)

@@ -189,11 +189,14 @@ def _fields(args, cls: type[ParameterSet]) -> dict:
 
 
 def _cmd_simulate(args) -> int:
-    from evtms.simulation import simulate
+    from evtms.simulation import shortfall_message, simulate
 
     scenario = Scenario(**_fields(args, Scenario))
     outputs.check_output_path(args.timeseries, "--timeseries")
     result = simulate(scenario)
+    message = shortfall_message(result.summary)
+    if message:
+        print(f"evtms simulate: warning: {message}", file=sys.stderr)
     if args.timeseries:
         outputs.write_output(args.timeseries, lambda f: result.timeseries.to_csv(f, index=False))
     if args.json:
@@ -219,6 +222,7 @@ def _sweep_values(field: str, text: str) -> list:
 def _cmd_sweep(args) -> int:
     from evtms.powertrain import check_repeats
     from evtms.sensitivity import sweep
+    from evtms.simulation import COMFORT_WARNING_SECONDS
 
     field = SWEEP_PARAMETERS[args.parameter]
     values = _sweep_values(field, args.values)
@@ -227,6 +231,11 @@ def _cmd_sweep(args) -> int:
     outputs.check_output_path(args.csv, "--csv")
     check_repeats(base.vehicle, base.cycle, base.repeats)
     df = sweep(field, values, base, backend=run.backend, workers=run.workers, progress=sys.stderr.isatty())
+    short = df[(df["time_cabin_outside_band_seconds"].fillna(0.0) > COMFORT_WARNING_SECONDS) | df["depleted"]]
+    if len(short):
+        print(f"evtms sweep: warning: conditioning fell short or the battery ran empty at {args.parameter} = "
+              f"{', '.join(format_number(v) for v in short[field])} (see time_cabin_outside_band_seconds, "
+              f"unmet_cabin_kelvin_hours, depleted)", file=sys.stderr)
     if args.csv:
         outputs.write_output(args.csv, lambda f: df.to_csv(f, index=False))
     if args.json:

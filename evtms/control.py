@@ -29,10 +29,11 @@ import numpy as np
 
 from evtms._jit import njit
 from evtms.fluids import KELVIN
-from evtms.parameters import ParameterSet, param
+from evtms.parameters import ParameterError, ParameterSet, param
 
 __all__ = ["ControlParameters", "ControlConstants", "PID", "PIDGains", "pid_gains", "pid_state", "pid_update",
-           "hysteresis"]
+           "pid_limit_output", "hysteresis", "BATTERY_POLICIES", "MODE_IDLE", "MODE_HEATING", "MODE_COOLING",
+           "MODE_VENTILATION"]
 
 # state array layout
 _INTEGRAL, _DERIVATIVE, _LAST, _OUTPUT = 0, 1, 2, 3
@@ -133,6 +134,24 @@ def pid_update(gains, state, setpoint, measurement, dt):
 
 
 @njit
+def pid_limit_output(gains, state, setpoint, measurement, output_reached):
+    """Back-calculation anti-windup: keep the integral where the output the plant reached is met.
+
+    When an actuator downstream could not deliver the controller output
+    (a capacity limit), the integral is pulled back so that
+    ``kp e + integral`` does not exceed ``output_reached`` in the direction
+    of the error.  Call after :func:`pid_update` with the delivered output.
+    """
+    e = gains.sign * (setpoint - measurement)
+    p = gains.kp * e
+    u = gains.bias + p + state[_INTEGRAL]
+    if u > output_reached and output_reached >= 0.0:
+        state[_INTEGRAL] = max(output_reached - gains.bias - p, 0.0) if e > 0.0 else state[_INTEGRAL]
+    elif u < output_reached and output_reached <= 0.0:
+        state[_INTEGRAL] = min(output_reached - gains.bias - p, 0.0) if e < 0.0 else state[_INTEGRAL]
+
+
+@njit
 def hysteresis(on, value, low, high, on_above):
     """Two-threshold switch.
 
@@ -206,33 +225,90 @@ class PID:
         return pid_update(self.gains, self.state, float(setpoint), float(measurement), float(dt))
 
 
+#: Battery thermal policies (``Scenario.battery_policy``) and their codes in the compiled loop.
+BATTERY_POLICIES = {"paper": 0, "cold-only": 1}
+
+#: Cabin climate modes (time-series column ``cabin_mode``).
+MODE_IDLE, MODE_HEATING, MODE_COOLING, MODE_VENTILATION = 0, 1, 2, 3
+
+
 @dataclasses.dataclass(frozen=True)
 class ControlParameters(ParameterSet):
-    """Set points, actuator ranges and controller gains of the TMS."""
+    """Set points, actuator ranges, capacities and controller gains of the TMS.
+
+    The cabin controller works from demand: a PI controller on the cabin
+    air temperature gives the heat to add to (positive) or remove from
+    (negative) the cabin air; the mode (heating, cooling, ventilation with
+    outside air, idle) follows from that demand and the ambient, and the
+    supply-air flow and temperature follow from the heat to deliver
+    (:func:`evtms.cabin.cabin_climate_command`).  The battery is heated by
+    the coolant PTC under the scenario's battery policy and cooled by the
+    chiller when it is warmer than its set point plus a band.
+    """
 
     temp_cabin_setpoint_celsius: float = param(25.0, unit="°C", bounds=(15.0, 30.0),
                                                source="paper: cabin set point 25 °C")
-    temp_battery_setpoint_celsius: float = param(25.0, unit="°C", bounds=(10.0, 40.0),
-                                                 source="paper: battery optimum ~25 °C")
-    temp_ptc_target_celsius: float = param(20.0, unit="°C", bounds=(0.0, 30.0),
-                                           source="paper: PTC preheats the pack to 20 °C")
-    temp_ptc_restart_celsius: float = param(17.0, unit="°C", bounds=(-40.0, 30.0),
-                                            source="engineering estimate: 3 K hysteresis before the PTC restarts")
-    pwr_ptc_rated_watts: float = param(5000.0, unit="W", bounds=(0.0, 20000.0),
-                                       source="high-voltage coolant heaters of EVs are rated 5–7 kW "
-                                              "(e.g. Eberspächer HVH 5–7 kW); lower end chosen")
+    temp_cabin_comfort_band_kelvin: float = param(
+        1.0, unit="K", bounds=(0.1, 5.0),
+        source="comfort tolerance for reporting: cabin within ±1 K of the set point")
+    time_comfort_grace_seconds: float = param(
+        300.0, unit="s", bounds=(0.0, 3600.0),
+        source="comfort is reported after the first 5 minutes (warm-up / cool-down allowance)")
+    gain_cabin_watts_per_kelvin: float = param(
+        1000.0, unit="W/K", bounds=(0.0, 1e5),
+        source="the paper's supply-flow PID expressed as heat: 0.04 kg/(s K) x 1007 J/(kg K) x 25 K "
+               "(50 °C supply, 25 °C cabin) = 1.0 kW/K")
+    gain_cabin_integral_watts_per_kelvin_second: float = param(
+        40.0, unit="W/(K s)", bounds=(0.0, 1e4),
+        source="likewise 0.0015 kg/(s2 K) x 1007 J/(kg K) x 25 K = 38 W/(K s) (integral time 25 s)")
+    pwr_cabin_demand_max_watts: float = param(
+        10000.0, unit="W", bounds=(100.0, 50000.0),
+        source="limit of the cabin heat demand (PI output), above every installed capacity")
+    pwr_cabin_mode_on_watts: float = param(
+        150.0, unit="W", bounds=(0.0, 5000.0),
+        source="engineering estimate: heating or cooling starts above 150 W of demand and ends when the "
+               "demand changes sign (hysteresis against mode chatter)")
+    temp_economizer_margin_kelvin: float = param(
+        2.0, unit="K", bounds=(0.0, 20.0),
+        source="engineering estimate: outside air replaces the heat pump when it is at least 2 K cooler "
+               "(cooling) or warmer (heating) than the cabin")
     temp_supply_cooling_celsius: float = param(12.0, unit="°C", bounds=(0.0, 20.0),
-                                               source="engineering estimate: evaporator discharge air 10–13 °C")
+                                               source="engineering estimate: lowest evaporator discharge air 10–13 °C")
     temp_supply_heating_celsius: float = param(50.0, unit="°C", bounds=(30.0, 70.0),
-                                               source="engineering estimate: heating discharge air 45–55 °C")
+                                               source="engineering estimate: highest heating discharge air 45–55 °C")
     mass_flow_supply_min_kilograms_per_second: float = param(
         0.02, unit="kg/s", bounds=(0.0, 0.1), source="engineering estimate: lowest blower stage (~60 m3/h)")
     mass_flow_supply_max_kilograms_per_second: float = param(
         0.16, unit="kg/s", bounds=(0.02, 0.5), source="blower rated flow of HeatPumpParameters (~480 m3/h)")
-    gain_cabin_kilograms_per_second_kelvin: float = param(
-        0.04, unit="kg/(s K)", bounds=(0.0, 1.0), source="tuned for a critically damped cabin-air response")
-    gain_cabin_integral_kilograms_per_second2_kelvin: float = param(
-        0.0015, unit="kg/(s2 K)", bounds=(0.0, 1.0), source="tuned: integral time ~27 s")
+    pwr_backup_heater_rated_watts: float = param(
+        5000.0, unit="W", bounds=(0.0, 20000.0),
+        source="high-voltage air PTC heaters of EV HVAC modules are rated 4–7 kW (e.g. Eberspächer, "
+               "BorgWarner HV air heaters); COP 1; covers what the heat pump cannot")
+    temp_battery_setpoint_celsius: float = param(25.0, unit="°C", bounds=(10.0, 40.0),
+                                                 source="paper: battery optimum ~25 °C")
+    temp_battery_chiller_band_kelvin: float = param(
+        2.0, unit="K", bounds=(0.0, 20.0),
+        source="engineering estimate: the chiller starts 2 K above the battery set point and stops at it")
+    temp_battery_window_min_celsius: float = param(
+        15.0, unit="°C", bounds=(-40.0, 40.0),
+        source="Li-ion operating window 15–35 °C (Pesaran 2001, NREL/CP-540-30712), for reporting")
+    temp_battery_window_max_celsius: float = param(
+        35.0, unit="°C", bounds=(0.0, 60.0),
+        source="Li-ion operating window 15–35 °C (Pesaran 2001, NREL/CP-540-30712), for reporting")
+    temp_ptc_target_celsius: float = param(20.0, unit="°C", bounds=(0.0, 30.0),
+                                           source="paper policy: the PTC preheats the pack to 20 °C")
+    temp_ptc_restart_celsius: float = param(17.0, unit="°C", bounds=(-40.0, 30.0),
+                                            source="paper policy, engineering estimate: 3 K hysteresis before the "
+                                                   "PTC restarts")
+    temp_ptc_cold_target_celsius: float = param(
+        10.0, unit="°C", bounds=(-20.0, 30.0),
+        source="cold-only policy: heat the pack only to the lower edge of full power and regeneration "
+               "(~10 °C; Li-ion power fades below ~10 °C, Pesaran 2001)")
+    temp_ptc_cold_restart_celsius: float = param(
+        5.0, unit="°C", bounds=(-40.0, 30.0), source="cold-only policy: restart below 5 °C (5 K hysteresis)")
+    pwr_ptc_rated_watts: float = param(5000.0, unit="W", bounds=(0.0, 20000.0),
+                                       source="high-voltage coolant heaters of EVs are rated 5–7 kW "
+                                              "(e.g. Eberspächer HVH 5–7 kW); lower end chosen")
     mass_flow_battery_coolant_max_kilograms_per_second: float = param(
         0.25, unit="kg/s", bounds=(0.0, 2.0), source="battery pump rated flow of HeatPumpParameters (~14 L/min)")
     temp_chiller_supply_celsius: float = param(15.0, unit="°C", bounds=(0.0, 25.0),
@@ -244,29 +320,42 @@ class ControlParameters(ParameterSet):
     mass_flow_motor_coolant_whr_kilograms_per_second: float = param(
         0.15, unit="kg/s", bounds=(0.01, 2.0), source="engineering estimate: ~8 L/min through the WHR exchanger")
 
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.temp_ptc_restart_celsius >= self.temp_ptc_target_celsius or \
+                self.temp_ptc_cold_restart_celsius >= self.temp_ptc_cold_target_celsius:
+            raise ParameterError("ControlParameters: a PTC restart temperature must lie below its target")
+        if self.temp_battery_window_min_celsius >= self.temp_battery_window_max_celsius:
+            raise ParameterError("ControlParameters.temp_battery_window_min_celsius must lie below the maximum")
+        if self.mass_flow_supply_min_kilograms_per_second > self.mass_flow_supply_max_kilograms_per_second:
+            raise ParameterError("ControlParameters: supply-air minimum flow exceeds the maximum")
 
-    def constants(self) -> "ControlConstants":
-        """Set points in kelvin and the two PID gain sets, for the compiled time loop."""
+    def constants(self, battery_policy: str = "paper") -> "ControlConstants":
+        """Set points in kelvin and the PID gain sets, for the compiled time loop."""
         k = KELVIN
+        if battery_policy not in BATTERY_POLICIES:
+            raise ParameterError(f"battery_policy = {battery_policy!r}; allowed: {', '.join(BATTERY_POLICIES)}")
+        cold = battery_policy == "cold-only"
         return ControlConstants(
             temp_cabin_setpoint_kelvin=self.temp_cabin_setpoint_celsius + k,
-            temp_battery_setpoint_kelvin=self.temp_battery_setpoint_celsius + k,
-            temp_ptc_target_kelvin=self.temp_ptc_target_celsius + k,
-            temp_ptc_restart_kelvin=self.temp_ptc_restart_celsius + k,
-            pwr_ptc_rated_watts=self.pwr_ptc_rated_watts,
+            temp_cabin_comfort_band_kelvin=self.temp_cabin_comfort_band_kelvin,
+            pwr_cabin_mode_on_watts=self.pwr_cabin_mode_on_watts,
+            temp_economizer_margin_kelvin=self.temp_economizer_margin_kelvin,
             temp_supply_cooling_kelvin=self.temp_supply_cooling_celsius + k,
             temp_supply_heating_kelvin=self.temp_supply_heating_celsius + k,
+            mass_flow_supply_min_kilograms_per_second=self.mass_flow_supply_min_kilograms_per_second,
+            mass_flow_supply_max_kilograms_per_second=self.mass_flow_supply_max_kilograms_per_second,
+            pwr_backup_heater_rated_watts=self.pwr_backup_heater_rated_watts,
+            temp_battery_setpoint_kelvin=self.temp_battery_setpoint_celsius + k,
+            temp_battery_chiller_on_kelvin=self.temp_battery_setpoint_celsius + self.temp_battery_chiller_band_kelvin + k,
+            temp_ptc_target_kelvin=(self.temp_ptc_cold_target_celsius if cold else self.temp_ptc_target_celsius) + k,
+            temp_ptc_restart_kelvin=(self.temp_ptc_cold_restart_celsius if cold else self.temp_ptc_restart_celsius) + k,
+            pwr_ptc_rated_watts=self.pwr_ptc_rated_watts,
             temp_chiller_supply_kelvin=self.temp_chiller_supply_celsius + k,
             mass_flow_battery_coolant_max_kilograms_per_second=self.mass_flow_battery_coolant_max_kilograms_per_second,
             mass_flow_motor_coolant_whr_kilograms_per_second=self.mass_flow_motor_coolant_whr_kilograms_per_second,
-            pid_cabin_heating=pid_gains(self.gain_cabin_kilograms_per_second_kelvin,
-                                        self.gain_cabin_integral_kilograms_per_second2_kelvin, 0.0,
-                                        self.mass_flow_supply_min_kilograms_per_second,
-                                        self.mass_flow_supply_max_kilograms_per_second, reverse=False),
-            pid_cabin_cooling=pid_gains(self.gain_cabin_kilograms_per_second_kelvin,
-                                        self.gain_cabin_integral_kilograms_per_second2_kelvin, 0.0,
-                                        self.mass_flow_supply_min_kilograms_per_second,
-                                        self.mass_flow_supply_max_kilograms_per_second, reverse=True),
+            pid_cabin=pid_gains(self.gain_cabin_watts_per_kelvin, self.gain_cabin_integral_watts_per_kelvin_second,
+                                0.0, -self.pwr_cabin_demand_max_watts, self.pwr_cabin_demand_max_watts),
             pid_battery=pid_gains(self.gain_battery_kilograms_per_second_kelvin,
                                   self.gain_battery_integral_kilograms_per_second2_kelvin, 0.0, 0.0,
                                   self.mass_flow_battery_coolant_max_kilograms_per_second, reverse=True),
@@ -274,18 +363,24 @@ class ControlParameters(ParameterSet):
 
 
 class ControlConstants(NamedTuple):
-    """:class:`ControlParameters` for the compiled loop (kelvin, W, kg/s, PID gains)."""
+    """:class:`ControlParameters` for the compiled loop (kelvin, W, kg/s, PID gains), one battery policy applied."""
 
     temp_cabin_setpoint_kelvin: float
+    temp_cabin_comfort_band_kelvin: float
+    pwr_cabin_mode_on_watts: float
+    temp_economizer_margin_kelvin: float
+    temp_supply_cooling_kelvin: float
+    temp_supply_heating_kelvin: float
+    mass_flow_supply_min_kilograms_per_second: float
+    mass_flow_supply_max_kilograms_per_second: float
+    pwr_backup_heater_rated_watts: float
     temp_battery_setpoint_kelvin: float
+    temp_battery_chiller_on_kelvin: float
     temp_ptc_target_kelvin: float
     temp_ptc_restart_kelvin: float
     pwr_ptc_rated_watts: float
-    temp_supply_cooling_kelvin: float
-    temp_supply_heating_kelvin: float
     temp_chiller_supply_kelvin: float
     mass_flow_battery_coolant_max_kilograms_per_second: float
     mass_flow_motor_coolant_whr_kilograms_per_second: float
-    pid_cabin_heating: PIDGains  # direct action: colder cabin -> more warm air
-    pid_cabin_cooling: PIDGains  # reverse action: hotter cabin -> more cold air
+    pid_cabin: PIDGains  # direct action: W of heat to add per K below the set point
     pid_battery: PIDGains  # reverse action: hotter pack -> more chiller flow

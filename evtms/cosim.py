@@ -39,8 +39,9 @@ import numpy as np
 from evtms._jit import njit
 from evtms.battery import (BatteryParameters, battery_coolant_inlet_for_heat, battery_step, chiller_request,
                            ptc_heater_command)
-from evtms.cabin import CabinParameters, CabinStep, cabin_step, supply_air_heat_request_watts, supply_temperature_for_heat
-from evtms.control import ControlParameters, hysteresis, pid_state, pid_update
+from evtms.cabin import CabinParameters, cabin_climate_command, cabin_step, supply_temperature_for_heat
+from evtms.control import (MODE_COOLING, MODE_HEATING, MODE_IDLE, MODE_VENTILATION, ControlParameters, hysteresis,
+                           pid_limit_output, pid_state, pid_update)
 from evtms.fluids import KELVIN, FluidParameters
 from evtms.heat_pump import (SOURCE_AIR, SOURCE_DUAL, SOURCE_MOTOR, CompressorParameters, HeatPumpParameters,
                              _off_state, cooling_state, fan_and_pump_power_watts, heating_state)
@@ -48,10 +49,13 @@ from evtms.motor import MotorParameters, motor_cooling_command, motor_jacket_out
 from evtms.parameters import ParameterError
 from evtms.refrigerant import default_table
 
-__all__ = ["ControlParameters", "ThermalConfig", "ThermalResult", "StepRecord", "COLUMNS", "run", "time_integrals"]
+__all__ = ["ControlParameters", "ThermalConfig", "ThermalResult", "StepRecord", "COLUMNS", "TMS_POWER_COMPONENTS",
+           "run", "time_integrals"]
 
-#: Season and strategy codes of the compiled loop.
-_SEASONS = {"off": 0, "summer": 1, "winter": 2}
+#: Components of the TMS electrical power, ``summary["pwr_tms_avg_watts"]`` (with their ``total``).
+TMS_POWER_COMPONENTS = ("compressor", "fans", "pumps", "ptc", "backup_heater")
+
+#: Strategy codes of the compiled loop.
 _STRATEGIES = {"S0": 0, "S1": 1, "S2": 2}
 
 
@@ -138,15 +142,19 @@ class StepRecord(NamedTuple):
     pwr_compressor_watts: float  # Eq. (22)
     pwr_fans_watts: float
     pwr_pumps_watts: float
-    pwr_ptc_watts: float
+    pwr_ptc_watts: float  # battery coolant PTC
+    pwr_backup_heater_watts: float  # cabin air PTC (COP 1)
     pwr_tms_watts: float
     temp_evap_celsius: float
     temp_cond_celsius: float
     speed_compressor_rpm: float  # Eq. (21)
-    q_heat_pump_cabin_watts: float  # heat delivered to the cabin air (negative = cooling)
+    temp_supply_celsius: float  # supply air into the cabin
+    q_heat_pump_cabin_watts: float  # heat delivered to the cabin supply air (heat pump + backup; negative = cooling)
     q_heat_pump_battery_watts: float  # heat delivered to the pack (chiller or PTC)
+    cabin_mode: float  # 0 idle, 1 heating, 2 cooling, 3 ventilation (evtms.control.MODE_*)
     whr_active: float  # 1 while WHR is active
-    heat_pump_limited: float  # 1 while the heat pump is at a capacity limit
+    heat_pump_limited: float  # 1 while the heat pump is at a capacity limit (speed ramp included)
+    capacity_limited: float  # 1 while the cabin demand is not met (heat pump, backup heater or blower limit)
 
 
 #: Time-series columns written by :func:`run`, in order.
@@ -174,18 +182,18 @@ def _store_initial(out, i, temps):
 
 
 @njit
-def _loop(time_s, speed, p_bat_trac, q_mot_gen, t_amb_c, i_dir, i_dif, occupants, season, whr, t_on, t_off,
+def _loop(time_s, speed, p_bat_trac, q_mot_gen, t_amb_c, i_dir, i_dif, occupants, active, whr, t_on, t_off,
           q_whr_set, cc, bc, mc, hpc, comp, ctl, tab, exact, out):
     """The coupled time loop (see the module docstring); fills ``out[column, step]``."""
-    summer = season == 1
-    winter = season == 2
-    active = summer or winter
     t_amb = t_amb_c + KELVIN
-    pid_cab = pid_state(ctl.pid_cabin_cooling if summer else ctl.pid_cabin_heating)
+    pid_cab = pid_state(ctl.pid_cabin)
     pid_bat = pid_state(ctl.pid_battery)
     t_sh = t_m = t_cab = t_bat = t_mot = t_amb
-    ptc_on = winter and t_bat < ctl.temp_ptc_target_kelvin
+    ptc_on = active and t_bat < ctl.temp_ptc_target_kelvin
+    chiller_on = False
     whr_on = False
+    direction = 0
+    mode = MODE_IDLE
     q_whr_prev = 0.0
     p_tms_prev = 0.0
     hs = _off_state()
@@ -195,57 +203,83 @@ def _loop(time_s, speed, p_bat_trac, q_mot_gen, t_amb_c, i_dir, i_dif, occupants
             _store_initial(out, i, (t_amb_c, t_cab - KELVIN, t_sh - KELVIN, t_m - KELVIN, t_bat - KELVIN,
                                     t_mot - KELVIN))
             continue
-        # 1. cabin supply air
-        m_sup = q_cab_req = 0.0
+        # 1. cabin: heat demand -> climate mode, supply-air flow and temperature
+        m_sup = q_req = 0.0
+        supply_limited = False
         if active:
-            m_sup = pid_update(ctl.pid_cabin_cooling if summer else ctl.pid_cabin_heating, pid_cab,
-                               ctl.temp_cabin_setpoint_kelvin, t_cab, dt)
-            t_sup_set = ctl.temp_supply_cooling_kelvin if summer else ctl.temp_supply_heating_kelvin
-            q_cab_req = supply_air_heat_request_watts(m_sup, t_cab, t_sup_set, summer, cc)
-        # 2. battery coolant: chiller (summer) or PTC heater (winter)
+            demand = pid_update(ctl.pid_cabin, pid_cab, ctl.temp_cabin_setpoint_kelvin, t_cab, dt)
+            cmd = cabin_climate_command(direction, mode, demand, t_cab, t_amb, ctl, cc)
+            direction, mode = cmd.direction, cmd.mode
+            m_sup, q_req, supply_limited = cmd.mass_flow_supply_kgps, cmd.q_request_watts, cmd.supply_limited
+        heating = mode == MODE_HEATING
+        # 2. battery coolant: PTC heater (battery policy) or chiller
         m_bat = q_chiller_req = p_ptc = 0.0
         t_chiller_return = t_bat
-        if summer:
-            m_cmd = pid_update(ctl.pid_battery, pid_bat, ctl.temp_battery_setpoint_kelvin, t_bat, dt)
-            m_bat, q_chiller_req, t_chiller_return = chiller_request(m_cmd, t_bat, ctl.temp_chiller_supply_kelvin, bc)
-        elif winter:
+        if active:
             ptc_on, p_ptc, m_bat = ptc_heater_command(ptc_on, t_bat, ctl.temp_ptc_target_kelvin,
                                                       ctl.temp_ptc_restart_kelvin, ctl.pwr_ptc_rated_watts,
                                                       ctl.mass_flow_battery_coolant_max_kilograms_per_second)
-        # 3. motor loop: radiator ramp and WHR mode
-        m_mot = m_rad = 0.0
+            chiller_on = (not ptc_on and not heating
+                          and hysteresis(chiller_on, t_bat, ctl.temp_battery_setpoint_kelvin,
+                                         ctl.temp_battery_chiller_on_kelvin, True))
+            if chiller_on:
+                m_cmd = pid_update(ctl.pid_battery, pid_bat, ctl.temp_battery_setpoint_kelvin, t_bat, dt)
+                m_bat, q_chiller_req, t_chiller_return = chiller_request(m_cmd, t_bat, ctl.temp_chiller_supply_kelvin,
+                                                                         bc)
+        # 3. motor loop: radiator ramp and WHR branch (heating only)
+        m_mot = m_rad_cmd = 0.0
         if active:
-            m_mot, m_rad = motor_cooling_command(t_mot, mc)
+            m_mot, m_rad_cmd = motor_cooling_command(t_mot, mc)
+            if whr == 1:
+                whr_on = hysteresis(whr_on, t_mot, t_off, t_on, True)
+            elif whr == 2:
+                whr_on = True
         source = SOURCE_AIR
         t_cool_whr = 0.0
-        if winter and whr != 0:
-            whr_on = hysteresis(whr_on, t_mot, t_off, t_on, True) if whr == 1 else True
-            if whr_on:
-                source = SOURCE_MOTOR if whr == 1 else SOURCE_DUAL
-                m_mot = max(m_mot, ctl.mass_flow_motor_coolant_whr_kilograms_per_second)
-                t_cool_whr = motor_jacket_outlet_kelvin(t_mot, q_whr_prev, m_mot, mc) - KELVIN
-        # 4. heat pump
-        running = False
-        if summer and (q_cab_req > 0.0 or q_chiller_req > 0.0):
-            hs = cooling_state(q_cab_req, t_cab - KELVIN, m_sup if m_sup > 0.0 else 1e-3, q_chiller_req,
+        if heating and whr_on:
+            source = SOURCE_MOTOR if whr == 1 else SOURCE_DUAL
+            m_mot = max(m_mot, ctl.mass_flow_motor_coolant_whr_kilograms_per_second)
+            t_cool_whr = motor_jacket_outlet_kelvin(t_mot, q_whr_prev, m_mot, mc) - KELVIN
+        # 4. heat pump (speed ramp from the previous step), backup heater, front-end air
+        m_ram = hpc.mass_flow_ram_air_per_speed * abs(speed[i])
+        m_outdoor = max(hpc.mass_flow_outdoor_air_kilograms_per_second, m_ram)
+        n_limit = hs.speed_rpm + comp.speed_ramp_rpm_per_second * dt
+        q_cab_del = 0.0
+        q_bat_del = p_ptc
+        p_backup = 0.0
+        uses_outdoor = False
+        if mode == MODE_COOLING or q_chiller_req > 0.0:
+            q_cool = -q_req if mode == MODE_COOLING else 0.0
+            hs = cooling_state(q_cool, t_cab - KELVIN, m_sup if m_sup > 0.0 else 1e-3, q_chiller_req,
                                t_chiller_return - KELVIN, m_bat if m_bat > 0.0 else 1e-3, t_amb_c, tab, exact,
-                               hpc, comp, hs)
-            running = True
+                               hpc, comp, hs, m_outdoor, n_limit)
+            uses_outdoor = True
             q_cab_del = -hs.q_evap_cabin_watts
-            q_bat_del = -hs.q_evap_battery_watts
-        elif winter and q_cab_req > 0.0:
-            hs = heating_state(q_cab_req, t_cab - KELVIN, m_sup, t_amb_c, source, t_cool_whr, m_mot, q_whr_set,
-                               tab, exact, hpc, comp, hs)
-            running = True
+            q_bat_del = p_ptc - hs.q_evap_battery_watts
+        elif heating:
+            available = source != SOURCE_AIR or t_amb_c >= hpc.temp_amb_heat_pump_min_celsius
+            hs = _off_state()
+            if available:
+                hs = heating_state(q_req, t_cab - KELVIN, m_sup, t_amb_c, source, t_cool_whr, m_mot, q_whr_set,
+                                   tab, exact, hpc, comp, hs, m_outdoor, n_limit)
+                uses_outdoor = source != SOURCE_MOTOR
             q_cab_del = hs.q_cond_watts
-            q_bat_del = p_ptc
+            # the backup heater covers what the heat pump cannot at full speed (not its start-up ramp)
+            short = q_req - q_cab_del
+            if short > 1e-6 and (not available or (hs.limited and n_limit >= comp.speed_max_rpm)):
+                p_backup = min(short, ctl.pwr_backup_heater_rated_watts)
+                q_cab_del += p_backup
         else:
             hs = _off_state()
-            q_cab_del = 0.0
-            q_bat_del = p_ptc
+        conditioning = mode == MODE_HEATING or mode == MODE_COOLING
+        capacity_limited = supply_limited or hs.limited or (conditioning and abs(q_cab_del) < abs(q_req) - 1.0)
+        if conditioning:
+            pid_limit_output(ctl.pid_cabin, pid_cab, ctl.temp_cabin_setpoint_kelvin, t_cab, q_cab_del)
         # 5. nodes: cabin (supply temperature that delivers exactly q_cab_del), battery, motor
         t_sup = t_cab
-        if m_sup > 0.0:
+        if mode == MODE_VENTILATION:
+            t_sup = t_amb
+        elif m_sup > 0.0:
             t_sup = supply_temperature_for_heat(t_sh, t_m, t_cab, t_amb, occupants, q_cab_del, m_sup, dt, cc)
         rc = cabin_step(t_sh, t_m, t_cab, t_amb, speed[i], i_dir, i_dif, occupants, m_sup, t_sup, dt, cc)
         p_bat = p_bat_trac[i] + p_tms_prev
@@ -254,18 +288,19 @@ def _loop(time_s, speed, p_bat_trac, q_mot_gen, t_amb_c, i_dir, i_dif, occupants
             rb = battery_step(t_bat, p_bat, t_amb, m_bat, t_in, dt, bc)
         else:
             rb = battery_step(t_bat, p_bat, t_amb, 0.0, t_bat, dt, bc)
-        rm = motor_step(t_mot, q_mot_gen[i], t_amb, m_mot, m_rad, hs.q_evap_motor_watts, dt, mc)
+        m_rad_air = max(m_rad_cmd, m_ram) if m_rad_cmd > 0.0 else 0.0  # shutters closed while the ramp is off
+        rm = motor_step(t_mot, q_mot_gen[i], t_amb, m_mot, m_rad_air, hs.q_evap_motor_watts, dt, mc)
         t_sh, t_m, t_cab = rc.temp_shell_kelvin, rc.temp_interior_kelvin, rc.temp_cabin_kelvin
         t_bat, t_mot, q_whr_prev = rb.temp_battery_kelvin, rm.temp_motor_kelvin, rm.q_whr_watts
-        # 6. electrical power
-        m_outdoor = 0.0
-        if running and source != SOURCE_MOTOR:
-            m_outdoor = hpc.mass_flow_outdoor_air_kilograms_per_second
-        p_fans, p_pumps = fan_and_pump_power_watts(hpc, m_sup, m_outdoor, m_rad, m_bat, m_mot)
-        p_tms = hs.pwr_compressor_watts + p_fans + p_pumps + p_ptc
+        # 6. electrical power: fans supply only what ram air does not
+        m_outdoor_fan = max(hpc.mass_flow_outdoor_air_kilograms_per_second - m_ram, 0.0) if uses_outdoor else 0.0
+        m_rad_fan = max(m_rad_cmd - m_ram, 0.0)
+        p_fans, p_pumps = fan_and_pump_power_watts(hpc, m_sup, m_outdoor_fan, m_rad_fan, m_bat, m_mot)
+        p_tms = hs.pwr_compressor_watts + p_fans + p_pumps + p_ptc + p_backup
         p_tms_prev = p_tms
-        whr_active = 1.0 if (whr_on and winter) else 0.0
-        limited = 1.0 if hs.limited else 0.0
+        whr_active = 1.0 if (heating and whr_on) else 0.0
+        hp_limited = 1.0 if hs.limited else 0.0
+        cap_limited = 1.0 if capacity_limited else 0.0
         _store(out, i, StepRecord(
             t_amb_c, t_cab - KELVIN, t_sh - KELVIN, t_m - KELVIN, t_bat - KELVIN, t_mot - KELVIN,
             rc.load_shell_watts, rc.load_interior_mass_watts, rc.load_occupants_watts, rc.load_ventilation_watts,
@@ -274,8 +309,9 @@ def _loop(time_s, speed, p_bat_trac, q_mot_gen, t_amb_c, i_dir, i_dif, occupants
             rc.q_interior_convection_watts, rc.q_interior_radiation_watts,
             rb.q_generation_watts, rb.q_air_watts, rb.q_coolant_watts,
             q_mot_gen[i], rm.q_to_coolant_watts, rm.q_radiator_watts, rm.q_whr_watts,
-            m_sup, m_bat, m_mot, hs.pwr_compressor_watts, p_fans, p_pumps, p_ptc, p_tms,
-            hs.temp_evap_celsius, hs.temp_cond_celsius, hs.speed_rpm, q_cab_del, q_bat_del, whr_active, limited))
+            m_sup, m_bat, m_mot, hs.pwr_compressor_watts, p_fans, p_pumps, p_ptc, p_backup, p_tms,
+            hs.temp_evap_celsius, hs.temp_cond_celsius, hs.speed_rpm, t_sup - KELVIN, q_cab_del, q_bat_del,
+            float(mode), whr_active, hp_limited, cap_limited))
 
 
 def run(trace, scenario, thermal: ThermalConfig | dict | None = None) -> ThermalResult:
@@ -295,31 +331,32 @@ def run(trace, scenario, thermal: ThermalConfig | dict | None = None) -> Thermal
     ThermalResult
     """
     cfg = thermal if isinstance(thermal, ThermalConfig) else ThermalConfig.from_mapping(thermal)
-    consts = _constants(cfg, float(scenario.absorptivity), float(scenario.transmittance))
+    consts = _constants(cfg, float(scenario.absorptivity), float(scenario.transmittance),
+                        scenario.battery_policy)
     time_s = np.ascontiguousarray(trace.time_seconds, dtype=float)
     out = np.empty((len(COLUMNS), time_s.shape[0]))
     _loop(time_s, np.ascontiguousarray(trace.speed_meters_per_second, dtype=float),
           np.ascontiguousarray(trace.pwr_battery_watts, dtype=float),
           np.ascontiguousarray(trace.pwr_motor_heat_watts, dtype=float),
           float(scenario.temp_amb), float(scenario.solar_direct), float(scenario.solar_diffuse),
-          int(scenario.occupants), _SEASONS[scenario.season], _STRATEGIES[scenario.whr],
+          int(scenario.occupants), scenario.thermal_management_on, _STRATEGIES[scenario.whr],
           (scenario.temp_whr_on_celsius or 0.0) + KELVIN, (scenario.temp_whr_off_celsius or 0.0) + KELVIN,
           float(scenario.q_whr_watts or 0.0), *consts, bool(cfg.exact), out)
     ts = dict(zip(COLUMNS, out))
-    active = scenario.season != "off"
+    active = scenario.thermal_management_on
     integral = dict(zip(COLUMNS, time_integrals(out, time_s).tolist()))
     return ThermalResult(pwr_tms_watts=ts["pwr_tms_watts"],
                          summary=_summary(ts, integral, time_s, cfg.control, active), timeseries=ts)
 
 
 @functools.lru_cache(maxsize=64)
-def _constants(cfg: ThermalConfig, absorptivity: float, transmittance: float):
+def _constants(cfg: ThermalConfig, absorptivity: float, transmittance: float, battery_policy: str):
     """Constants of every component for one configuration (cached: they do not change between runs)."""
     cabin = cfg.cabin.replace(absorptivity_shell=absorptivity, transmittance_window=transmittance)
     hp = cfg.heat_pump
     fl = cfg.fluids
     return (cabin.constants(fl), cfg.battery.constants(fluids=fl), cfg.motor.constants(fl), hp.constants(fl),
-            cfg.compressor.constants(), cfg.control.constants(),
+            cfg.compressor.constants(), cfg.control.constants(battery_policy),
             default_table(hp.superheat_kelvin, hp.subcool_kelvin).arrays)
 
 
@@ -339,28 +376,37 @@ def time_integrals(values, time_s):
     return out
 
 
+_MODES = {"idle": MODE_IDLE, "heating": MODE_HEATING, "cooling": MODE_COOLING, "ventilation": MODE_VENTILATION}
+
+
 def _summary(ts: dict[str, np.ndarray], integral: dict[str, float], time_s, ctl: ControlParameters,
              active: bool) -> dict[str, Any]:
     duration = float(time_s[-1] - time_s[0]) or 1.0
+    dt = np.diff(time_s, prepend=time_s[0])
 
     def avg(name):
         return integral[name] / duration
 
-    pwr = {"compressor": avg("pwr_compressor_watts"), "fans": avg("pwr_fans_watts"),
-           "pumps": avg("pwr_pumps_watts"), "ptc": avg("pwr_ptc_watts")}
+    pwr = {c: avg(f"pwr_{c}_watts") for c in TMS_POWER_COMPONENTS}
     pwr["total"] = sum(pwr.values())
     loads = {"shell": avg("load_shell_watts"), "interior_mass": avg("load_interior_mass_watts"),
              "occupants": avg("load_occupants_watts"), "ventilation": avg("load_ventilation_watts"),
              "electronics": avg("load_electronics_watts")}
     loads["total"] = sum(loads.values())
     cab = ts["temp_cabin_celsius"]
+    bat = ts["temp_battery_celsius"]
     after = time_s >= time_s[0] + 10.0
-    near = np.flatnonzero(np.abs(cab - ctl.temp_cabin_setpoint_celsius) <= 1.0)
+    near = np.flatnonzero(np.abs(cab - ctl.temp_cabin_setpoint_celsius) <= ctl.temp_cabin_comfort_band_kelvin)
+    # comfort after the grace period: time outside set point +- band, and the kelvin-hours beyond the band
+    graced = time_s >= time_s[0] + ctl.time_comfort_grace_seconds
+    excess = np.maximum(np.abs(cab - ctl.temp_cabin_setpoint_celsius) - ctl.temp_cabin_comfort_band_kelvin, 0.0)
+    outside_window = (bat < ctl.temp_battery_window_min_celsius) | (bat > ctl.temp_battery_window_max_celsius)
+    mode = ts["cabin_mode"]
     return {
         "pwr_tms_avg_watts": pwr,
-        "pwr_heat_pump_avg_watts": pwr["total"] - pwr["ptc"],
+        "pwr_heat_pump_avg_watts": pwr["compressor"] + pwr["fans"] + pwr["pumps"],
         "load_cabin_avg_watts": loads,
-        "temp_final_celsius": {"cabin": float(cab[-1]), "battery": float(ts["temp_battery_celsius"][-1]),
+        "temp_final_celsius": {"cabin": float(cab[-1]), "battery": float(bat[-1]),
                                "motor": float(ts["temp_motor_celsius"][-1])},
         "temp_cabin_min_celsius": float(np.min(cab[after])) if after.any() else float(cab.min()),
         "temp_cabin_max_celsius": float(np.max(cab[after])) if after.any() else float(cab.max()),
@@ -368,4 +414,10 @@ def _summary(ts: dict[str, np.ndarray], integral: dict[str, float], time_s, ctl:
         "time_to_setpoint_seconds": float(time_s[near[0]] - time_s[0]) if (active and near.size) else None,
         "whr_active_seconds": integral["whr_active"],
         "heat_pump_limited_seconds": integral["heat_pump_limited"],
+        "capacity_limited_seconds": integral["capacity_limited"],
+        "energy_backup_heater_joules": integral["pwr_backup_heater_watts"],
+        "time_cabin_outside_band_seconds": float(np.sum(dt[graced & (excess > 0.0)])) if active else None,
+        "unmet_cabin_kelvin_hours": float(np.sum(excess[graced] * dt[graced]) / 3600.0) if active else None,
+        "time_battery_outside_window_seconds": float(np.sum(dt[outside_window])),
+        "cabin_mode_seconds": {k: float(np.sum(dt[mode == v])) for k, v in _MODES.items()},
     }

@@ -104,6 +104,9 @@ class CompressorParameters(ParameterSet):
     )
     speed_min_rpm: float = param(800.0, unit="rpm", bounds=(0.0, 5000.0), source=f"{_EST}: inverter-driven scroll minimum speed")
     speed_max_rpm: float = param(8600.0, unit="rpm", bounds=(1000.0, 20000.0), source=f"{_EST}: automotive electric scroll maximum speed")
+    speed_ramp_rpm_per_second: float = param(
+        500.0, unit="rpm/s", bounds=(1.0, 1e5),
+        source=f"{_EST}: inverter speed ramp of electric scroll compressors, a few hundred rpm/s (soft start)")
     a1: float = param(0.59, unit="-", source=f"Eq. (23) form; coefficient {_EST}")
     a2: float = param(-0.03, unit="-", source=f"Eq. (23) form; coefficient {_EST}")
     a3: float = param(0.08, unit="1/krpm", source=f"Eq. (23) form; coefficient {_EST}")
@@ -130,7 +133,7 @@ class CompressorParameters(ParameterSet):
             self.a1, self.a2, self.a3, self.a4, self.a5, self.a6, self.b1, self.b2, self.b3, self.b4, self.b5,
             self.b6, self.eta_is_min, self.eta_is_max, self.eta_vol_min, self.eta_vol_max,
             self.speed_min_rpm * 1e-3, 60.0 / self.displacement_cubic_meters, self.pressure_ratio_min,
-            self.speed_max_rpm)
+            self.speed_max_rpm, self.speed_ramp_rpm_per_second)
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -149,10 +152,12 @@ class HeatPumpParameters(ParameterSet):
     form of Eqs. (25)-(26).  Fan and pump electrical power follow the
     affinity law ``P = P_rated * (flow/flow_rated)**3``.
 
-    The outdoor heat-exchanger fan runs at the fixed air flow
-    ``mass_flow_outdoor_air_kilograms_per_second`` whenever the outdoor heat
-    exchanger is in use (cooling, S0, S2); ram air is neglected (stated
-    simplification).  In S1 (``source='motor'``) the outdoor fan is off.
+    The outdoor heat exchanger sees at least the fan's design air flow
+    ``mass_flow_outdoor_air_kilograms_per_second`` whenever it is in use
+    (cooling, S0, S2), and the ram air of the vehicle speed
+    (``rho A r v``) when that is more; the fan supplies only what ram air
+    does not.  In S1 (``source='motor'``) and when idle the outdoor fan is
+    off.
 
     Summary of sources: superheat/subcooling from the paper ("Heat pump
     system"); all conductances, flows and ratings are engineering estimates
@@ -179,6 +184,15 @@ class HeatPumpParameters(ParameterSet):
     temp_lift_min_kelvin: float = param(5.0, unit="K", bounds=(1.0, 40.0), source=f"{_EST}: minimum saturation-temperature lift")
     mass_flow_outdoor_air_kilograms_per_second: float = param(
         0.6, unit="kg/s", bounds=(0.01, 5.0), source=f"{_EST}: ~1800 m3/h front-end fan flow")
+    temp_amb_heat_pump_min_celsius: float = param(
+        -20.0, unit="degC", bounds=(-40.0, 10.0),
+        source=f"{_EST}: low-ambient limit of an R134a air-source heat pump; below it the evaporating pressure "
+               "would fall under atmospheric (1.0 bar at -26 degC) and the backup heater takes over")
+    area_front_heat_exchanger_square_meters: float = param(
+        0.3, unit="m2", bounds=(0.0, 2.0), source=f"{_EST}: face area of a compact-car front-end module (~0.6 m x 0.5 m)")
+    ram_air_velocity_ratio: float = param(
+        0.25, unit="-", bounds=(0.0, 1.0),
+        source=f"{_EST}: core face velocity of a front-end module with the fan off, ~20-30 % of vehicle speed")
     pwr_blower_rated_watts: float = param(350.0, unit="W", bounds=(0.0, 2000.0), source=f"{_EST}: 12 V HVAC blower at full speed")
     mass_flow_blower_rated_kilograms_per_second: float = param(
         0.16, unit="kg/s", bounds=(0.01, 2.0), source=f"{_EST}: ~480 m3/h HVAC blower rated flow")
@@ -195,9 +209,11 @@ class HeatPumpParameters(ParameterSet):
     def constants(self, fluids: FluidParameters | None = None) -> "HeatPumpConstants":
         """Values as a flat tuple for the compiled solver, with the air and coolant properties of ``fluids``."""
         fluids = fluids or FluidParameters()
-        return HeatPumpConstants(*(getattr(self, f) for f in HeatPumpConstants._fields[:-2]),
+        return HeatPumpConstants(*(getattr(self, f) for f in HeatPumpConstants._fields[:-3]),
                                  fluids.specific_heat_air_joules_per_kilogram_kelvin,
-                                 fluids.specific_heat_coolant_joules_per_kilogram_kelvin)
+                                 fluids.specific_heat_coolant_joules_per_kilogram_kelvin,
+                                 fluids.density_air_kilograms_per_cubic_meter
+                                 * self.area_front_heat_exchanger_square_meters * self.ram_air_velocity_ratio)
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -230,6 +246,7 @@ class CompressorConstants(NamedTuple):
     rpm_per_volume_flow: float  # 60 / V_disp, rpm per (m3/s), Eq. (21)
     pressure_ratio_min: float
     speed_max_rpm: float
+    speed_ramp_rpm_per_second: float
 
 
 class HeatPumpConstants(NamedTuple):
@@ -248,6 +265,9 @@ class HeatPumpConstants(NamedTuple):
     temp_cond_max_celsius: float
     temp_lift_min_kelvin: float
     mass_flow_outdoor_air_kilograms_per_second: float
+    temp_amb_heat_pump_min_celsius: float
+    area_front_heat_exchanger_square_meters: float
+    ram_air_velocity_ratio: float
     pwr_blower_rated_watts: float
     mass_flow_blower_rated_kilograms_per_second: float
     pwr_outdoor_fan_rated_watts: float
@@ -258,6 +278,7 @@ class HeatPumpConstants(NamedTuple):
     mass_flow_motor_pump_rated_kilograms_per_second: float
     specific_heat_air_joules_per_kilogram_kelvin: float  # from FluidParameters
     specific_heat_coolant_joules_per_kilogram_kelvin: float  # from FluidParameters
+    mass_flow_ram_air_per_speed: float  # rho_air A r, kg/s per m/s of vehicle speed
 
 
 _DEFAULT_HP = HeatPumpParameters()
@@ -697,6 +718,15 @@ def _reduce(mode, q_req, a, tab, exact, hpc, cc, w0, n0, sol_req, q0):
 
 
 @njit
+def _with_speed_limit(cc, speed_limit_rpm):
+    """``cc`` with its maximum speed lowered to ``speed_limit_rpm`` (e.g. by the speed ramp)."""
+    n = speed_limit_rpm if speed_limit_rpm < cc.speed_max_rpm else cc.speed_max_rpm
+    return CompressorConstants(cc.a1, cc.a2, cc.a3, cc.a4, cc.a5, cc.a6, cc.b1, cc.b2, cc.b3, cc.b4, cc.b5, cc.b6,
+                               cc.eta_is_min, cc.eta_is_max, cc.eta_vol_min, cc.eta_vol_max, cc.speed_min_krpm,
+                               cc.rpm_per_volume_flow, cc.pressure_ratio_min, n, cc.speed_ramp_rpm_per_second)
+
+
+@njit
 def _warm(guess):
     """(compressor power W, speed rpm) of ``guess`` as a warm start, or (NaN, NaN)."""
     if not guess.speed_rpm > 0.0 or not guess.pwr_compressor_watts > 0.0:
@@ -706,15 +736,18 @@ def _warm(guess):
 
 @njit
 def heating_state(q_supply, temp_air_in, mass_flow_air, temp_amb, source, temp_motor_coolant,
-                  mass_flow_motor_coolant, q_whr, tab, exact, hpc, cc, guess):
+                  mass_flow_motor_coolant, q_whr, tab, exact, hpc, cc, guess, mass_flow_outdoor_air, speed_limit_rpm):
     """Compiled heating step (no argument validation): see :func:`heating_step`.
 
     ``source`` is :data:`SOURCE_AIR`, :data:`SOURCE_MOTOR` or
     :data:`SOURCE_DUAL`; ``guess`` a :class:`HeatPumpState` (the previous
-    step's, or an off state).
+    step's, or an off state); ``mass_flow_outdoor_air`` the air through the
+    outdoor heat exchanger (fan and ram air, kg/s); ``speed_limit_rpm`` the
+    speed the compressor may reach in this step (its speed ramp).
     """
     if q_supply == 0.0:
         return _off_state()
+    cc = _with_speed_limit(cc, speed_limit_rpm)
     c_air = mass_flow_air * hpc.specific_heat_air_joules_per_kilogram_kelvin
     eps_c = effectiveness(hpc.ua_cabin_condenser_watts_per_kelvin, c_air)
     k_air = 0.0
@@ -724,7 +757,7 @@ def heating_state(q_supply, temp_air_in, mass_flow_air, temp_amb, source, temp_m
     m_cool = 0.0
     m_out = 0.0
     if source != SOURCE_MOTOR:
-        m_out = hpc.mass_flow_outdoor_air_kilograms_per_second
+        m_out = mass_flow_outdoor_air
         c_o = m_out * hpc.specific_heat_air_joules_per_kilogram_kelvin
         k_air = effectiveness(hpc.ua_outdoor_hx_watts_per_kelvin, c_o) * c_o
     if source != SOURCE_AIR:
@@ -761,10 +794,12 @@ def heating_state(q_supply, temp_air_in, mass_flow_air, temp_amb, source, temp_m
 
 @njit
 def cooling_state(q_cabin, temp_air_in, mass_flow_air, q_chiller, temp_battery_coolant,
-                  mass_flow_battery_coolant, temp_amb, tab, exact, hpc, cc, guess):
-    """Compiled cooling step (no argument validation): see :func:`cooling_step`."""
+                  mass_flow_battery_coolant, temp_amb, tab, exact, hpc, cc, guess, mass_flow_outdoor_air,
+                  speed_limit_rpm):
+    """Compiled cooling step (no argument validation): see :func:`cooling_step` and :func:`heating_state`."""
     if q_cabin == 0.0 and q_chiller == 0.0:
         return _off_state()
+    cc = _with_speed_limit(cc, speed_limit_rpm)
     k_cab_c = 1.0
     eps_cab = 1.0
     m_air = 0.0
@@ -779,7 +814,7 @@ def cooling_state(q_cabin, temp_air_in, mass_flow_air, q_chiller, temp_battery_c
         m_bat = mass_flow_battery_coolant
         k_bat_c = m_bat * hpc.specific_heat_coolant_joules_per_kilogram_kelvin
         eps_bat = effectiveness(hpc.ua_chiller_watts_per_kelvin, k_bat_c)
-    m_out = hpc.mass_flow_outdoor_air_kilograms_per_second
+    m_out = mass_flow_outdoor_air
     c_o = m_out * hpc.specific_heat_air_joules_per_kilogram_kelvin
     k_out = effectiveness(hpc.ua_outdoor_hx_watts_per_kelvin, c_o) * c_o
     w0, n0 = _warm(guess)
@@ -933,7 +968,8 @@ def heating_step(
         if source == "dual":
             q_whr = _fast_range("q_whr_watts", q_whr_watts, 0.0, 50000.0, "W")
     return heating_state(q, t_in, m_air, t_amb, SOURCES.index(source), t_mot, m_cool, q_whr,
-                         _table_arrays(table, hp), bool(exact), _hp_constants(hp, fluids), _constants(comp), _guess(guess))
+                         _table_arrays(table, hp), bool(exact), _hp_constants(hp, fluids), _constants(comp), _guess(guess),
+                         hp.mass_flow_outdoor_air_kilograms_per_second, comp.speed_max_rpm)
 
 
 def cooling_step(
@@ -1003,7 +1039,8 @@ def cooling_step(
         m_bat = _fast_range("mass_flow_battery_coolant_kilograms_per_second",
                             mass_flow_battery_coolant_kilograms_per_second, 1e-4, 5.0, "kg/s")
     return cooling_state(q_cab, t_cab, m_air, q_ch, t_bat, m_bat, t_amb, _table_arrays(table, hp), bool(exact),
-                         _hp_constants(hp, fluids), _constants(comp), _guess(guess))
+                         _hp_constants(hp, fluids), _constants(comp), _guess(guess),
+                         hp.mass_flow_outdoor_air_kilograms_per_second, comp.speed_max_rpm)
 
 
 def solve_steady(mode: str, **conditions) -> HeatPumpState:

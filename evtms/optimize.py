@@ -45,6 +45,7 @@ import numpy as np
 import pandas as pd
 
 from evtms import paper
+from evtms.cosim import TMS_POWER_COMPONENTS
 from evtms.parallel import BACKENDS, Executor, map_parallel, summary_of
 from evtms.parameters import ParameterError, ParameterSet, check_range, param
 from evtms.report import flat_summary
@@ -765,7 +766,7 @@ def s2_sweep(
         flat = flat_summary(s)
         rows.append({"q_whr_watts": q, "pwr_heat_pump_avg_watts": s["pwr_heat_pump_avg_watts"],
                      **{f"pwr_tms_avg_watts.{c}": flat[f"pwr_tms_avg_watts.{c}"]
-                        for c in ("compressor", "fans", "pumps", "ptc", "total")},
+                        for c in (*TMS_POWER_COMPONENTS, "total")},
                      "range_miles": s["range_miles"],
                      "savings_heat_pump_percent": 100.0 * (1.0 - s["pwr_heat_pump_avg_watts"] / hp0)})
     df = pd.DataFrame(rows)

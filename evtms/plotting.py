@@ -14,6 +14,7 @@ import numpy as np
 from matplotlib.ticker import MaxNLocator
 
 from evtms import paper, paths
+from evtms.cosim import TMS_POWER_COMPONENTS
 
 __all__ = ["save", "apply_style", "panel_letter", "number", "plot_powertrain", "plot_range_bars", "PAPER_COLORS"]
 
@@ -25,10 +26,12 @@ PAPER_COLORS = {
     "fans": "#ff7f0e",
     "pumps": "#2ca02c",
     "ptc": "#d62728",
+    "backup_heater": "#9467bd",
 }
 
 #: Legend/axis names of the TMS components.
-COMPONENT_LABELS = {"compressor": "compressor", "fans": "fans", "pumps": "pumps", "ptc": "PTC heater"}
+COMPONENT_LABELS = {"compressor": "compressor", "fans": "fans", "pumps": "pumps", "ptc": "PTC heater",
+                    "backup_heater": "cabin backup heater"}
 
 #: Raster resolution of the PNG copies.
 DPI = 300
@@ -243,7 +246,7 @@ def sns_palette(n: int):
     return sns.color_palette("muted", n)
 
 
-TMS_COMPONENTS = ("compressor", "fans", "pumps", "ptc")
+TMS_COMPONENTS = TMS_POWER_COMPONENTS
 
 
 def _stacked_bars(ax, x, values_by_component: dict, width: float, label_prefix: str = "",

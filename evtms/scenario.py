@@ -6,6 +6,13 @@ their help and their error messages are read from these declarations.
 ``None`` means "the season's default" (paper, "Parametric sensitivity
 analysis": summer 35 °C, 800 W/m² direct, one driver, absorptivity 0.5,
 transmittance 0.5; winter −5 °C, no direct, 200 W/m² diffuse).
+
+The season only presets these boundary conditions.  Whether the cabin and
+the battery are heated, cooled, ventilated or left idle is decided during
+the run from their temperatures (:mod:`evtms.control`), at any ambient.
+Thermal management is on unless ``thermal_management="off"`` or the
+``off`` preset (which keeps the old meaning: 25 °C, no sun, thermal
+management off) is chosen.
 """
 from __future__ import annotations
 
@@ -13,22 +20,27 @@ import dataclasses
 from typing import Any
 
 from evtms import paper
+from evtms.control import BATTERY_POLICIES as _BATTERY_POLICIES
 from evtms.cycles import CYCLES
 from evtms.parameters import ParameterError, ParameterSet, check_range, param
 
-__all__ = ["Scenario", "SEASONS", "WHR_STRATEGIES", "SEASON_DEFAULTS", "FLAGS", "BOUNDS",
+__all__ = ["Scenario", "SEASONS", "WHR_STRATEGIES", "THERMAL_MANAGEMENT", "SEASON_DEFAULTS", "FLAGS", "BOUNDS",
            "TEMP_MOTOR_REF_CELSIUS", "HYSTERESIS_MIN_KELVIN"]
 
-SEASONS = ("off", "summer", "winter")
+SEASONS = ("neutral", "summer", "winter", "off")
 WHR_STRATEGIES = ("S0", "S1", "S2")
+THERMAL_MANAGEMENT = ("on", "off")
+BATTERY_POLICIES = tuple(_BATTERY_POLICIES)
 
 #: Season reference conditions (paper, "Parametric sensitivity analysis").
 #: The paper gives no diffuse irradiance for summer; we use 0 W/m² so that
-#: the summer solar gain is the stated 800 W/m² direct only. ``off`` is a
-#: neutral 25 °C without sun.
+#: the summer solar gain is the stated 800 W/m² direct only. ``neutral``
+#: is 25 °C without sun; ``off`` is the same with thermal management off.
+_NEUTRAL = dict(temp_amb_celsius=25.0, solar_direct_watts_per_square_meter=0.0,
+                solar_diffuse_watts_per_square_meter=0.0)
 SEASON_DEFAULTS: dict[str, dict[str, float]] = {
-    "off": dict(temp_amb_celsius=25.0, solar_direct_watts_per_square_meter=0.0,
-                solar_diffuse_watts_per_square_meter=0.0),
+    "neutral": _NEUTRAL,
+    "off": _NEUTRAL,
     "summer": dict(temp_amb_celsius=paper.value("temp_amb_summer_celsius"),
                    solar_direct_watts_per_square_meter=paper.value("solar_direct_summer_watts_per_square_meter"),
                    solar_diffuse_watts_per_square_meter=0.0),
@@ -55,8 +67,15 @@ class Scenario(ParameterSet):
 
     Parameters
     ----------
-    season : {"off", "summer", "winter"}
-        ``off`` = thermal management off (passive thermal nodes).
+    season : {"neutral", "summer", "winter", "off"}
+        Preset of the boundary conditions (ambient, sun); ``off`` = the
+        neutral preset with thermal management off (passive thermal nodes).
+    thermal_management : {"on", "off"}, optional
+        Default: on, except for ``season="off"``.
+    battery_policy : {"paper", "cold-only"}
+        When the coolant PTC heats the pack: ``paper`` to 20 °C from every
+        start below it (restart below 17 °C); ``cold-only`` only below 5 °C,
+        to 10 °C (:class:`evtms.control.ControlParameters`).
     temp_amb_celsius, solar_direct_watts_per_square_meter, solar_diffuse_watts_per_square_meter : float, optional
         Ambient and irradiance; ``None`` takes the season default.
     occupants : int
@@ -72,7 +91,7 @@ class Scenario(ParameterSet):
     vehicle : str
         ``"model3-sr"``, a FASTSim vehicle resource name, or a YAML path.
     whr : {"S0", "S1", "S2"}
-        Winter motor waste-heat-recovery strategy.
+        Motor waste-heat-recovery strategy, active while the heat pump heats the cabin.
     temp_whr_on_celsius, temp_whr_off_celsius : float, optional
         S1 hysteresis thresholds, T_on ∈ [T_amb+3, 75], T_off ∈ [T_amb, T_on−3].
     q_whr_watts : float, optional
@@ -85,9 +104,19 @@ class Scenario(ParameterSet):
         combination (one line naming the flag, the field and what is allowed).
     """
 
-    season: str = param("off", unit="", choices=SEASONS, flag="--season",
-                        help="reference conditions; off = thermal management off",
+    season: str = param("neutral", unit="", choices=SEASONS, flag="--season",
+                        help="preset of ambient and sun (neutral = 25 C, no sun); the controller decides heating "
+                             "or cooling; off = neutral with thermal management off",
                         source="paper, 'Driving range assessment': summer and winter reference cases")
+    thermal_management: str | None = param(
+        None, unit="", choices=THERMAL_MANAGEMENT, optional=True, flag="--thermal-management",
+        help="cabin and battery climate control (default: on, off for --season off)",
+        source="a choice of the study; the no-TMS range is always reported as range_no_tms_miles")
+    battery_policy: str = param(
+        "paper", unit="", choices=BATTERY_POLICIES, flag="--battery-policy",
+        help="coolant PTC: paper = to 20 C from any start below it; cold-only = below 5 C, to 10 C",
+        source="paper: PTC preheats the pack to 20 °C; cold-only: heat only where Li-ion power fades "
+               "(Pesaran 2001, NREL/CP-540-30712)")
     temp_amb_celsius: float | None = param(
         None, unit="°C", bounds=_T_AMB_BOUNDS, optional=True, flag="--t-amb", metavar="C",
         help=f"ambient temperature ({_SEASON_NOTE}: 25 off, 35 summer, -5 winter)",
@@ -122,7 +151,7 @@ class Scenario(ParameterSet):
                          help="model3-sr, a FASTSim vehicle resource name, or a FASTSim YAML path",
                          source="paper: Tesla Model 3 Standard Range (FASTSim 2022 Model 3 RWD file)")
     whr: str = param("S0", unit="", choices=WHR_STRATEGIES, flag="--whr",
-                     help="winter motor waste-heat recovery: S0 none, S1 hysteresis, S2 regulated",
+                     help="motor waste-heat recovery while the heat pump heats: S0 none, S1 hysteresis, S2 regulated",
                      source="paper, 'WHR mode definition'")
     temp_whr_on_celsius: float | None = param(
         None, unit="°C", bounds=(_T_AMB_BOUNDS[0] + HYSTERESIS_MIN_KELVIN, TEMP_MOTOR_REF_CELSIUS), optional=True,
@@ -147,8 +176,8 @@ class Scenario(ParameterSet):
 
     def _check_whr(self) -> None:
         has_s1 = self.temp_whr_on_celsius is not None or self.temp_whr_off_celsius is not None
-        if self.whr != "S0" and self.season != "winter":
-            raise ParameterError(f"--whr {self.whr}: waste heat recovery applies to --season winter only")
+        if self.whr != "S0" and not self.thermal_management_on:
+            raise ParameterError(f"--whr {self.whr}: waste heat recovery needs thermal management on")
         if has_s1 and self.whr != "S1":
             raise ParameterError("--t-on/--t-off apply to --whr S1 only")
         if self.q_whr_watts is not None and self.whr != "S2":
@@ -168,6 +197,13 @@ class Scenario(ParameterSet):
             raise ParameterError(f"--whr S2 needs --q-whr in [{lo:g}, {hi:g}] W")
 
     # Resolved values -------------------------------------------------------
+    @property
+    def thermal_management_on(self) -> bool:
+        """True when the cabin and battery are climate-controlled (``thermal_management`` or the season's default)."""
+        if self.thermal_management is None:
+            return self.season != "off"
+        return self.thermal_management == "on"
+
     def _default(self, name: str) -> float:
         v = getattr(self, name)
         return SEASON_DEFAULTS[self.season][name] if v is None else float(v)
@@ -190,6 +226,7 @@ class Scenario(ParameterSet):
     def resolved(self) -> dict[str, Any]:
         """All fields with season defaults filled in (what the run actually used)."""
         d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        d["thermal_management"] = "on" if self.thermal_management_on else "off"
         d["temp_amb_celsius"] = self.temp_amb
         d["solar_direct_watts_per_square_meter"] = self.solar_direct
         d["solar_diffuse_watts_per_square_meter"] = self.solar_diffuse

@@ -30,6 +30,7 @@ import numpy as np
 import pandas as pd
 
 from evtms import paper
+from evtms.cosim import TMS_POWER_COMPONENTS
 from evtms.parallel import map_parallel, summary_of
 from evtms.parameters import ParameterError
 from evtms.report import flat_summary
@@ -52,7 +53,7 @@ __all__ = [
 SWEEPABLE = tuple(BOUNDS) + ("temp_whr_on_celsius", "temp_whr_off_celsius")
 
 #: Components of ``summary["pwr_tms_avg_watts"]`` (→ columns ``pwr_tms_avg_watts.<component>``).
-TMS_COMPONENTS = ("compressor", "fans", "pumps", "ptc", "total")
+TMS_COMPONENTS = (*TMS_POWER_COMPONENTS, "total")
 #: Terms of ``summary["load_cabin_avg_watts"]`` (→ columns ``load_cabin_avg_watts.<term>``).
 LOAD_TERMS = ("shell", "interior_mass", "occupants", "ventilation", "electronics", "total")
 
@@ -116,7 +117,9 @@ PAPER_SWEEPS: dict[str, SweepSpec] = {
 _COLUMNS = (["range_miles", "range_no_tms_miles", "range_reduction_percent"]
             + [f"pwr_tms_avg_watts.{c}" for c in TMS_COMPONENTS]
             + [f"load_cabin_avg_watts.{t}" for t in LOAD_TERMS]
-            + ["pwr_heat_pump_avg_watts"])
+            + ["pwr_heat_pump_avg_watts", "soc_final", "depleted", "capacity_limited_seconds",
+               "energy_backup_heater_joules", "time_cabin_outside_band_seconds", "unmet_cabin_kelvin_hours",
+               "time_battery_outside_window_seconds"])
 
 
 def _check_parameter(parameter: str) -> None:

@@ -22,7 +22,11 @@ from evtms.parameters import ParameterError
 from evtms.powertrain import METERS_PER_MILE, DriveTrace, chemical_power_watts, drive_trace, range_meters
 from evtms.scenario import Scenario
 
-__all__ = ["SimulationResult", "simulate", "trace_for"]
+__all__ = ["SimulationResult", "simulate", "trace_for", "shortfall_message", "COMFORT_WARNING_SECONDS"]
+
+#: A run whose cabin spends longer than this outside its comfort band (after the grace period) is reported
+#: by :func:`shortfall_message`; shorter excursions are transients of the controller, not a capacity shortfall.
+COMFORT_WARNING_SECONDS = 60.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -104,6 +108,28 @@ def _version(package: str) -> str:
         return metadata.version(package)
     except metadata.PackageNotFoundError:  # pragma: no cover
         return "unknown"
+
+
+def shortfall_message(summary: dict[str, Any]) -> str | None:
+    """One line describing where conditioning fell short or the battery ran empty, or ``None``.
+
+    Reported: cabin outside its comfort band for more than
+    :data:`COMFORT_WARNING_SECONDS` after the grace period (with the unmet
+    kelvin-hours, the capacity-limited time and the backup-heater energy),
+    and a drive that empties the battery.
+    """
+    parts = []
+    outside = summary.get("time_cabin_outside_band_seconds") or 0.0
+    if outside > COMFORT_WARNING_SECONDS:
+        parts.append(f"cabin outside its comfort band for {outside:.0f} s "
+                     f"({summary['unmet_cabin_kelvin_hours']:.2f} K h unmet, final "
+                     f"{summary['temp_final_celsius']['cabin']:.1f} °C), capacity limited for "
+                     f"{summary['capacity_limited_seconds']:.0f} s, backup heater "
+                     f"{summary['energy_backup_heater_joules'] / 3.6e6:.2f} kWh")
+    if summary.get("depleted"):
+        parts.append(f"battery empty after {summary['time_depleted_seconds']:.0f} s "
+                     f"({summary['range_miles']:.1f} mi)")
+    return "conditioning fell short: " + "; ".join(parts) if parts else None
 
 
 def _finite_or_none(x: float) -> float | None:

@@ -153,7 +153,7 @@ def test_help_shows_defaults_examples_and_version():
     helps = {c: run(c, "--help").stdout for c in ("simulate", "sweep", "optimize", "reproduce")}
     for text in helps.values():
         assert "examples:" in text
-    assert "(default: off)" in helps["simulate"] and "(default: 2)" in helps["simulate"]
+    assert "(default: neutral)" in helps["simulate"] and "(default: 2)" in helps["simulate"]
     assert "(default: 50)" in helps["optimize"] and "[0, 4294967295] (default: 0)" in helps["optimize"]
     assert "[T_amb+3, 75]" in helps["simulate"] and "T_on-3]" in helps["simulate"]
     assert "SOLAR_DIRECT_WATTS" not in helps["simulate"] and "--solar-direct W/M2" in helps["simulate"]

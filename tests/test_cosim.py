@@ -330,13 +330,13 @@ def test_whr_s0_never_active(runs):
     (dict(season="winter", whr="S2", q_whr_watts=99.0), "--q-whr"),
     (dict(season="winter", whr="S2", q_whr_watts=701.0), "--q-whr"),
     (dict(season="winter", whr="S2"), "--q-whr"),
-    (dict(season="summer", whr="S1", **S1_OPT), "--whr"),
+    (dict(season="winter", thermal_management="off", whr="S1", **S1_OPT), "--whr"),
     (dict(season="off", whr="S2", q_whr_watts=400.0), "--whr"),
     (dict(season="winter", whr="S0", **S1_OPT), "--t-on"),
     (dict(season="winter", whr="S1", q_whr_watts=400.0, **S1_OPT), "--q-whr"),
 ])
 def test_whr_constraints_rejected(kwargs, flag):
-    """Paper, "Constraints": T_on ∈ [T_amb+3, 75], T_off ∈ [T_amb, T_on-3], Q_whr ∈ [100, 700], winter only."""
+    """Paper, "Constraints": T_on ∈ [T_amb+3, 75], T_off ∈ [T_amb, T_on-3], Q_whr ∈ [100, 700]; WHR needs thermal management."""
     with pytest.raises(evtms.ParameterError, match=flag.replace("-", r"\-")):
         evtms.Scenario(**kwargs)
 
@@ -359,9 +359,13 @@ def test_whr_constraints_boundaries_accepted(kwargs):
 TOP_KEYS = ["range_miles", "range_no_tms_miles", "range_reduction_percent", "distance_meters",
             "duration_seconds", "energy_traction_joules", "energy_tms_joules", "pwr_tms_avg_watts",
             "load_cabin_avg_watts", "temp_final_celsius", "temp_cabin_min_celsius", "temp_cabin_max_celsius",
-            "time_to_setpoint_seconds", "pwr_heat_pump_avg_watts"]
+            "time_to_setpoint_seconds", "pwr_heat_pump_avg_watts", "energy_battery_chemical_joules", "depleted",
+            "time_depleted_seconds", "capacity_limited_seconds", "energy_backup_heater_joules",
+            "time_cabin_outside_band_seconds", "unmet_cabin_kelvin_hours", "time_battery_outside_window_seconds",
+            "cabin_mode_seconds"]
 NESTED = {
-    "pwr_tms_avg_watts": {"compressor", "fans", "pumps", "ptc", "total"},
+    "pwr_tms_avg_watts": {"compressor", "fans", "pumps", "ptc", "backup_heater", "total"},
+    "cabin_mode_seconds": {"idle", "heating", "cooling", "ventilation"},
     "load_cabin_avg_watts": {"shell", "interior_mass", "occupants", "ventilation", "electronics", "total"},
     "temp_final_celsius": {"cabin", "battery", "motor"},
 }
@@ -376,8 +380,10 @@ def test_summary_contract(runs, case):
         assert set(s[k]) == sub, k
     json.dumps(s, allow_nan=False)  # raises on NaN/inf
     pwr = s["pwr_tms_avg_watts"]
-    assert pwr["total"] == pytest.approx(pwr["compressor"] + pwr["fans"] + pwr["pumps"] + pwr["ptc"], rel=1e-12)
-    assert s["pwr_heat_pump_avg_watts"] == pytest.approx(pwr["total"] - pwr["ptc"], rel=1e-12, abs=1e-12)
+    assert pwr["total"] == pytest.approx(pwr["compressor"] + pwr["fans"] + pwr["pumps"] + pwr["ptc"]
+                                         + pwr["backup_heater"], rel=1e-12)
+    assert s["pwr_heat_pump_avg_watts"] == pytest.approx(pwr["compressor"] + pwr["fans"] + pwr["pumps"],
+                                                         rel=1e-12, abs=1e-12)
     loads = s["load_cabin_avg_watts"]
     assert loads["total"] == pytest.approx(sum(v for k, v in loads.items() if k != "total"), rel=1e-12)
     assert s["duration_seconds"] == 3600.0
@@ -391,10 +397,12 @@ def test_summary_contract(runs, case):
     ts = runs[case].timeseries
     assert s["temp_final_celsius"]["cabin"] == ts["temp_cabin_celsius"].iloc[-1]
     assert s["temp_cabin_min_celsius"] <= s["temp_final_celsius"]["cabin"] <= s["temp_cabin_max_celsius"]
-    for name in ("pwr_compressor_watts", "pwr_fans_watts", "pwr_pumps_watts", "pwr_ptc_watts"):
+    for name in ("pwr_compressor_watts", "pwr_fans_watts", "pwr_pumps_watts", "pwr_ptc_watts",
+                 "pwr_backup_heater_watts"):
         assert ts[name].min() >= 0.0, name
     np.testing.assert_allclose(ts["pwr_tms_watts"], ts["pwr_compressor_watts"] + ts["pwr_fans_watts"]
-                               + ts["pwr_pumps_watts"] + ts["pwr_ptc_watts"], rtol=1e-12, atol=1e-9)
+                               + ts["pwr_pumps_watts"] + ts["pwr_ptc_watts"] + ts["pwr_backup_heater_watts"],
+                               rtol=1e-12, atol=1e-9)
 
 
 def test_summary_off_season_has_no_tms(runs):

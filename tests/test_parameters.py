@@ -19,7 +19,7 @@ from evtms.parameters import ParameterError, format_number, parse_text
     (dict(temp_amb_celsius="35"), "--t-amb (Scenario.temp_amb_celsius): expected a number in [-40, 55] °C"),
     (dict(temp_amb_celsius=float("nan")), "outside the allowed range [-40, 55]"),
     (dict(absorptivity=None), "--absorptivity"),
-    (dict(season=None), "--season (Scenario.season): expected one of off, summer, winter, got None"),
+    (dict(season=None), "--season (Scenario.season): expected one of neutral, summer, winter, off, got None"),
     (dict(cycle="nedc"), "allowed: wltc3b, udds, hwfet, parked"),
     (dict(vehicle=""), "--vehicle"),
     (dict(vehicle=3), "--vehicle"),
@@ -40,7 +40,7 @@ def test_scenario_values_are_normalised():
 
 def test_scenario_public_fields_unchanged():
     names = [f.name for f in dataclasses.fields(evtms.Scenario)]
-    assert names == ["season", "temp_amb_celsius", "solar_direct_watts_per_square_meter",
+    assert names == ["season", "thermal_management", "battery_policy", "temp_amb_celsius", "solar_direct_watts_per_square_meter",
                      "solar_diffuse_watts_per_square_meter", "occupants", "absorptivity", "transmittance", "cycle",
                      "repeats", "duration_seconds", "vehicle", "whr", "temp_whr_on_celsius", "temp_whr_off_celsius",
                      "q_whr_watts"]

@@ -20,7 +20,7 @@ from hypothesis import HealthCheck, assume, event, given, settings
 from hypothesis import strategies as st
 
 import evtms
-from evtms.scenario import BOUNDS, FLAGS, HYSTERESIS_MIN_KELVIN, TEMP_MOTOR_REF_CELSIUS
+from evtms.scenario import BATTERY_POLICIES, BOUNDS, FLAGS, HYSTERESIS_MIN_KELVIN, TEMP_MOTOR_REF_CELSIUS
 from evtms.simulation import trace_for
 from test_cosim import NESTED, NODES, TOP_KEYS, _integral
 
@@ -36,9 +36,11 @@ def _within(name):
 def valid_scenarios(draw):
     """A random valid scenario on a short cycle (UDDS, HWFET once, or up to 30 min parked)."""
     season, whr = draw(st.sampled_from([("winter", "S1"), ("winter", "S2"), ("summer", "S0"), ("winter", "S0"),
-                                        ("off", "S0")]))
+                                        ("off", "S0"), ("neutral", "S1"), ("summer", "S2"), ("neutral", "S0")]))
     fields = dict(
         season=season,
+        thermal_management=draw(st.sampled_from([None, "on", "off"])) if season != "winter" else None,
+        battery_policy=draw(st.sampled_from(BATTERY_POLICIES)),
         temp_amb_celsius=draw(st.none() | _within("temp_amb_celsius")),
         solar_direct_watts_per_square_meter=draw(st.none() | _within("solar_direct_watts_per_square_meter")),
         solar_diffuse_watts_per_square_meter=draw(st.none() | _within("solar_diffuse_watts_per_square_meter")),
@@ -52,7 +54,7 @@ def valid_scenarios(draw):
         fields["duration_seconds"] = draw(st.floats(1.0, 1800.0))
     else:
         fields["repeats"] = 1
-    if season == "winter":
+    if whr != "S0" and evtms.Scenario(**fields).thermal_management_on:
         t_amb = evtms.Scenario(**fields).temp_amb
         fields["whr"] = whr
         if whr == "S1":
@@ -105,11 +107,12 @@ def test_valid_scenarios_finite_balanced_and_complete(scenario):
     np.testing.assert_allclose(ts["pwr_battery_watts"], ts["pwr_battery_traction_watts"] + ts["pwr_tms_watts"],
                                rtol=1e-12, atol=1e-9)
     np.testing.assert_allclose(ts["pwr_tms_watts"], ts["pwr_compressor_watts"] + ts["pwr_fans_watts"]
-                               + ts["pwr_pumps_watts"] + ts["pwr_ptc_watts"], rtol=1e-12, atol=1e-9)
+                               + ts["pwr_pumps_watts"] + ts["pwr_ptc_watts"] + ts["pwr_backup_heater_watts"],
+                               rtol=1e-12, atol=1e-9)
     assert s["energy_tms_joules"] == pytest.approx(_integral(ts, ts["pwr_tms_watts"].to_numpy()), rel=1e-9, abs=1e-6)
     assert s["energy_traction_joules"] == pytest.approx(
         _integral(ts, ts["pwr_battery_traction_watts"].to_numpy()), rel=1e-9, abs=1e-6)
-    if scenario.season == "off":
+    if not scenario.thermal_management_on:
         assert s["energy_tms_joules"] == 0.0
     # state of charge inside the pack's window
     trace = trace_for(scenario)

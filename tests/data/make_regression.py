@@ -10,7 +10,11 @@ already used, which changes the TMS energy of these runs by -0.017 % to
 -0.037 %.  Re-recorded when range and SOC came to count the battery's
 chemical energy (FASTSim's battery efficiency): only ``soc`` and the range
 and SOC summary keys moved (no-TMS range 317.7 -> 309.4 mi); every thermal
-column was unchanged to 1e-9.  Regenerate only on a deliberate change of the physics:
+column was unchanged to 1e-9.  Re-recorded for all-weather control: the
+mode comes from the cabin's heat demand (not the season), a backup heater,
+compressor speed ramp, ram air on the front-end exchangers, chiller and PTC
+hysteresis (new columns; every value moves, see README "Where evtms
+differs").  Regenerate only on a deliberate change of the physics:
 
     python tests/data/make_regression.py
 """
