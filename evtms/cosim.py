@@ -272,7 +272,11 @@ def _loop(time_s, speed, p_bat_trac, q_mot_gen, t_amb_c, i_dir, i_dif, occupants
         else:
             hs = _off_state()
         conditioning = mode == MODE_HEATING or mode == MODE_COOLING
-        capacity_limited = supply_limited or hs.limited or (conditioning and abs(q_cab_del) < abs(q_req) - 1.0)
+        # a capacity limit, not the compressor's start-up ramp: the supply air at its limit, or the heat pump
+        # (with the backup heater) short of the demand while the compressor may run at full speed
+        ramping = n_limit < comp.speed_max_rpm
+        short_of_demand = hs.limited or (conditioning and abs(q_cab_del) < abs(q_req) - 1.0)
+        capacity_limited = supply_limited or (short_of_demand and not ramping)
         if conditioning:
             pid_limit_output(ctl.pid_cabin, pid_cab, ctl.temp_cabin_setpoint_kelvin, t_cab, q_cab_del)
         # 5. nodes: cabin (supply temperature that delivers exactly q_cab_del), battery, motor

@@ -3,6 +3,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from evtms.cosim import TMS_POWER_COMPONENTS
+
 import evtms
 from evtms import paper
 from evtms.sensitivity import (
@@ -83,11 +85,13 @@ def test_frame_layout_and_comparison(results):
     assert list(df["occupants"]) == [1, 2, 3, 4, 5]
     # one naming with simulate: the summary keys, nested ones joined with a dot
     assert list(df.columns) == ["occupants", "range_miles", "range_no_tms_miles", "range_reduction_percent",
-                                *(f"pwr_tms_avg_watts.{c}" for c in ("compressor", "fans", "pumps", "ptc", "total")),
+                                *(f"pwr_tms_avg_watts.{c}" for c in (*TMS_POWER_COMPONENTS, "total")),
                                 *(f"load_cabin_avg_watts.{t}" for t in ("shell", "interior_mass", "occupants",
                                                                         "ventilation", "electronics", "total")),
-                                "pwr_heat_pump_avg_watts"]
-    parts = df[[f"pwr_tms_avg_watts.{c}" for c in ("compressor", "fans", "pumps", "ptc")]].sum(axis=1)
+                                "pwr_heat_pump_avg_watts", "soc_final", "depleted", "capacity_limited_seconds",
+                                "energy_backup_heater_joules", "time_cabin_outside_band_seconds",
+                                "unmet_cabin_kelvin_hours", "time_battery_outside_window_seconds"]
+    parts = df[[f"pwr_tms_avg_watts.{c}" for c in TMS_POWER_COMPONENTS]].sum(axis=1)
     np.testing.assert_allclose(parts, df["pwr_tms_avg_watts.total"], rtol=1e-9)
     # Eq. (11): occupants' metabolic heat, 150 W driver + 100 W per passenger
     np.testing.assert_allclose(df["load_cabin_avg_watts.occupants"], 150 + 100 * (df["occupants"] - 1))
