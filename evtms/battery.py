@@ -14,15 +14,17 @@ Tesla Model 3 Standard Range pack: 2976 cylindrical 2170 cells (21 mm x
   ``eps = 1 - exp(-hA / (m_dot c))``,
   ``Q_cool = eps m_dot c (T_in - T_bat)`` (heat into the pack).
 
-The coolant loop is massless: the pack sees the inlet temperature set by the
-chiller or the PTC heater directly.  All step functions are compiled
+The coolant loop has its own thermal mass (:func:`coolant_loop_step`): the
+PTC heater and the chiller heat or cool the loop, and the pack exchanges
+heat with the loop coolant (Eq. 16 with the loop temperature as inlet).  All step functions are compiled
 (:mod:`evtms._jit`) and take plain floats; read the parameters once with
 :meth:`BatteryParameters.constants`.
 
 Control of the pack temperature also lives here: :func:`chiller_request`
-(summer: a PID sets the coolant flow through the chiller, Eq. 16) and
-:func:`ptc_heater_command` (winter: the PTC in the coolant loop preheats the
-pack to 20 °C with a restart hysteresis, paper "Operating mode definition").
+(a PID sets the coolant flow through the chiller when the pack is warm,
+Eq. 16) and :func:`ptc_heater_command` (the PTC in the coolant loop heats
+the pack to a target with a restart hysteresis; the paper's policy preheats
+to 20 °C, paper "Operating mode definition").
 
 The electrical layout (cell count, series/parallel, nominal voltage, energy) is
 :class:`PackParameters`, shared with the powertrain; :class:`BatteryParameters`
@@ -48,7 +50,7 @@ __all__ = [
     "ptc_heater_command",
     "battery_heat_generation_watts",
     "battery_step",
-    "battery_coolant_inlet_for_heat",
+    "coolant_loop_step",
     "coolant_effectiveness",
 ]
 
@@ -119,6 +121,11 @@ class BatteryParameters(ParameterSet):
                "in series with the thermal-interface layer, effective 300 W/(m2 K); Eq. (16)")
     contact_fraction_side_area: float = param(
         1.0 / 6.0, unit="-", bounds=(0.0, 1.0), source="Zhao et al. 2025: 1/6 of each cell side area")
+    capacitance_coolant_loop_joules_per_kelvin: float = param(
+        17000.0, unit="J/K", bounds=(100.0, 200000.0),
+        source="engineering estimate: ~4 L of 50 % glycol in the pack loop (4.3 kg x 3300 J/(kg K) = 14 kJ/K) plus "
+               "~3 kg of aluminium in cooling ribbons, chiller and PTC core (2.7 kJ/K); the heat of the PTC and "
+               "the chiller passes through this mass on its way to or from the pack")
 
     def constants(self, pack: PackParameters | None = None, fluids: FluidParameters | None = None) -> "BatteryConstants":
         """Derived constants for the step functions, computed once.
@@ -143,6 +150,7 @@ class BatteryParameters(ParameterSet):
             conductance_air=self.h_air_watts_per_square_meter_kelvin * self.area_bottom_square_meters,
             conductance_coolant=self.h_coolant_watts_per_square_meter_kelvin * area_cool,
             specific_heat_coolant=(fluids or FluidParameters()).specific_heat_coolant_joules_per_kilogram_kelvin,
+            capacitance_coolant_loop=self.capacitance_coolant_loop_joules_per_kelvin,
         )
 
 
@@ -157,6 +165,7 @@ class BatteryConstants(NamedTuple):
     conductance_air: float  # h_bat,air A_bat,air, W/K (Eq. 15)
     conductance_coolant: float  # h_bat,cool A_bat,cool, W/K (Eq. 16)
     specific_heat_coolant: float  # J/(kg K)
+    capacitance_coolant_loop: float  # coolant, plates, chiller and PTC core of the pack loop, J/K
 
 
 class BatteryStep(NamedTuple):
@@ -245,68 +254,68 @@ def battery_step(temp_battery_k, pwr_battery_watts, temp_amb_k, mass_flow_coolan
 
 
 @njit
-def battery_coolant_inlet_for_heat(q_into_battery_watts, temp_battery_k, mass_flow_coolant_kgps, const):
-    """Coolant inlet temperature that delivers a given heat to the pack.
+def coolant_loop_step(temp_loop_k, q_into_loop_watts, q_to_pack_watts, dt_s, const):
+    """Advance the pack's coolant loop (coolant, plates, chiller and PTC core) by one step.
 
-    Used for the PTC heater (massless loop: all PTC heat passes through the
-    coolant into the pack) and for sizing the chiller.  Inverts
-    ``Q = eps m_dot c (T_in - T_bat)`` of Eq. (16).
+    ``C_loop (T_new - T) = (q_in - q_pack) dt``: the PTC heat (positive) or
+    the chiller duty (negative) goes into the loop, and the pack takes
+    ``q_pack`` from it (:func:`battery_step` with the loop temperature as the
+    coolant inlet, Eq. 16).
 
     Parameters
     ----------
-    q_into_battery_watts : float
-        Heat to deliver into the pack, W (negative = cooling).
-    temp_battery_k : float
-        Pack temperature, K.
-    mass_flow_coolant_kgps : float
-        Coolant flow, kg/s (must be > 0).
+    temp_loop_k : float
+        Loop temperature at the start of the step, K.
+    q_into_loop_watts : float
+        PTC heat minus chiller duty, W.
+    q_to_pack_watts : float
+        Heat from the coolant into the pack, W (``BatteryStep.q_coolant_watts``).
+    dt_s : float
+        Time step, s.
     const : BatteryConstants
 
     Returns
     -------
     float
-        Inlet temperature ``T_bat + Q / (eps m_dot c)``, K.
+        Loop temperature at the end of the step, K.
     """
-    if mass_flow_coolant_kgps <= 0.0:
-        raise ValueError("mass_flow_coolant_kgps must be > 0 to deliver heat through the coolant")
-    c_dot = mass_flow_coolant_kgps * const.specific_heat_coolant
-    return temp_battery_k + q_into_battery_watts / (effectiveness(const.conductance_coolant, c_dot) * c_dot)
+    return temp_loop_k + (q_into_loop_watts - q_to_pack_watts) * dt_s / const.capacitance_coolant_loop
 
 
 @njit
-def chiller_request(mass_flow_coolant_kgps, temp_battery_k, temp_chiller_supply_k, const):
-    """Coolant flow and heat the chiller must remove to cool the pack (summer, Eq. 16).
+def chiller_request(mass_flow_coolant_kgps, temp_loop_k, temp_chiller_supply_k, const):
+    """Coolant flow and heat the chiller must remove to cool the pack loop (Eq. 16).
 
-    The coolant enters the pack at the chiller supply temperature; the heat
-    it takes from the isothermal pack is ``eps m_dot c (T_bat - T_supply)``.
+    The loop coolant (at ``temp_loop_k``, :func:`coolant_loop_step`) passes
+    the chiller and should leave it at the chiller supply temperature:
+    ``q = m_dot c (T_loop - T_supply)``.
 
     Parameters
     ----------
     mass_flow_coolant_kgps : float
         Coolant flow commanded by the battery PID, kg/s.
-    temp_battery_k, temp_chiller_supply_k : float
-        Pack and chiller coolant-supply temperatures, K.
+    temp_loop_k, temp_chiller_supply_k : float
+        Loop and chiller coolant-supply temperatures, K.
     const : BatteryConstants
 
     Returns
     -------
     tuple of float
         ``(mass_flow_kgps, q_chiller_watts, temp_coolant_return_kelvin)``:
-        the coolant returns from the pack to the chiller at
-        ``T_supply + q / (m_dot c)``.  ``(0, 0, T_bat)`` when the flow is
-        negligible (< 1e-4 kg/s) or the pack is not warmer than the supply.
+        the coolant returns to the chiller at the loop temperature.
+        ``(0, 0, T_loop)`` when the flow is negligible (< 1e-4 kg/s) or the
+        loop is not warmer than the supply.
     """
-    if mass_flow_coolant_kgps > 1e-4 and temp_battery_k > temp_chiller_supply_k:
-        c_dot = mass_flow_coolant_kgps * const.specific_heat_coolant
-        q = effectiveness(const.conductance_coolant, c_dot) * c_dot * (temp_battery_k - temp_chiller_supply_k)
-        return mass_flow_coolant_kgps, q, temp_chiller_supply_k + q / (mass_flow_coolant_kgps * const.specific_heat_coolant)
-    return 0.0, 0.0, temp_battery_k
+    if mass_flow_coolant_kgps > 1e-4 and temp_loop_k > temp_chiller_supply_k:
+        q = mass_flow_coolant_kgps * const.specific_heat_coolant * (temp_loop_k - temp_chiller_supply_k)
+        return mass_flow_coolant_kgps, q, temp_loop_k
+    return 0.0, 0.0, temp_loop_k
 
 
 @njit
 def ptc_heater_command(heater_on, temp_battery_k, temp_target_k, temp_restart_k,
                        pwr_rated_watts, mass_flow_coolant_kgps):
-    """Winter PTC heater in the battery coolant loop (paper: preheat the pack to 20 °C).
+    """PTC heater in the battery coolant loop (paper policy: preheat the pack to 20 °C).
 
     The heater runs at its rated power with the battery pump at full flow
     until the pack reaches ``temp_target_k``, and restarts when the pack has

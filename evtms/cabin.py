@@ -453,7 +453,10 @@ def cabin_climate_command(direction_prev, mode_prev, demand_watts, temp_cabin_k,
     A heating (cooling) demand starts once it exceeds
     ``pwr_cabin_mode_on_watts`` and lasts until the demand changes sign;
     otherwise the HVAC idles (recirculation off, only the occupants' fresh
-    air, which the cabin model always carries).  A demand is met with
+    air, which the cabin model always carries).  The heat pump starts a
+    heating or cooling mode only once the cabin is ``temp_cabin_dead_band_kelvin``
+    away from its set point in that direction (outside air may be used
+    earlier).  A demand is met with
     outside air (ventilation, no heat pump) when the ambient is at least
     ``temp_economizer_margin_kelvin`` on the right side of the cabin and the
     blower can carry it; otherwise by the heat pump, at the supply
@@ -482,6 +485,10 @@ def cabin_climate_command(direction_prev, mode_prev, demand_watts, temp_cabin_k,
         m_allowed = m_max if mode_prev == MODE_VENTILATION else 0.8 * m_max
         if m <= m_allowed:
             return ClimateCommand(MODE_VENTILATION, direction, m, temp_amb_k, direction * q, False)
+    target = MODE_HEATING if direction > 0 else MODE_COOLING
+    if mode_prev != target and direction * (ctl.temp_cabin_setpoint_kelvin - temp_cabin_k) < ctl.temp_cabin_dead_band_kelvin:
+        # the heat pump starts only once the cabin is a dead band away from its set point
+        return ClimateCommand(MODE_IDLE, direction, 0.0, temp_cabin_k, 0.0, False)
     t_lim = ctl.temp_supply_heating_kelvin if direction > 0 else ctl.temp_supply_cooling_kelvin
     d_sup = direction * (t_lim - temp_cabin_k)  # supply-air temperature lift available
     if d_sup <= 0.0:

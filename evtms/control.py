@@ -268,6 +268,10 @@ class ControlParameters(ParameterSet):
         150.0, unit="W", bounds=(0.0, 5000.0),
         source="engineering estimate: heating or cooling starts above 150 W of demand and ends when the "
                "demand changes sign (hysteresis against mode chatter)")
+    temp_cabin_dead_band_kelvin: float = param(
+        1.0, unit="K", bounds=(0.0, 5.0),
+        source="engineering estimate: the compressor starts heating or cooling only when the cabin is 1 K off its "
+               "set point (the comfort band), so a cabin inside its comfort band never starts it")
     temp_economizer_margin_kelvin: float = param(
         2.0, unit="K", bounds=(0.0, 20.0),
         source="engineering estimate: outside air replaces the heat pump when it is at least 2 K cooler "
@@ -309,6 +313,10 @@ class ControlParameters(ParameterSet):
     pwr_ptc_rated_watts: float = param(5000.0, unit="W", bounds=(0.0, 20000.0),
                                        source="high-voltage coolant heaters of EVs are rated 5–7 kW "
                                               "(e.g. Eberspächer HVH 5–7 kW); lower end chosen")
+    temp_pump_overrun_kelvin: float = param(
+        1.0, unit="K", bounds=(0.1, 20.0),
+        source="engineering estimate: after the PTC or the chiller stops, the battery pump runs on until the "
+               "loop is within 1 K of the pack, so the heat held in the loop reaches the pack")
     mass_flow_battery_coolant_max_kilograms_per_second: float = param(
         0.25, unit="kg/s", bounds=(0.0, 2.0), source="battery pump rated flow of HeatPumpParameters (~14 L/min)")
     temp_chiller_supply_celsius: float = param(15.0, unit="°C", bounds=(0.0, 25.0),
@@ -340,6 +348,7 @@ class ControlParameters(ParameterSet):
             temp_cabin_setpoint_kelvin=self.temp_cabin_setpoint_celsius + k,
             temp_cabin_comfort_band_kelvin=self.temp_cabin_comfort_band_kelvin,
             pwr_cabin_mode_on_watts=self.pwr_cabin_mode_on_watts,
+            temp_cabin_dead_band_kelvin=self.temp_cabin_dead_band_kelvin,
             temp_economizer_margin_kelvin=self.temp_economizer_margin_kelvin,
             temp_supply_cooling_kelvin=self.temp_supply_cooling_celsius + k,
             temp_supply_heating_kelvin=self.temp_supply_heating_celsius + k,
@@ -352,6 +361,7 @@ class ControlParameters(ParameterSet):
             temp_ptc_restart_kelvin=(self.temp_ptc_cold_restart_celsius if cold else self.temp_ptc_restart_celsius) + k,
             pwr_ptc_rated_watts=self.pwr_ptc_rated_watts,
             temp_chiller_supply_kelvin=self.temp_chiller_supply_celsius + k,
+            temp_pump_overrun_kelvin=self.temp_pump_overrun_kelvin,
             mass_flow_battery_coolant_max_kilograms_per_second=self.mass_flow_battery_coolant_max_kilograms_per_second,
             mass_flow_motor_coolant_whr_kilograms_per_second=self.mass_flow_motor_coolant_whr_kilograms_per_second,
             pid_cabin=pid_gains(self.gain_cabin_watts_per_kelvin, self.gain_cabin_integral_watts_per_kelvin_second,
@@ -368,6 +378,7 @@ class ControlConstants(NamedTuple):
     temp_cabin_setpoint_kelvin: float
     temp_cabin_comfort_band_kelvin: float
     pwr_cabin_mode_on_watts: float
+    temp_cabin_dead_band_kelvin: float
     temp_economizer_margin_kelvin: float
     temp_supply_cooling_kelvin: float
     temp_supply_heating_kelvin: float
@@ -380,6 +391,7 @@ class ControlConstants(NamedTuple):
     temp_ptc_restart_kelvin: float
     pwr_ptc_rated_watts: float
     temp_chiller_supply_kelvin: float
+    temp_pump_overrun_kelvin: float
     mass_flow_battery_coolant_max_kilograms_per_second: float
     mass_flow_motor_coolant_whr_kilograms_per_second: float
     pid_cabin: PIDGains  # direct action: W of heat to add per K below the set point

@@ -37,13 +37,13 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from evtms._jit import njit
-from evtms.battery import (BatteryParameters, battery_coolant_inlet_for_heat, battery_step, chiller_request,
-                           ptc_heater_command)
+from evtms.battery import BatteryParameters, battery_step, chiller_request, coolant_loop_step, ptc_heater_command
 from evtms.cabin import CabinParameters, cabin_climate_command, cabin_step, supply_temperature_for_heat
 from evtms.control import (MODE_COOLING, MODE_HEATING, MODE_IDLE, MODE_VENTILATION, ControlParameters, hysteresis,
                            pid_limit_output, pid_state, pid_update)
 from evtms.fluids import KELVIN, FluidParameters
 from evtms.heat_pump import (SOURCE_AIR, SOURCE_DUAL, SOURCE_MOTOR, CompressorParameters, HeatPumpParameters,
+                             cabin_exchanger_step,
                              _off_state, cooling_state, fan_and_pump_power_watts, heating_state)
 from evtms.motor import MotorParameters, motor_cooling_command, motor_jacket_outlet_kelvin, motor_step
 from evtms.parameters import ParameterError
@@ -150,7 +150,10 @@ class StepRecord(NamedTuple):
     speed_compressor_rpm: float  # Eq. (21)
     temp_supply_celsius: float  # supply air into the cabin
     q_heat_pump_cabin_watts: float  # heat delivered to the cabin supply air (heat pump + backup; negative = cooling)
-    q_heat_pump_battery_watts: float  # heat delivered to the pack (chiller or PTC)
+    q_heat_pump_battery_watts: float  # heat into the pack's coolant loop (PTC minus chiller duty)
+    temp_battery_coolant_celsius: float  # pack coolant loop (coolant, plates, chiller, PTC core)
+    q_cabin_exchanger_air_watts: float  # heat the cabin-side exchanger mass hands to the supply air
+    temp_cabin_exchanger_celsius: float  # cabin-side exchanger mass, T_cab + E / C
     cabin_mode: float  # 0 idle, 1 heating, 2 cooling, 3 ventilation (evtms.control.MODE_*)
     whr_active: float  # 1 while WHR is active
     heat_pump_limited: float  # 1 while the heat pump is at a capacity limit (speed ramp included)
@@ -163,6 +166,9 @@ COLUMNS = StepRecord._fields
 
 _TEMP_EVAP = COLUMNS.index("temp_evap_celsius")
 _TEMP_COND = COLUMNS.index("temp_cond_celsius")
+_TEMP_SUPPLY = COLUMNS.index("temp_supply_celsius")
+_TEMP_LOOP = COLUMNS.index("temp_battery_coolant_celsius")
+_TEMP_EXCHANGER = COLUMNS.index("temp_cabin_exchanger_celsius")
 
 
 @njit
@@ -172,13 +178,16 @@ def _store(out, i, rec):
 
 
 @njit
-def _store_initial(out, i, temps):
+def _store_initial(out, i, temps, temp_loop_c, temp_exchanger_c):
     """The state of a step without time advance: node temperatures, no flows, heat pump off."""
     out[:, i] = 0.0
     for k in range(len(temps)):
         out[k, i] = temps[k]
     out[_TEMP_EVAP, i] = math.nan
     out[_TEMP_COND, i] = math.nan
+    out[_TEMP_SUPPLY, i] = temps[1]
+    out[_TEMP_LOOP, i] = temp_loop_c
+    out[_TEMP_EXCHANGER, i] = temp_exchanger_c
 
 
 @njit
@@ -194,6 +203,8 @@ def _loop(time_s, speed, p_bat_trac, q_mot_gen, t_amb_c, i_dir, i_dif, occupants
     whr_on = False
     direction = 0
     mode = MODE_IDLE
+    t_loop = t_amb  # pack coolant loop
+    e_hx = 0.0  # heat stored in the cabin-side exchangers, J
     q_whr_prev = 0.0
     p_tms_prev = 0.0
     hs = _off_state()
@@ -201,7 +212,8 @@ def _loop(time_s, speed, p_bat_trac, q_mot_gen, t_amb_c, i_dir, i_dif, occupants
         dt = time_s[i] - time_s[i - 1] if i > 0 else 0.0
         if dt <= 0.0:
             _store_initial(out, i, (t_amb_c, t_cab - KELVIN, t_sh - KELVIN, t_m - KELVIN, t_bat - KELVIN,
-                                    t_mot - KELVIN))
+                                    t_mot - KELVIN), t_loop - KELVIN,
+                           t_cab - KELVIN + e_hx / hpc.capacitance_cabin_exchanger_joules_per_kelvin)
             continue
         # 1. cabin: heat demand -> climate mode, supply-air flow and temperature
         m_sup = q_req = 0.0
@@ -214,7 +226,7 @@ def _loop(time_s, speed, p_bat_trac, q_mot_gen, t_amb_c, i_dir, i_dif, occupants
         heating = mode == MODE_HEATING
         # 2. battery coolant: PTC heater (battery policy) or chiller
         m_bat = q_chiller_req = p_ptc = 0.0
-        t_chiller_return = t_bat
+        t_chiller_return = t_loop
         if active:
             ptc_on, p_ptc, m_bat = ptc_heater_command(ptc_on, t_bat, ctl.temp_ptc_target_kelvin,
                                                       ctl.temp_ptc_restart_kelvin, ctl.pwr_ptc_rated_watts,
@@ -224,8 +236,10 @@ def _loop(time_s, speed, p_bat_trac, q_mot_gen, t_amb_c, i_dir, i_dif, occupants
                                          ctl.temp_battery_chiller_on_kelvin, True))
             if chiller_on:
                 m_cmd = pid_update(ctl.pid_battery, pid_bat, ctl.temp_battery_setpoint_kelvin, t_bat, dt)
-                m_bat, q_chiller_req, t_chiller_return = chiller_request(m_cmd, t_bat, ctl.temp_chiller_supply_kelvin,
+                m_bat, q_chiller_req, t_chiller_return = chiller_request(m_cmd, t_loop, ctl.temp_chiller_supply_kelvin,
                                                                          bc)
+            elif not ptc_on and abs(t_loop - t_bat) > ctl.temp_pump_overrun_kelvin:
+                m_bat = ctl.mass_flow_battery_coolant_max_kilograms_per_second  # pump overrun: hand the loop's heat on
         # 3. motor loop: radiator ramp and WHR branch (heating only)
         m_mot = m_rad_cmd = 0.0
         if active:
@@ -277,21 +291,21 @@ def _loop(time_s, speed, p_bat_trac, q_mot_gen, t_amb_c, i_dir, i_dif, occupants
         ramping = n_limit < comp.speed_max_rpm
         short_of_demand = hs.limited or (conditioning and abs(q_cab_del) < abs(q_req) - 1.0)
         capacity_limited = supply_limited or (short_of_demand and not ramping)
-        if conditioning:
-            pid_limit_output(ctl.pid_cabin, pid_cab, ctl.temp_cabin_setpoint_kelvin, t_cab, q_cab_del)
-        # 5. nodes: cabin (supply temperature that delivers exactly q_cab_del), battery, motor
+        # 5. nodes: exchanger mass -> supply air -> cabin (supply temperature that delivers the exchanger's
+        #    heat), pack and its coolant loop, motor; the cabin PI's integral follows the heat that reaches the air
+        rx = cabin_exchanger_step(e_hx, q_cab_del, m_sup, dt, hpc)
+        if conditioning or mode == MODE_IDLE:  # idle: nothing delivered, no wind-up
+            pid_limit_output(ctl.pid_cabin, pid_cab, ctl.temp_cabin_setpoint_kelvin, t_cab, rx.q_to_air_watts)
         t_sup = t_cab
         if mode == MODE_VENTILATION:
-            t_sup = t_amb
+            t_sup = t_amb + rx.q_to_air_watts / (m_sup * hpc.specific_heat_air_joules_per_kilogram_kelvin)
         elif m_sup > 0.0:
-            t_sup = supply_temperature_for_heat(t_sh, t_m, t_cab, t_amb, occupants, q_cab_del, m_sup, dt, cc)
+            t_sup = supply_temperature_for_heat(t_sh, t_m, t_cab, t_amb, occupants, rx.q_to_air_watts, m_sup, dt, cc)
         rc = cabin_step(t_sh, t_m, t_cab, t_amb, speed[i], i_dir, i_dif, occupants, m_sup, t_sup, dt, cc)
         p_bat = p_bat_trac[i] + p_tms_prev
-        if m_bat > 0.0 and q_bat_del != 0.0:
-            t_in = battery_coolant_inlet_for_heat(q_bat_del, t_bat, m_bat, bc)
-            rb = battery_step(t_bat, p_bat, t_amb, m_bat, t_in, dt, bc)
-        else:
-            rb = battery_step(t_bat, p_bat, t_amb, 0.0, t_bat, dt, bc)
+        rb = battery_step(t_bat, p_bat, t_amb, m_bat, t_loop, dt, bc)
+        t_loop = coolant_loop_step(t_loop, q_bat_del, rb.q_coolant_watts, dt, bc)
+        e_hx = rx.energy_stored_joules
         m_rad_air = max(m_rad_cmd, m_ram) if m_rad_cmd > 0.0 else 0.0  # shutters closed while the ramp is off
         rm = motor_step(t_mot, q_mot_gen[i], t_amb, m_mot, m_rad_air, hs.q_evap_motor_watts, dt, mc)
         t_sh, t_m, t_cab = rc.temp_shell_kelvin, rc.temp_interior_kelvin, rc.temp_cabin_kelvin
@@ -315,6 +329,7 @@ def _loop(time_s, speed, p_bat_trac, q_mot_gen, t_amb_c, i_dir, i_dif, occupants
             q_mot_gen[i], rm.q_to_coolant_watts, rm.q_radiator_watts, rm.q_whr_watts,
             m_sup, m_bat, m_mot, hs.pwr_compressor_watts, p_fans, p_pumps, p_ptc, p_backup, p_tms,
             hs.temp_evap_celsius, hs.temp_cond_celsius, hs.speed_rpm, t_sup - KELVIN, q_cab_del, q_bat_del,
+            t_loop - KELVIN, rx.q_to_air_watts, t_cab - KELVIN + e_hx / hpc.capacitance_cabin_exchanger_joules_per_kelvin,
             float(mode), whr_active, hp_limited, cap_limited))
 
 

@@ -50,6 +50,8 @@ __all__ = [
     "CompressorParameters",
     "CompressorConstants",
     "HeatPumpParameters",
+    "ExchangerStep",
+    "cabin_exchanger_step",
     "HeatPumpConstants",
     "HeatPumpState",
     "fan_and_pump_power_watts",
@@ -184,6 +186,10 @@ class HeatPumpParameters(ParameterSet):
     temp_lift_min_kelvin: float = param(5.0, unit="K", bounds=(1.0, 40.0), source=f"{_EST}: minimum saturation-temperature lift")
     mass_flow_outdoor_air_kilograms_per_second: float = param(
         0.6, unit="kg/s", bounds=(0.01, 5.0), source=f"{_EST}: ~1800 m3/h front-end fan flow")
+    capacitance_cabin_exchanger_joules_per_kelvin: float = param(
+        3000.0, unit="J/K", bounds=(1.0, 100000.0),
+        source=f"{_EST}: inner condenser and evaporator ~1.5 kg aluminium each (900 J/(kg K), 2.7 kJ/K) plus "
+               "refrigerant and housing hold-up; heat reaches the supply air through this mass")
     temp_amb_heat_pump_min_celsius: float = param(
         -20.0, unit="degC", bounds=(-40.0, 10.0),
         source=f"{_EST}: low-ambient limit of an R134a air-source heat pump; below it the evaporating pressure "
@@ -265,6 +271,7 @@ class HeatPumpConstants(NamedTuple):
     temp_cond_max_celsius: float
     temp_lift_min_kelvin: float
     mass_flow_outdoor_air_kilograms_per_second: float
+    capacitance_cabin_exchanger_joules_per_kelvin: float
     temp_amb_heat_pump_min_celsius: float
     area_front_heat_exchanger_square_meters: float
     ram_air_velocity_ratio: float
@@ -336,6 +343,50 @@ def _off_state():
     nan = math.nan
     return HeatPumpState(nan, nan, nan, nan, 0.0, 0.0, 0.0, 0.0, 0.0,
                          0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False, 0.0, 0.0)
+
+
+class ExchangerStep(NamedTuple):
+    """Result of :func:`cabin_exchanger_step`."""
+
+    energy_stored_joules: float  # C (T_hx - T_air,in) at the end of the step
+    q_to_air_watts: float  # heat handed to the supply air
+
+
+@njit
+def cabin_exchanger_step(energy_stored_joules, q_source_watts, mass_flow_air_kgps, dt_s, hpc):
+    """Thermal mass of the cabin-side exchangers between the heat pump and the supply air.
+
+    The heat pump and the backup heater put ``q_source`` into the exchanger
+    mass ``C``; the supply air takes ``q_air = eps m_dot c (T_hx - T_in)``
+    with ``eps`` from the inner condenser's UA (:func:`evtms.fluids.effectiveness`).
+    With ``E = C (T_hx - T_in)`` the step is implicit in ``E``:
+    ``E_new = (E + q_source dt) / (1 + g dt / C)``, ``q_air = g E_new / C``
+    with ``g = eps m_dot c``, so ``E_new - E = (q_source - q_air) dt`` exactly
+    and it is stable at any step.  Without air flow the mass keeps its heat.
+
+    Parameters
+    ----------
+    energy_stored_joules : float
+        Stored heat at the start of the step, J (negative when cold).
+    q_source_watts : float
+        Heat from the refrigerant and the backup heater, W (negative = cooling).
+    mass_flow_air_kgps : float
+        Supply-air flow, kg/s.
+    dt_s : float
+        Time step, s.
+    hpc : HeatPumpConstants
+
+    Returns
+    -------
+    ExchangerStep
+    """
+    c = hpc.capacitance_cabin_exchanger_joules_per_kelvin
+    g = 0.0
+    if mass_flow_air_kgps > 0.0:
+        c_air = mass_flow_air_kgps * hpc.specific_heat_air_joules_per_kilogram_kelvin
+        g = effectiveness(hpc.ua_cabin_condenser_watts_per_kelvin, c_air) * c_air
+    e_new = (energy_stored_joules + q_source_watts * dt_s) / (1.0 + g * dt_s / c)
+    return ExchangerStep(e_new, g * e_new / c)
 
 
 @njit

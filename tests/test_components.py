@@ -3,7 +3,7 @@ import math
 
 import pytest
 
-from evtms.battery import (BatteryParameters, battery_coolant_inlet_for_heat, battery_heat_generation_watts,
+from evtms.battery import (BatteryParameters, coolant_loop_step, chiller_request, battery_heat_generation_watts,
                            battery_step)
 from evtms.cabin import (CABIN_STEP_FIELDS, CabinParameters, cabin_air_heat_demand, cabin_step,
                          h_exterior_watts_per_square_meter_kelvin)
@@ -167,20 +167,32 @@ def test_cold_coolant_cools_pack_and_energy_balance():
     assert const.capacitance * (t_new - t) == pytest.approx(q_gen + q_air + q_cool, rel=1e-12)
 
 
-def test_ptc_heat_through_coolant_helper():
-    const = BatteryParameters().constants()
-    q_ptc = 5000.0
-    t = K - 5.0
-    t0 = t
+def test_ptc_heat_through_the_coolant_loop():
+    """PTC heat goes into the loop mass, the pack takes it from the loop: the stored energies add up to Q t."""
     params = BatteryParameters().replace(h_air_watts_per_square_meter_kelvin=0.0)
     const = params.constants()
+    q_ptc = 5000.0
+    t = t_loop = K - 5.0
+    t0 = t
     for _ in range(600):
-        t_in = battery_coolant_inlet_for_heat(q_ptc, t, 0.1, const)
-        t, _, _, q_cool, _ = battery_step(t, 0.0, K - 5.0, 0.1, t_in, 1.0, const)
-        assert q_cool == pytest.approx(q_ptc, rel=1e-9)
-    # C dT = Q t: 2976 * 0.068 * 830 = 167,965 J/K -> 5000 * 600 / 167965 = 17.86 K
-    assert t - t0 == pytest.approx(q_ptc * 600.0 / const.capacitance, rel=1e-9)
-    assert t - t0 == pytest.approx(17.86, abs=0.01)
+        t, _, _, q_cool, _ = battery_step(t, 0.0, K - 5.0, 0.1, t_loop, 1.0, const)
+        t_loop = coolant_loop_step(t_loop, q_ptc, q_cool, 1.0, const)
+        assert q_cool >= 0.0
+    stored = const.capacitance * (t - t0) + const.capacitance_coolant_loop * (t_loop - t0)
+    assert stored == pytest.approx(q_ptc * 600.0, rel=1e-9)
+    # the loop runs warmer than the pack and holds part of the heat: C dT of the pack alone is below Q t
+    assert t_loop > t and const.capacitance * (t - t0) < q_ptc * 600.0
+    # nearly all of it reaches the pack within 10 min: 2976 * 0.068 * 830 = 167,965 J/K -> at most 17.86 K
+    assert 14.0 < t - t0 < 17.86
+
+
+def test_chiller_request_cools_loop_to_supply():
+    const = BatteryParameters().constants()
+    m, q, t_ret = chiller_request(0.2, K + 30.0, K + 15.0, const)
+    assert (m, t_ret) == (0.2, K + 30.0)
+    assert q == pytest.approx(0.2 * const.specific_heat_coolant * 15.0, rel=1e-12)
+    assert chiller_request(0.2, K + 10.0, K + 15.0, const) == (0.0, 0.0, K + 10.0)
+    assert chiller_request(1e-5, K + 30.0, K + 15.0, const)[0] == 0.0
 
 
 # ---------------------------------------------------------------- motor

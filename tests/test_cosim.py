@@ -17,6 +17,8 @@ from evtms import paper
 from evtms.battery import BatteryParameters
 from evtms.cabin import CabinParameters
 from evtms.cosim import ControlParameters
+from evtms.control import MODE_COOLING, MODE_HEATING
+from evtms.heat_pump import HeatPumpParameters
 from evtms.motor import MotorParameters
 from evtms.powertrain import METERS_PER_MILE, range_meters
 from evtms.simulation import trace_for
@@ -131,19 +133,28 @@ def test_initial_state_is_ambient(runs):
 # 2. heat pump delivers what the cabin air receives
 # --------------------------------------------------------------------------- #
 @pytest.mark.parametrize("case", ["summer", "winter", "winter_s1"])
-def test_heat_pump_cabin_heat_equals_supply_air(runs, case):
-    """Where the compressor runs, the condenser (winter) / evaporator (summer) cabin heat is the supply-air heat, 1 %."""
+def test_heat_pump_cabin_heat_reaches_supply_air_through_the_exchanger_mass(runs, case):
+    """Heat pump (and backup heater) heat goes into the cabin-side exchanger mass, which hands it to the supply air.
+
+    Per step: the exchanger's air-side heat is the supply-air heat (1e-9); over the run: what the heat pump put in
+    equals what the air received plus what the exchanger still holds, C (T_hx - T_cab) at the end.
+    """
     ts = runs[case].timeseries
+    heat_pump_mode = ts["cabin_mode"].isin([MODE_HEATING, MODE_COOLING]).to_numpy()
     on = ts["pwr_compressor_watts"].to_numpy() > 0.0
     assert on.sum() > 1000
-    q_hp = ts["q_heat_pump_cabin_watts"].to_numpy()[on]
-    q_sup = ts["load_supply_air_watts"].to_numpy()[on]
-    np.testing.assert_allclose(q_sup, q_hp, rtol=1e-2, atol=1.0)
-    assert q_sup.sum() == pytest.approx(q_hp.sum(), rel=1e-2)
+    q_hp = ts["q_heat_pump_cabin_watts"].to_numpy()
+    q_air = ts["q_cabin_exchanger_air_watts"].to_numpy()
+    q_sup = ts["load_supply_air_watts"].to_numpy()
+    np.testing.assert_allclose(q_sup[heat_pump_mode], q_air[heat_pump_mode], rtol=1e-9, atol=1e-6)
+    dt = np.diff(ts["time_seconds"].to_numpy())
+    c = HeatPumpParameters().capacitance_cabin_exchanger_joules_per_kelvin
+    stored = c * (ts["temp_cabin_exchanger_celsius"].iloc[-1] - ts["temp_cabin_celsius"].iloc[-1])
+    assert np.sum((q_hp - q_air)[1:] * dt) == pytest.approx(stored, rel=1e-6, abs=1.0)
     if case == "summer":
-        assert np.all(q_hp <= 0.0)
+        assert np.all(q_hp[on] <= 0.0)
     else:
-        assert np.all(q_hp >= 0.0)
+        assert np.all(q_hp[on] >= 0.0)
 
 
 def test_heat_pump_first_law_pure_whr(runs):
@@ -260,9 +271,13 @@ def test_winter_ptc_preheats_pack(runs):
     assert e_ptc >= BATTERY.capacitance * 25.0 - e_gen
     assert e_ptc >= BATTERY.capacitance * d_t - e_gen
     loss_bound = BATTERY.conductance_air * (t_bat[: i20 + 1].max() - (-5.0)) * float(dt[sl].sum())
-    assert e_ptc <= BATTERY.capacitance * d_t + loss_bound
-    # the PTC heat reaches the pack through the coolant, all of it
-    np.testing.assert_allclose(ts["q_battery_coolant_watts"].to_numpy()[sl], p_ptc[sl], rtol=1e-9)
+    t_loop = ts["temp_battery_coolant_celsius"].to_numpy()
+    in_loop = BATTERY.capacitance_coolant_loop * (t_loop[i20] - t_loop[0])
+    assert e_ptc <= BATTERY.capacitance * d_t + in_loop + loss_bound
+    # the PTC heat reaches the pack through the coolant loop: what the pack took plus what the loop holds
+    e_cool = float(np.dot(ts["q_battery_coolant_watts"].to_numpy()[sl], dt[sl]))
+    assert e_ptc == pytest.approx(e_cool + in_loop, rel=1e-9)
+    assert np.all(t_loop[1:i20 + 1] > t_bat[1:i20 + 1])
 
 
 # --------------------------------------------------------------------------- #

@@ -13,8 +13,9 @@ and SOC summary keys moved (no-TMS range 317.7 -> 309.4 mi); every thermal
 column was unchanged to 1e-9.  Re-recorded for all-weather control: the
 mode comes from the cabin's heat demand (not the season), a backup heater,
 compressor speed ramp, ram air on the front-end exchangers, chiller and PTC
-hysteresis (new columns; every value moves, see README "Where evtms
-differs").  Regenerate only on a deliberate change of the physics:
+hysteresis, thermal masses of the pack's coolant loop and of the
+cabin-side exchangers (new columns; every value moves, see README "Where
+evtms differs").  Regenerate only on a deliberate change of the physics:
 
     python tests/data/make_regression.py
 """
