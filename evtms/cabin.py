@@ -430,13 +430,18 @@ class ClimateCommand(NamedTuple):
 
 
 @njit
-def cabin_climate_command(direction_prev, mode_prev, demand_watts, temp_cabin_k, temp_amb_k, ctl, const):
+def cabin_climate_command(direction_prev, mode_prev, mode_last_conditioning, demand_watts, temp_cabin_k, temp_amb_k,
+                          ctl, const):
     """Cabin climate mode, supply-air flow and temperature from the heat demand (Eq. 10).
 
     Parameters
     ----------
     direction_prev, mode_prev : int
         The previous step's demand direction and mode (hysteresis).
+    mode_last_conditioning : int
+        The last heat-pump mode of the run (``MODE_HEATING``, ``MODE_COOLING``,
+        or ``MODE_IDLE`` if none yet): the dead band guards a change between
+        heating and cooling, not the return to the same mode.
     demand_watts : float
         Heat to add to the cabin air (PI output; negative = to remove).
     temp_cabin_k, temp_amb_k : float
@@ -454,9 +459,9 @@ def cabin_climate_command(direction_prev, mode_prev, demand_watts, temp_cabin_k,
     ``pwr_cabin_mode_on_watts`` and lasts until the demand changes sign;
     otherwise the HVAC idles (recirculation off, only the occupants' fresh
     air, which the cabin model always carries).  The heat pump starts a
-    heating or cooling mode only once the cabin is ``temp_cabin_dead_band_kelvin``
-    away from its set point in that direction (outside air may be used
-    earlier).  A demand is met with
+    heating or cooling mode other than its last one only once the cabin is
+    ``temp_cabin_dead_band_kelvin`` away from its set point in that direction
+    (outside air may be used earlier).  A demand is met with
     outside air (ventilation, no heat pump) when the ambient is at least
     ``temp_economizer_margin_kelvin`` on the right side of the cabin and the
     blower can carry it; otherwise by the heat pump, at the supply
@@ -486,8 +491,9 @@ def cabin_climate_command(direction_prev, mode_prev, demand_watts, temp_cabin_k,
         if m <= m_allowed:
             return ClimateCommand(MODE_VENTILATION, direction, m, temp_amb_k, direction * q, False)
     target = MODE_HEATING if direction > 0 else MODE_COOLING
-    if mode_prev != target and direction * (ctl.temp_cabin_setpoint_kelvin - temp_cabin_k) < ctl.temp_cabin_dead_band_kelvin:
-        # the heat pump starts only once the cabin is a dead band away from its set point
+    if (mode_prev != target and mode_last_conditioning != target
+            and direction * (ctl.temp_cabin_setpoint_kelvin - temp_cabin_k) < ctl.temp_cabin_dead_band_kelvin):
+        # a new heat-pump mode starts only once the cabin is a dead band away from its set point
         return ClimateCommand(MODE_IDLE, direction, 0.0, temp_cabin_k, 0.0, False)
     t_lim = ctl.temp_supply_heating_kelvin if direction > 0 else ctl.temp_supply_cooling_kelvin
     d_sup = direction * (t_lim - temp_cabin_k)  # supply-air temperature lift available

@@ -202,7 +202,7 @@ def _loop(time_s, speed, p_bat_trac, q_mot_gen, t_amb_c, i_dir, i_dif, occupants
     chiller_on = False
     whr_on = False
     direction = 0
-    mode = MODE_IDLE
+    mode = mode_last = MODE_IDLE
     t_loop = t_amb  # pack coolant loop
     e_hx = 0.0  # heat stored in the cabin-side exchangers, J
     q_whr_prev = 0.0
@@ -220,8 +220,10 @@ def _loop(time_s, speed, p_bat_trac, q_mot_gen, t_amb_c, i_dir, i_dif, occupants
         supply_limited = False
         if active:
             demand = pid_update(ctl.pid_cabin, pid_cab, ctl.temp_cabin_setpoint_kelvin, t_cab, dt)
-            cmd = cabin_climate_command(direction, mode, demand, t_cab, t_amb, ctl, cc)
+            cmd = cabin_climate_command(direction, mode, mode_last, demand, t_cab, t_amb, ctl, cc)
             direction, mode = cmd.direction, cmd.mode
+            if mode == MODE_HEATING or mode == MODE_COOLING:
+                mode_last = mode
             m_sup, q_req, supply_limited = cmd.mass_flow_supply_kgps, cmd.q_request_watts, cmd.supply_limited
         heating = mode == MODE_HEATING
         # 2. battery coolant: PTC heater (battery policy) or chiller
@@ -292,10 +294,11 @@ def _loop(time_s, speed, p_bat_trac, q_mot_gen, t_amb_c, i_dir, i_dif, occupants
         short_of_demand = hs.limited or (conditioning and abs(q_cab_del) < abs(q_req) - 1.0)
         capacity_limited = supply_limited or (short_of_demand and not ramping)
         # 5. nodes: exchanger mass -> supply air -> cabin (supply temperature that delivers the exchanger's
-        #    heat), pack and its coolant loop, motor; the cabin PI's integral follows the heat that reaches the air
+        #    heat), pack and its coolant loop, motor; the cabin PI's integral follows what the heat pump and the
+        #    backup heater deliver (a capacity limit does not wind it up; idle delivers nothing)
+        if conditioning or mode == MODE_IDLE:
+            pid_limit_output(ctl.pid_cabin, pid_cab, ctl.temp_cabin_setpoint_kelvin, t_cab, q_cab_del)
         rx = cabin_exchanger_step(e_hx, q_cab_del, m_sup, dt, hpc)
-        if conditioning or mode == MODE_IDLE:  # idle: nothing delivered, no wind-up
-            pid_limit_output(ctl.pid_cabin, pid_cab, ctl.temp_cabin_setpoint_kelvin, t_cab, rx.q_to_air_watts)
         t_sup = t_cab
         if mode == MODE_VENTILATION:
             t_sup = t_amb + rx.q_to_air_watts / (m_sup * hpc.specific_heat_air_joules_per_kilogram_kelvin)

@@ -71,7 +71,7 @@ def test_idle_hvac_draws_no_fan_power():
     ctl, cc = cfg.control.constants(), cfg.cabin.constants(cfg.fluids)
     t = ctl.temp_cabin_setpoint_kelvin
     for demand in (0.0, 0.5 * ctl.pwr_cabin_mode_on_watts, -0.5 * ctl.pwr_cabin_mode_on_watts):
-        cmd = cabin_climate_command(0, MODE_IDLE, demand, t, t - 10.0, ctl, cc)
+        cmd = cabin_climate_command(0, MODE_IDLE, MODE_IDLE, demand, t, t - 10.0, ctl, cc)
         assert cmd.mode == MODE_IDLE and cmd.mass_flow_supply_kgps == 0.0 and cmd.q_request_watts == 0.0
     assert fan_and_pump_power_watts(cfg.heat_pump.constants(cfg.fluids), 0.0, 0.0, 0.0, 0.0, 0.0) == (0.0, 0.0)
     # in a run, idle steps with the coolant loops at rest draw no fan power
@@ -89,10 +89,10 @@ def test_economizer_ventilates_instead_of_cooling():
     cfg = ThermalConfig()
     ctl, cc = cfg.control.constants(), cfg.cabin.constants(cfg.fluids)
     t = ctl.temp_cabin_setpoint_kelvin
-    cmd = cabin_climate_command(0, MODE_IDLE, -500.0, t + 1.0, t - 8.0, ctl, cc)
+    cmd = cabin_climate_command(0, MODE_IDLE, MODE_IDLE, -500.0, t + 1.0, t - 8.0, ctl, cc)
     assert cmd.mode == MODE_VENTILATION and cmd.temp_supply_k == t - 8.0
     assert cmd.q_request_watts == pytest.approx(-500.0)
-    cmd = cabin_climate_command(0, MODE_IDLE, -500.0, t + 1.0, t + 5.0, ctl, cc)
+    cmd = cabin_climate_command(0, MODE_IDLE, MODE_IDLE, -500.0, t + 1.0, t + 5.0, ctl, cc)
     assert cmd.mode == MODE_COOLING
 
 
