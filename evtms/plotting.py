@@ -30,7 +30,7 @@ PAPER_COLORS = {
 }
 
 #: Legend/axis names of the TMS components.
-COMPONENT_LABELS = {"compressor": "compressor", "fans": "fans", "pumps": "pumps", "ptc": "PTC heater",
+COMPONENT_LABELS = {"compressor": "compressor", "fans": "fans", "pumps": "pumps", "ptc": "battery PTC heater",
                     "backup_heater": "cabin backup heater"}
 
 #: Raster resolution of the PNG copies.
@@ -213,7 +213,7 @@ def plot_cabin_loads(loads_summer: dict, loads_winter: dict):
         bars = ax.bar(names, vals, color=[colors[k] for k in CABIN_LOAD_TERMS])
         span = vals.max() - min(vals.min(), 0.0)
         for b, v in zip(bars, vals):
-            ax.annotate(f"{v:.0f} W", (b.get_x() + b.get_width() / 2, v), ha="center",
+            ax.annotate(f"{number(v, '.0f')} W", (b.get_x() + b.get_width() / 2, v), ha="center",
                         va="bottom" if v >= 0 else "top", xytext=(0, 2 if v >= 0 else -2), textcoords="offset points")
         ax.set_ylim(min(vals.min(), 0.0) - 0.12 * span, vals.max() + 0.12 * span)
         ax.axhline(0, color="0.3", lw=0.6)
@@ -227,7 +227,7 @@ def plot_cabin_loads(loads_summer: dict, loads_winter: dict):
         sv = np.array([shares[k] for k in CABIN_LOAD_TERMS])
         ax.barh(y, sv, color=[colors[k] for k in CABIN_LOAD_TERMS], height=0.6)
         for yi, v in zip(y, sv):
-            ax.annotate(f"{v:.1f} %", (v, yi), va="center", ha="left" if v >= 0 else "right",
+            ax.annotate(f"{number(v, '.1f')} %", (v, yi), va="center", ha="left" if v >= 0 else "right",
                         xytext=(3 if v >= 0 else -3, 0), textcoords="offset points")
         ax.set_yticks(y, names)
         ax.axvline(0, color="0.3", lw=0.6)
@@ -251,11 +251,16 @@ TMS_COMPONENTS = TMS_POWER_COMPONENTS
 
 def _stacked_bars(ax, x, values_by_component: dict, width: float, label_prefix: str = "",
                   skip_empty: bool = False, alpha: float = 1.0) -> np.ndarray:
-    """Stack one bar series per component at positions ``x``; return the totals."""
+    """Stack one bar series per component at positions ``x``; return the totals.
+
+    ``skip_empty`` leaves out of the legend (and the plot) components below 1 % of the largest bar.
+    """
     bottom = np.zeros(len(x))
+    largest = max(float(np.max(np.sum([np.asarray(v, dtype=float) for v in values_by_component.values()], axis=0))),
+                  1.0)
     for comp, vals in values_by_component.items():
         vals = np.asarray(vals, dtype=float)
-        if not skip_empty or np.any(vals > 0.5):
+        if not skip_empty or np.any(vals > 0.01 * largest):
             ax.bar(x, vals, width, bottom=bottom, label=f"{label_prefix}{COMPONENT_LABELS[comp]}",
                    color=PAPER_COLORS[comp], alpha=alpha)
         bottom += vals
@@ -274,7 +279,8 @@ def plot_tms_power(power_by_case: dict[str, dict], ax=None, title: str = "Mean T
         fig = ax.figure
     labels = list(power_by_case)
     x = np.arange(len(labels))
-    bottom = _stacked_bars(ax, x, {c: [power_by_case[k].get(c, 0.0) for k in labels] for c in TMS_COMPONENTS}, 0.55)
+    bottom = _stacked_bars(ax, x, {c: [power_by_case[k].get(c, 0.0) for k in labels] for c in TMS_COMPONENTS}, 0.55,
+                           skip_empty=True)
     for i, total in enumerate(bottom):
         ax.annotate(f"{total:.0f} W", (i, total), ha="center", va="bottom")
     ax.set_xticks(x, labels)
@@ -383,7 +389,8 @@ def plot_sensitivity(df, parameter: str | None = None, title: str = "", label: s
     r = d[col["range"]].to_numpy(float)
     ax.plot(x, r, "-o", color="#4c72b0", ms=5, label="range with TMS")
     delta = r[-1] - r[0]
-    ax.text(0.97, 0.93, f"{x[0]:g} → {x[-1]:g}: {delta:+.1f} mi ({100 * delta / r[0]:+.1f} %)",
+    ax.text(0.97, 0.93, f"{number(x[0])} → {number(x[-1])}: {number(delta, '+.1f')} mi "
+                        f"({number(100 * delta / r[0], '+.1f')} %)",
             transform=ax.transAxes, ha="right", va="top",
             bbox=dict(boxstyle="round,pad=0.3", fc="white", ec="0.7"))
     ax.set_xlabel(label)
@@ -427,7 +434,7 @@ def plot_sensitivity_grid(results: dict, season: str | None = None, title: str =
     col = SWEEP_COLUMNS
     frames = [results[k] for k in keys]
     top = max(max(f[col["pwr_total"]].max(), abs(f[col["load_total"]]).max()) for f in frames)
-    axes[0, 0].set_ylim(0, 1.35 * top)
+    axes[0, 0].set_ylim(0, 1.6 * top)
     lo = min(f[col["range"]].min() for f in frames)
     hi = max(f[col["range"]].max() for f in frames)
     pad = 0.08 * (hi - lo)
@@ -464,7 +471,7 @@ def plot_whr_energy(power_by_case: dict[str, dict], reference_watts: dict[str, f
     for i, total in enumerate(bottom):
         text = f"{total:.0f} W"
         if i > 0:
-            text += f"\n{-100.0 * (1.0 - total / bottom[0]):+.1f} %"
+            text += f"\n{number(-100.0 * (1.0 - total / bottom[0]), '+.1f')} %"
         ax.annotate(text, (i, total), ha="center", va="bottom")
     top = bottom.max()
     if reference_watts:
