@@ -70,7 +70,7 @@ def progress_to_terminal():
 
 
 def normalize_executed(nb) -> list[tuple[int, float, str]]:
-    """Strip run-specific metadata from an executed notebook (in place); return the cell timings.
+    """Strip run-specific metadata and progress-bar output from an executed notebook (in place); return the cell timings.
 
     Returns ``(cell index, seconds, first source line)`` per code cell.
     """
@@ -86,6 +86,11 @@ def normalize_executed(nb) -> list[tuple[int, float, str]]:
             del md["tags"]
         if tags and "injected-parameters" in tags:
             cell["id"] = INJECTED_CELL_ID
+        if cell.get("cell_type") == "code":
+            # progress bars (carriage-return stderr streams) carry rates and times: not part of the result
+            cell["outputs"] = [o for o in cell.get("outputs", [])
+                               if not (o.get("output_type") == "stream" and o.get("name") == "stderr"
+                                       and "\r" in "".join(o.get("text", "")))]
         if cell.get("cell_type") == "code" and pm.get("duration") is not None:
             first = next((line for line in cell.source.splitlines() if line.strip()), "")
             timings.append((i, float(pm["duration"]), first[:60]))

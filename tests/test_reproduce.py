@@ -110,3 +110,17 @@ def test_data_files_match_recorded_sha256():
     assert "wltc_class3b.csv" in recorded
     for name, digest in recorded.items():
         assert hashlib.sha256((paths.DATA_DIR / name).read_bytes()).hexdigest() == digest, name
+
+
+def test_progress_bars_are_not_kept_in_executed_notebooks():
+    """Carriage-return stderr streams (tqdm) carry rates and times: stripped; other outputs are kept."""
+    from evtms.reproduce import normalize_executed
+
+    nb = nbformat.v4.new_notebook()
+    cell = nbformat.v4.new_code_cell("run()")
+    cell.outputs = [nbformat.v4.new_output("stream", name="stderr", text="\rGA:  50%| 1/2 [00:01<00:01, 1.5gen/s]"),
+                    nbformat.v4.new_output("stream", name="stderr", text="a warning\n"),
+                    nbformat.v4.new_output("stream", name="stdout", text="result 1\n")]
+    nb.cells = [cell]
+    normalize_executed(nb)
+    assert [o["text"] for o in nb.cells[0].outputs] == ["a warning\n", "result 1\n"]
