@@ -619,3 +619,287 @@ def plot_ga_convergence(generations_by_case: dict, title: str = "GA convergence"
     axes[0].set_ylabel("penalised mean heat-pump power $\\hat J$ [W]")
     fig.suptitle(title)
     return _finish(fig), axes
+
+
+# All-weather assessment (notebook 06) ------------------------------------------------------------
+#: Line styles of the all-weather figures: colour = model / battery policy, line style = sun case.
+ALL_WEATHER_STYLES = {
+    ("evtms", "paper"): dict(color="#4c72b0", marker="o"),
+    ("evtms", "cold-only"): dict(color="#dd8452", marker="o"),
+    ("FASTSim", "as shipped"): dict(color="k", marker="s"),
+    ("FASTSim", "evtms set point"): dict(color="0.55", marker="D"),
+}
+_SUN_LINESTYLES = {"none": "-", "paper": "--"}
+_PAPER_MARK = dict(color="#c44e52", zorder=6, clip_on=False)
+
+
+def _aw_sorted(df, **where):
+    mask = np.ones(len(df), dtype=bool)
+    for col, val in where.items():
+        mask &= (df[col] == val).to_numpy()
+    return df[mask].sort_values("temp_amb_celsius")
+
+
+def _aw_line(ax, df, column, scale, label, style, linestyle, **kw):
+    x = df["temp_amb_celsius"].to_numpy(float)
+    y = df[column].to_numpy(float) * scale
+    ok = np.isfinite(y)
+    if not ok.any():
+        return None
+    (line,) = ax.plot(x[ok], y[ok], ls=linestyle, ms=4, lw=1.4, label=label, clip_on=False,
+                      markerfacecolor=style["color"] if linestyle == "-" else "white", **style, **kw)
+    return line
+
+
+def _aw_axes(ax, ambients):
+    lo, hi = float(np.min(ambients)), float(np.max(ambients))
+    pad = 0.03 * (hi - lo)
+    ax.set_xlim(lo - pad, hi + pad)
+    ax.set_xlabel("ambient temperature [°C]")
+    ax.xaxis.set_major_locator(MaxNLocator(nbins=9, steps=[1, 2, 5, 10]))
+
+
+def _heat_pump_limit(ax, limit_celsius, x_min):
+    """Shade the ambients below the air-source heat pump's limit (a legend entry)."""
+    if limit_celsius is None or x_min >= limit_celsius:
+        return
+    ax.axvspan(x_min - 10.0, limit_celsius, color="0.85", alpha=0.5, lw=0, zorder=0,
+               label=f"evtms: air-source heat pump off (below {number(limit_celsius, 'g')} °C)")
+
+
+def _aw_series(ax, evtms, fastsim, column, scale, sun_cases=("none", "paper"), policies=("paper", "cold-only"),
+               fastsim_column=None, variants=None):
+    from evtms.all_weather import FASTSIM_VARIANTS, SUN_LABELS
+
+    variants = tuple(FASTSIM_VARIANTS) if variants is None else variants
+
+    for pol in policies:
+        for sun in sun_cases:
+            _aw_line(ax, _aw_sorted(evtms, battery_policy=pol, sun=sun), column, scale,
+                     f"evtms, {pol} battery policy, {SUN_LABELS[sun]}", ALL_WEATHER_STYLES[("evtms", pol)],
+                     _SUN_LINESTYLES[sun])
+    if fastsim is not None:
+        for variant in variants:
+            for sun in sun_cases:
+                d = _aw_sorted(fastsim, variant=variant, sun=sun)
+                d = d[d["status"] == "ok"]
+                _aw_line(ax, d, fastsim_column or column, scale, f"FASTSim 3 thermal, {variant}, {SUN_LABELS[sun]}",
+                         ALL_WEATHER_STYLES[("FASTSim", variant)], _SUN_LINESTYLES[sun])
+
+
+def plot_all_weather(evtms, fastsim=None, reference=None, heat_pump_limit_celsius: float | None = None,
+                     title: str = "Thermal management across the year: 2×WLTC Class 3b, cold soak"):
+    """Mean TMS power (A) and range reduction (B) versus ambient, evtms and FASTSim 3, with the paper's points.
+
+    Parameters
+    ----------
+    evtms : pandas.DataFrame
+        :attr:`evtms.all_weather.AllWeather.evtms`: colour = battery
+        policy, solid = no sun, dashed = the paper's sun.
+    fastsim : pandas.DataFrame, optional
+        :attr:`evtms.all_weather.AllWeather.fastsim`; rows with status
+        ``"missing"`` are not drawn.
+    reference : pandas.DataFrame, optional
+        :attr:`evtms.all_weather.AllWeather.reference`: evtms at the paper's
+        summer and winter presets, drawn as open diamonds.
+    heat_pump_limit_celsius : float, optional
+        Ambient below which the air-source heat pump is off (shaded).
+    title : str
+        Figure title.
+
+    Notes
+    -----
+    The paper's operating points (from :mod:`evtms.paper`) are marked in
+    red: in B the stated reductions (12.25 %, 25.43 %) with the abstract's
+    bands (12–16 %, 25–31 %) as bars; in A the summer bound (> 1200 W) and
+    the winter total implied by the heat pump's 772.9 W and the PTC's
+    share of more than 65 %, both as lower bounds (▲).
+    """
+    fig, axes = plt.subplots(1, 2, figsize=(12.5, 5.0))
+    amb = evtms["temp_amb_celsius"].to_numpy(float)
+    t_s, t_w = paper.value("temp_amb_summer_celsius"), paper.value("temp_amb_winter_celsius")
+    for ax, column, scale, ylabel, letter in (
+            (axes[0], "pwr_tms_avg_watts.total", 1e-3, "mean TMS power [kW]", "A"),
+            (axes[1], "range_reduction_percent", 1.0, "range reduction by the TMS [%]", "B")):
+        _heat_pump_limit(ax, heat_pump_limit_celsius, float(amb.min()))
+        for t in (t_s, t_w):
+            ax.axvline(t, color=_PAPER_MARK["color"], ls=":", lw=0.9, zorder=1)
+        _aw_series(ax, evtms, fastsim, column, scale)
+        if reference is not None:
+            for pol in ("paper", "cold-only"):
+                r = reference[reference["battery_policy"] == pol]
+                ax.scatter(r["temp_amb_celsius"], r[column] * scale, marker="D", s=52, facecolor="white",
+                           edgecolor=ALL_WEATHER_STYLES[("evtms", pol)]["color"], lw=1.6, zorder=7,
+                           label=f"evtms at the paper's presets, {pol} policy (winter: 200 W/m² diffuse)")
+        _aw_axes(ax, amb)
+        ax.set_ylabel(ylabel)
+        ax.set_ylim(bottom=0.0)
+        panel_letter(ax, letter)
+    # A: the paper's power statements are lower bounds
+    hp, ptc = paper.value("pwr_heat_pump_s0_watts"), paper.value("ptc_share_winter_min")
+    winter_implied = hp / (1.0 - ptc)
+    axes[0].scatter([t_s], [paper.value("pwr_tms_summer_min_watts") * 1e-3], marker="^", s=70,
+                    label=f"paper, summer: TMS {paper.get('pwr_tms_summer_min_watts')}", **_PAPER_MARK)
+    axes[0].scatter([t_w], [winter_implied * 1e-3], marker="^", s=70, facecolor="white", edgecolor=_PAPER_MARK["color"],
+                    lw=1.6, zorder=6, clip_on=False,
+                    label=f"paper, winter: ≥ {winter_implied / 1e3:.2f} kW implied ({hp:g} W heat pump, "
+                          f"PTC {paper.get('ptc_share_winter_min').percent()})")
+    axes[0].set_title("Mean TMS electrical power")
+    # B: the stated reductions and the abstract's bands
+    for season, t in (("summer", t_s), ("winter", t_w)):
+        v = paper.value(f"range_reduction_{season}_percent")
+        lo = paper.value(f"range_reduction_{season}_band_low_percent")
+        hi = paper.value(f"range_reduction_{season}_band_high_percent")
+        axes[1].errorbar([t], [v], yerr=[[v - lo], [hi - v]], fmt="*", ms=12, capsize=4, lw=1.3, color=_PAPER_MARK["color"],
+                         zorder=6, clip_on=False,
+                         label="paper: stated reduction, abstract band" if season == "summer" else None)
+    axes[1].set_title("Range reduction relative to the same car without TMS")
+    for ax in axes:
+        ax.set_ylim(0.0, ax.get_ylim()[1] * 1.04)
+        for name, t in (("summer", t_s), ("winter", t_w)):
+            ax.text(t + 0.6, 0.985, f"paper {name} ({number(t, 'g')} °C)", transform=ax.get_xaxis_transform(),
+                    rotation=90, ha="left", va="top", fontsize="small", color=_PAPER_MARK["color"])
+    handles, labels = _unique_legend(axes)
+    fig.suptitle(title, y=1.0)
+    fig.tight_layout()
+    fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.02), ncol=2, fontsize="small")
+    return fig, axes
+
+
+def _unique_legend(axes):
+    handles, labels = [], []
+    for ax in np.atleast_1d(axes).ravel():
+        for h, lab in zip(*ax.get_legend_handles_labels()):
+            if lab not in labels and not lab.startswith("_"):
+                handles.append(h)
+                labels.append(lab)
+    return handles, labels
+
+
+def plot_all_weather_comfort(evtms, fastsim=None, heat_pump_limit_celsius: float | None = None,
+                             battery_window_celsius: tuple[float, float] | None = None,
+                             fastsim_battery_band_celsius: tuple[float, float] | None = None,
+                             title: str = "What the TMS delivers: cabin comfort, backup heat, battery temperature"):
+    """Comfort and shortfall versus ambient (panels C–F).
+
+    C: cabin kelvin-hours beyond the comfort band; D: time outside the band
+    (both after the grace period, FASTSim against its own set point);
+    E: energy of the cabin backup heater (evtms; FASTSim's heat pump has no
+    low-temperature limit and no backup heater); F: battery temperature at
+    the end of the drive (no sun; the sun moves it by less than 0.3 K), with
+    the operating window ``battery_window_celsius`` shaded and FASTSim's
+    battery dead band ``fastsim_battery_band_celsius`` dotted.  The cabin
+    panels show the paper battery policy only: the policy changes the pack,
+    not the cabin.
+    """
+    fig, axes = plt.subplots(2, 2, figsize=(12.5, 8.4))
+    amb = evtms["temp_amb_celsius"].to_numpy(float)
+    panels = (
+        (axes[0, 0], "unmet_cabin_kelvin_hours", 1.0, "unmet cabin comfort [K h]", "C",
+         "Cabin temperature beyond set point ± band"),
+        (axes[0, 1], "time_cabin_outside_band_seconds", 1 / 60, "time cabin outside band [min]", "D",
+         "Time the cabin is outside the band"),
+        (axes[1, 0], "energy_backup_heater_joules", 1 / 3.6e6, "backup-heater energy [kWh]", "E",
+         "Cabin backup heater (evtms)"),
+    )
+    for ax, column, scale, ylabel, letter, sub in panels:
+        _heat_pump_limit(ax, heat_pump_limit_celsius, float(amb.min()))
+        fs = fastsim if column in fastsim_columns() else None
+        _aw_series(ax, evtms, fs, column, scale, policies=("paper",))
+        ax.set_ylabel(ylabel)
+        ax.set_ylim(bottom=0.0)
+    ax = axes[1, 1]
+    _heat_pump_limit(ax, heat_pump_limit_celsius, float(amb.min()))
+    if battery_window_celsius is not None:
+        lo, hi = battery_window_celsius
+        ax.axhspan(lo, hi, color="#55a868", alpha=0.12, lw=0, zorder=0,
+                   label=f"battery operating window {number(lo, 'g')}–{number(hi, 'g')} °C")
+    if fastsim_battery_band_celsius is not None:
+        for i, b in enumerate(fastsim_battery_band_celsius):
+            ax.axhline(b, color="k", ls=":", lw=0.9,
+                       label=f"FASTSim battery dead band {number(fastsim_battery_band_celsius[0], 'g')}–"
+                             f"{number(fastsim_battery_band_celsius[1], 'g')} °C" if i == 0 else None)
+    ax.plot(amb, amb, color="0.6", lw=0.8, ls="-.", label="ambient (start temperature)")
+    _aw_series(ax, evtms, fastsim, "temp_final_celsius.battery", 1.0, sun_cases=("none",),
+               policies=("paper", "cold-only"), variants=("as shipped",))
+    ax.set_ylabel("battery temperature at the end [°C]")
+    panels += ((ax, None, None, None, "F", "Battery temperature after 3600 s, no sun"),)
+    for ax, _, _, _, letter, sub in panels:
+        _aw_axes(ax, amb)
+        ax.set_title(sub)
+        panel_letter(ax, letter)
+    handles, labels = _unique_legend(axes)
+    fig.suptitle(title, y=1.0)
+    fig.tight_layout()
+    fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.01), ncol=2, fontsize="small")
+    return fig, axes
+
+
+def fastsim_columns() -> tuple:
+    """Columns of the all-weather FASTSim frame (what the comfort panels can draw for FASTSim)."""
+    from evtms.all_weather import FASTSIM_COLUMNS
+
+    return tuple(FASTSIM_COLUMNS)
+
+
+#: Colours of the cabin modes (evtms.control).
+CABIN_MODE_COLORS = {"heating": "#c44e52", "cooling": "#4c72b0", "ventilation": "#55a868", "idle": "0.75"}
+
+
+def plot_all_weather_breakdown(evtms, battery_policy: str = "paper",
+                               heat_pump_limit_celsius: float | None = None,
+                               title: str = "TMS power by component and cabin mode versus ambient"):
+    """Mean TMS power by component (G: no sun, H: paper sun) and the time in each cabin mode (I, J).
+
+    The power panels stack the components of ``battery_policy``; the
+    other policy's total is drawn as a dashed line, so the gap is what the
+    battery policy changes (the PTC).
+    """
+    from evtms.all_weather import SUN_LABELS
+
+    other = "cold-only" if battery_policy == "paper" else "paper"
+    fig, axes = plt.subplots(2, 2, figsize=(12.5, 8.4), sharex=True)
+    amb = evtms["temp_amb_celsius"].to_numpy(float)
+    top = float(np.nanmax(evtms["pwr_tms_avg_watts.total"])) * 1e-3
+    for col, sun in enumerate(("none", "paper")):
+        d = _aw_sorted(evtms, battery_policy=battery_policy, sun=sun)
+        x = d["temp_amb_celsius"].to_numpy(float)
+        ax = axes[0, col]
+        _heat_pump_limit(ax, heat_pump_limit_celsius, float(amb.min()))
+        base = np.zeros(len(x))
+        for comp in TMS_COMPONENTS:
+            v = d[f"pwr_tms_avg_watts.{comp}"].to_numpy(float) * 1e-3
+            if np.any(v > 5e-4):
+                ax.fill_between(x, base, base + v, color=PAPER_COLORS[comp], alpha=0.85, lw=0,
+                                label=COMPONENT_LABELS[comp])
+            base = base + v
+        ax.plot(x, base, color="k", lw=1.0, label=f"total, {battery_policy} battery policy")
+        o = _aw_sorted(evtms, battery_policy=other, sun=sun)
+        ax.plot(o["temp_amb_celsius"], o["pwr_tms_avg_watts.total"] * 1e-3, color="k", ls="--", lw=1.2,
+                label=f"total, {other} battery policy")
+        ax.set_ylim(0.0, 1.05 * top)
+        ax.set_ylabel("mean TMS power [kW]")
+        ax.set_title(f"TMS power by component, {SUN_LABELS[sun]}")
+        panel_letter(ax, "GH"[col])
+        ax = axes[1, col]
+        modes = ("heating", "ventilation", "cooling", "idle")
+        width = 0.8 * (np.min(np.diff(x)) if len(x) > 1 else 5.0)
+        base = np.zeros(len(x))
+        for m in modes:
+            v = d[f"cabin_mode_seconds.{m}"].to_numpy(float)
+            share = 100.0 * v / d[[f"cabin_mode_seconds.{k}" for k in modes]].sum(axis=1).to_numpy(float)
+            ax.bar(x, share, width, bottom=base, color=CABIN_MODE_COLORS[m], label=f"cabin {m}")
+            base = base + share
+        ax.set_ylim(0.0, 100.0)
+        ax.set_ylabel("share of the drive [%]")
+        ax.set_title(f"Cabin mode chosen by the controller, {SUN_LABELS[sun]}")
+        panel_letter(ax, "IJ"[col])
+        _aw_axes(ax, amb)
+        ax.set_xlim(x.min() - width, x.max() + width)
+    handles, labels = _unique_legend(axes[0])
+    axes[0, 0].legend(handles, labels, loc="upper right", fontsize="small")
+    handles, labels = _unique_legend(axes[1])
+    fig.suptitle(title, y=1.0)
+    fig.tight_layout()
+    fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.01), ncol=4, fontsize="small")
+    return fig, axes
