@@ -66,6 +66,8 @@ __all__ = [
     "select",
     "value_at",
     "comparison_table",
+    "paper_points",
+    "mechanism_table",
     "dominant_mode",
 ]
 
@@ -77,8 +79,9 @@ def _grid(lo: float, hi: float, step: float) -> tuple[float, ...]:
 
 #: Ambients of the full assessment (°C): −30 to 45 °C in 5 K steps.
 AMBIENTS_CELSIUS = _grid(-30.0, 45.0, 5.0)
-#: Coarse subset for quick runs: below the heat pump's limit, the paper's two points, mild, hot.
-QUICK_AMBIENTS_CELSIUS = (-25.0, -5.0, 15.0, 35.0, 45.0)
+#: Coarse subset for quick runs: either side of the heat pump's limit, the paper's two points, the
+#: mild ambients where the controller ventilates, and the hot end.
+QUICK_AMBIENTS_CELSIUS = (-25.0, -20.0, -5.0, 15.0, 20.0, 25.0, 35.0, 45.0)
 
 #: Sun cases: irradiance on the horizontal (W/m²), direct and diffuse.  ``paper`` is the
 #: summer reference sun (800 W/m² direct, no diffuse), applied at every ambient.
@@ -463,6 +466,110 @@ def comparison_table(aw: AllWeather, ambients: Iterable[float] = (-20.0, -5.0, 2
 
 
 def dominant_mode(df: pd.DataFrame) -> pd.Series:
-    """The cabin mode that runs longest in each row of an evtms frame (``idle``, ``heating``, ``cooling``, ``ventilation``)."""
+    """The cabin mode that runs longest in each row of an evtms frame.
+
+    Returns
+    -------
+    pandas.Series
+        ``"idle"``, ``"heating"``, ``"cooling"`` or ``"ventilation"`` per row.
+    """
     cols = [f"cabin_mode_seconds.{m}" for m in ("idle", "heating", "cooling", "ventilation")]
     return df[cols].idxmax(axis=1).str.replace("cabin_mode_seconds.", "", regex=False)
+
+
+def paper_points(aw: AllWeather) -> pd.DataFrame:
+    """The paper's two operating points next to evtms and FASTSim.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Indexed by ``(point, quantity)`` with point ``"summer"`` (35 °C,
+        800 W/m² direct) or ``"winter"`` (−5 °C, 200 W/m² diffuse) and
+        quantity ``"range reduction [%]"`` or ``"TMS power [W]"``; columns:
+        ``paper`` (as stated, from :mod:`evtms.paper`), the evtms presets
+        for both policies, the evtms curves at the same ambient (no sun and
+        with the paper's sun, paper policy) and FASTSim as shipped (no sun;
+        NaN where it has no result).
+    """
+    hp, ptc = paper.value("pwr_heat_pump_s0_watts"), paper.value("ptc_share_winter_min")
+    stated = {
+        ("summer", "range reduction [%]"): (f"{paper.value('range_reduction_summer_percent'):g} "
+                                            f"(band {paper.value('range_reduction_summer_band_low_percent'):g}–"
+                                            f"{paper.value('range_reduction_summer_band_high_percent'):g})"),
+        ("summer", "TMS power [W]"): str(paper.get("pwr_tms_summer_min_watts")).replace(" W", ""),
+        ("winter", "range reduction [%]"): (f"{paper.value('range_reduction_winter_percent'):g} "
+                                            f"(band {paper.value('range_reduction_winter_band_low_percent'):g}–"
+                                            f"{paper.value('range_reduction_winter_band_high_percent'):g})"),
+        ("winter", "TMS power [W]"): f"≥ {hp / (1.0 - ptc):.0f} (implied)",
+    }
+    columns = {"range reduction [%]": "range_reduction_percent", "TMS power [W]": "pwr_tms_avg_watts.total"}
+    ambient = {"summer": paper.value("temp_amb_summer_celsius"), "winter": paper.value("temp_amb_winter_celsius")}
+    rows = {}
+    for (point, quantity), text in stated.items():
+        col, t = columns[quantity], ambient[point]
+        row = {"paper": text}
+        for pol in BATTERY_POLICIES:
+            ref = aw.reference[(aw.reference["case"] == point) & (aw.reference["battery_policy"] == pol)]
+            row[f"evtms preset, {pol}"] = float(ref[col].iloc[0]) if len(ref) else float("nan")
+        for sun in SUN_CASES:
+            row[f"evtms curve, paper policy, {SUN_LABELS[sun]}"] = value_at(aw.evtms, col, t, battery_policy="paper",
+                                                                             sun=sun)
+        row["FASTSim as shipped, no sun"] = value_at(aw.fastsim, col, t, variant="as shipped", sun="none")
+        rows[(point, quantity)] = row
+    out = pd.DataFrame.from_dict(rows, orient="index")
+    out.index = pd.MultiIndex.from_tuples(out.index, names=["point", "quantity"])
+    return out
+
+
+def mechanism_table(aw: AllWeather, ambients: Iterable[float] = (-20.0, -5.0, 35.0, 45.0)) -> pd.DataFrame:
+    """Where evtms and FASTSim differ, term by term, without sun (evtms: paper policy; FASTSim as shipped).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Indexed by ambient (°C), for the ambients that were run:
+
+        * ``COP evtms`` — heat moved by the refrigerant cycle per compressor
+          energy (``cop_heat_pump_effective``); ``COP FASTSim`` — heat
+          delivered per HVAC energy (``cop_effective``);
+        * ``cabin W/K evtms`` and ``cabin W/K FASTSim`` — mean cabin heat
+          demand per kelvin between ambient and set point (evtms: the
+          Eq. (11) load; FASTSim: the HVAC heat to the lumped cabin; both
+          include warming or cooling the cabin from its cold soak);
+        * ``compressor+backup W evtms`` (the compressor, which also runs the
+          chiller, plus the cabin backup heater) and
+          ``cabin HVAC W FASTSim``; ``battery PTC W evtms`` and
+          ``battery HVAC W FASTSim``; ``fans+pumps W evtms`` (FASTSim has none);
+        * ``total W evtms``, ``total W FASTSim``.
+    """
+    t_set = ControlParameters().temp_cabin_setpoint_celsius
+    rows = {}
+    ran = set(np.round(aw.evtms["temp_amb_celsius"].to_numpy(float), 6))
+    for t in ambients:
+        t = float(t)
+        if round(t, 6) not in ran:
+            continue
+
+        def e(col):
+            return value_at(aw.evtms, col, t, battery_policy="paper", sun="none")
+
+        def f(col):
+            return value_at(aw.fastsim, col, t, variant="as shipped", sun="none")
+
+        t_set_fs = f("temp_cabin_setpoint_celsius")
+        rows[t] = {
+            "COP evtms": e("cop_heat_pump_effective"),
+            "COP FASTSim": f("cop_effective"),
+            "cabin W/K evtms": e("load_cabin_avg_watts.total") / (t - t_set),
+            "cabin W/K FASTSim": -f("heat_hvac_avg_watts.cabin") / (t - t_set_fs),
+            "compressor+backup W evtms": e("pwr_tms_avg_watts.compressor") + e("pwr_tms_avg_watts.backup_heater"),
+            "cabin HVAC W FASTSim": f("pwr_tms_avg_watts.cabin"),
+            "battery PTC W evtms": e("pwr_tms_avg_watts.ptc"),
+            "battery HVAC W FASTSim": f("pwr_tms_avg_watts.battery"),
+            "fans+pumps W evtms": e("pwr_tms_avg_watts.fans") + e("pwr_tms_avg_watts.pumps"),
+            "total W evtms": e("pwr_tms_avg_watts.total"),
+            "total W FASTSim": f("pwr_tms_avg_watts.total"),
+        }
+    out = pd.DataFrame.from_dict(rows, orient="index")
+    out.index.name = "ambient [°C]"
+    return out

@@ -11,6 +11,7 @@ physics in the all-weather notebook).
 """
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 import numpy as np
@@ -133,8 +134,10 @@ def thermal_vehicle_parameters() -> dict[str, Any]:
         "pwr_aux_cabin_hvac_max_watts": float(hvac["pwr_aux_for_hvac_cab_max_watts"]),
         "pwr_aux_battery_hvac_max_watts": float(hvac["pwr_aux_for_hvac_res_max_watts"]),
         "gain_cabin_watts_per_kelvin": float(hvac["p_cabin_watts_per_kelvin"]),
-        "cabin_htc_shell_watts_per_square_meter_kelvin": float(cab["cab_shell_htc_to_amb_watts_per_square_meter_kelvin"]),
-        "cabin_htc_stopped_watts_per_square_meter_kelvin": float(cab["cab_htc_to_amb_stop_watts_per_square_meter_kelvin"]),
+        "cabin_htc_shell_watts_per_square_meter_kelvin":
+            float(cab["cab_shell_htc_to_amb_watts_per_square_meter_kelvin"]),
+        "cabin_htc_stopped_watts_per_square_meter_kelvin":
+            float(cab["cab_htc_to_amb_stop_watts_per_square_meter_kelvin"]),
         "cabin_heat_capacity_joules_per_kelvin": float(cab["heat_capacitance_joules_per_kelvin"]),
         "cabin_length_meters": float(cab["length_meters"]),
         "cabin_width_meters": float(cab["width_meters"]),
@@ -167,6 +170,23 @@ def _soc_run(d: dict, cyc) -> "tuple[Any, np.ndarray]":
     sd.run()
     df = sd.to_dataframe()
     return df, df[_RES + "history.soc"].to_numpy(dtype=float)
+
+
+@functools.lru_cache(maxsize=64)
+def _reference_soc(cycle: str, repeats: int, energy_capacity_joules: float, temp_amb_kelvin: float) -> np.ndarray:
+    """State of charge of the thermal file with cabin, HVAC and battery thermal models off (cached per process)."""
+    import fastsim
+
+    d = fastsim.Vehicle.from_resource(THERMAL_RESOURCE).to_dict()
+    d["hvac"] = "None"
+    d["cabin"] = "None"
+    res = d["pt_type"]["BEV"]["res"]
+    res["thrml"] = "None"
+    res["energy_capacity_joules"] = float(energy_capacity_joules)
+    cyc = _thermal_cycle(cycle_speed_meters_per_second(cycle, repeats, None), temp_amb_kelvin, 0.0)
+    soc = _soc_run(d, cyc)[1]
+    soc.setflags(write=False)
+    return soc
 
 
 def fastsim_thermal_summary(temp_amb_celsius: float, cycle: str = "wltc3b", repeats: int = 2,
@@ -244,9 +264,7 @@ def fastsim_thermal_summary(temp_amb_celsius: float, cycle: str = "wltc3b", repe
     cyc = _thermal_cycle(speed, t_amb, pwr_solar_load_watts)
 
     df, soc = _soc_run(d, cyc)
-    off = dict(d, hvac="None", cabin="None")
-    off["pt_type"] = {"BEV": dict(d["pt_type"]["BEV"], res=dict(res, thrml="None"))}
-    df_off, soc_off = _soc_run(off, cyc)
+    soc_off = _reference_soc(cycle, int(repeats), capacity, t_amb)
 
     time_s = df["veh.history.time_seconds"].to_numpy(dtype=float)
     dt = np.diff(time_s, prepend=time_s[0])

@@ -731,7 +731,7 @@ def plot_all_weather(evtms, fastsim=None, reference=None, heat_pump_limit_celsiu
                 ax.scatter(r["temp_amb_celsius"], r[column] * scale, marker="D", s=52, facecolor="white",
                            edgecolor=ALL_WEATHER_STYLES[("evtms", pol)]["color"], lw=1.6, zorder=7,
                            label=f"evtms at the paper's presets, {pol} policy (winter: 200 W/m² diffuse)")
-        _aw_axes(ax, amb)
+        _aw_axes(ax, np.r_[amb, t_s, t_w])  # the paper's points are always inside
         ax.set_ylabel(ylabel)
         ax.set_ylim(bottom=0.0)
         panel_letter(ax, letter)
@@ -750,8 +750,8 @@ def plot_all_weather(evtms, fastsim=None, reference=None, heat_pump_limit_celsiu
         v = paper.value(f"range_reduction_{season}_percent")
         lo = paper.value(f"range_reduction_{season}_band_low_percent")
         hi = paper.value(f"range_reduction_{season}_band_high_percent")
-        axes[1].errorbar([t], [v], yerr=[[v - lo], [hi - v]], fmt="*", ms=12, capsize=4, lw=1.3, color=_PAPER_MARK["color"],
-                         zorder=6, clip_on=False,
+        axes[1].errorbar([t], [v], yerr=[[v - lo], [hi - v]], fmt="*", ms=12, capsize=4, lw=1.3,
+                         color=_PAPER_MARK["color"], zorder=6, clip_on=False,
                          label="paper: stated reduction, abstract band" if season == "summer" else None)
     axes[1].set_title("Range reduction relative to the same car without TMS")
     for ax in axes:
