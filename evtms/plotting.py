@@ -630,7 +630,7 @@ ALL_WEATHER_STYLES = {
     ("FASTSim", "evtms set point"): dict(color="0.55", marker="D"),
 }
 _SUN_LINESTYLES = {"none": "-", "paper": "--"}
-_PAPER_MARK = dict(color="#c44e52", zorder=6, clip_on=False)
+_PAPER_MARK = dict(color="#c44e52", zorder=8, clip_on=False)
 
 
 def _aw_sorted(df, **where):
@@ -741,7 +741,7 @@ def plot_all_weather(evtms, fastsim=None, reference=None, heat_pump_limit_celsiu
     axes[0].scatter([t_s], [paper.value("pwr_tms_summer_min_watts") * 1e-3], marker="^", s=70,
                     label=f"paper, summer: TMS {paper.get('pwr_tms_summer_min_watts')}", **_PAPER_MARK)
     axes[0].scatter([t_w], [winter_implied * 1e-3], marker="^", s=70, facecolor="white", edgecolor=_PAPER_MARK["color"],
-                    lw=1.6, zorder=6, clip_on=False,
+                    lw=1.6, zorder=8, clip_on=False,
                     label=f"paper, winter: ≥ {winter_implied / 1e3:.2f} kW implied ({hp:g} W heat pump, "
                           f"PTC {paper.get('ptc_share_winter_min').percent()})")
     axes[0].set_title("Mean TMS electrical power")
@@ -751,7 +751,7 @@ def plot_all_weather(evtms, fastsim=None, reference=None, heat_pump_limit_celsiu
         lo = paper.value(f"range_reduction_{season}_band_low_percent")
         hi = paper.value(f"range_reduction_{season}_band_high_percent")
         axes[1].errorbar([t], [v], yerr=[[v - lo], [hi - v]], fmt="*", ms=12, capsize=4, lw=1.3,
-                         color=_PAPER_MARK["color"], zorder=6, clip_on=False,
+                         color=_PAPER_MARK["color"], zorder=8, clip_on=False,
                          label="paper: stated reduction, abstract band" if season == "summer" else None)
     axes[1].set_title("Range reduction relative to the same car without TMS")
     for ax in axes:
