@@ -37,7 +37,7 @@ import math
 from typing import NamedTuple
 
 from evtms._jit import njit
-from evtms.control import hysteresis
+from evtms.control import hysteresis, pid_update
 from evtms.fluids import FluidParameters, effectiveness
 from evtms.parameters import ParameterError, ParameterSet, param
 
@@ -51,6 +51,8 @@ __all__ = [
     "battery_heat_generation_watts",
     "battery_step",
     "coolant_loop_step",
+    "CoolantCommand",
+    "battery_coolant_command",
     "coolant_effectiveness",
 ]
 
@@ -330,3 +332,60 @@ def ptc_heater_command(heater_on, temp_battery_k, temp_target_k, temp_restart_k,
     if on:
         return on, pwr_rated_watts, mass_flow_coolant_kgps
     return on, 0.0, 0.0
+
+
+class CoolantCommand(NamedTuple):
+    """Result of :func:`battery_coolant_command`."""
+
+    ptc_on: bool
+    chiller_on: bool
+    pwr_ptc_watts: float
+    mass_flow_coolant_kgps: float
+    q_chiller_request_watts: float  # heat the chiller should take from the loop
+    temp_coolant_return_k: float  # coolant entering the chiller
+
+
+@njit
+def battery_coolant_command(ptc_on, chiller_on, cabin_heating, temp_battery_k, temp_loop_k, pid_state, dt_s, ctl,
+                            const):
+    """The pack's thermal control for one step: PTC heater, chiller or pump overrun.
+
+    The PTC follows the battery policy's hysteresis (:func:`ptc_heater_command`);
+    the chiller runs, with its PID on the coolant flow (:func:`chiller_request`),
+    from ``temp_battery_chiller_on`` down to the set point while neither the
+    PTC nor cabin heating is on; otherwise the pump runs on at full flow until
+    the loop is within ``temp_pump_overrun_kelvin`` of the pack.
+
+    Parameters
+    ----------
+    ptc_on, chiller_on : bool
+        The previous step's switch states.
+    cabin_heating : bool
+        The heat pump heats the cabin this step (the chiller then stays off).
+    temp_battery_k, temp_loop_k : float
+        Pack and coolant-loop temperatures, K.
+    pid_state : numpy.ndarray
+        State of the battery PID (:func:`evtms.control.pid_state`), updated in place.
+    dt_s : float
+        Time step, s.
+    ctl : evtms.control.ControlConstants
+    const : BatteryConstants
+
+    Returns
+    -------
+    CoolantCommand
+    """
+    m_max = ctl.mass_flow_battery_coolant_max_kilograms_per_second
+    ptc_on, p_ptc, m = ptc_heater_command(ptc_on, temp_battery_k, ctl.temp_ptc_target_kelvin,
+                                          ctl.temp_ptc_restart_kelvin, ctl.pwr_ptc_rated_watts, m_max)
+    chiller_on = (not ptc_on and not cabin_heating
+                  and hysteresis(chiller_on, temp_battery_k, ctl.temp_battery_setpoint_kelvin,
+                                 ctl.temp_battery_chiller_on_kelvin, True))
+    q_req = 0.0
+    t_ret = temp_loop_k
+    if chiller_on:
+        m_cmd = pid_update(ctl.pid_battery, pid_state, ctl.temp_battery_setpoint_kelvin, temp_battery_k, dt_s)
+        m, q_req, t_ret = chiller_request(m_cmd, temp_loop_k, ctl.temp_chiller_supply_kelvin, const)
+    elif not ptc_on and abs(temp_loop_k - temp_battery_k) > ctl.temp_pump_overrun_kelvin:
+        m = m_max  # pump overrun: hand the loop's heat (or cold) on to the pack
+    return CoolantCommand(ptc_on, chiller_on, p_ptc, m, q_req, t_ret)

@@ -53,6 +53,7 @@ __all__ = [
     "CabinStep",
     "ClimateCommand",
     "cabin_climate_command",
+    "supply_air_temperature",
     "h_exterior_watts_per_square_meter_kelvin",
     "occupant_terms",
     "supply_temperature_for_heat",
@@ -512,3 +513,21 @@ def cabin_climate_command(direction_prev, mode_prev, mode_last_conditioning, dem
     t_sup = temp_cabin_k + direction * q / (m * cp)
     mode = MODE_HEATING if direction > 0 else MODE_COOLING
     return ClimateCommand(mode, direction, m, t_sup, direction * q, limited)
+
+
+@njit
+def supply_air_temperature(mode, q_to_air_watts, mass_flow_supply_kgps, temp_shell_k, temp_interior_k, temp_cabin_k,
+                           temp_amb_k, occupants, dt_s, const):
+    """Supply-air temperature that carries the exchanger's heat into the cabin (Eq. 10).
+
+    In ventilation the outside air passes the exchanger: ``T_amb + q / (m c)``;
+    with the heat pump the temperature that delivers ``q`` to the cabin air
+    node exactly (:func:`supply_temperature_for_heat`); without flow the
+    cabin temperature (no supply heat).
+    """
+    if mass_flow_supply_kgps <= 0.0:
+        return temp_cabin_k
+    if mode == MODE_VENTILATION:
+        return temp_amb_k + q_to_air_watts / (mass_flow_supply_kgps * const.specific_heat_air)
+    return supply_temperature_for_heat(temp_shell_k, temp_interior_k, temp_cabin_k, temp_amb_k, occupants,
+                                       q_to_air_watts, mass_flow_supply_kgps, dt_s, const)

@@ -37,15 +37,15 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from evtms._jit import njit
-from evtms.battery import BatteryParameters, battery_step, chiller_request, coolant_loop_step, ptc_heater_command
-from evtms.cabin import CabinParameters, cabin_climate_command, cabin_step, supply_temperature_for_heat
-from evtms.control import (MODE_COOLING, MODE_HEATING, MODE_IDLE, MODE_VENTILATION, ControlParameters, hysteresis,
+from evtms.battery import BatteryParameters, battery_coolant_command, battery_step, coolant_loop_step
+from evtms.cabin import CabinParameters, cabin_climate_command, cabin_step, supply_air_temperature
+from evtms.control import (MODE_COOLING, MODE_HEATING, MODE_IDLE, MODE_VENTILATION, ControlParameters,
                            pid_limit_output, pid_state, pid_update)
 from evtms.fluids import KELVIN, FluidParameters
 from evtms.heat_pump import (SOURCE_AIR, SOURCE_DUAL, SOURCE_MOTOR, CompressorParameters, HeatPumpParameters,
-                             cabin_exchanger_step,
-                             _off_state, cooling_state, fan_and_pump_power_watts, heating_state)
-from evtms.motor import MotorParameters, motor_cooling_command, motor_jacket_outlet_kelvin, motor_step
+                             _off_state, cabin_exchanger_step, fan_and_pump_power_watts, front_end_air_flows,
+                             thermal_system_step)
+from evtms.motor import MotorParameters, motor_cooling_command, motor_step, waste_heat_command
 from evtms.parameters import ParameterError
 from evtms.refrigerant import default_table
 
@@ -226,100 +226,52 @@ def _loop(time_s, speed, p_bat_trac, q_mot_gen, t_amb_c, i_dir, i_dif, occupants
                 mode_last = mode
             m_sup, q_req, supply_limited = cmd.mass_flow_supply_kgps, cmd.q_request_watts, cmd.supply_limited
         heating = mode == MODE_HEATING
-        # 2. battery coolant: PTC heater (battery policy) or chiller
+        # 2. battery: PTC (battery policy), chiller or pump overrun on the pack's coolant loop
         m_bat = q_chiller_req = p_ptc = 0.0
         t_chiller_return = t_loop
         if active:
-            ptc_on, p_ptc, m_bat = ptc_heater_command(ptc_on, t_bat, ctl.temp_ptc_target_kelvin,
-                                                      ctl.temp_ptc_restart_kelvin, ctl.pwr_ptc_rated_watts,
-                                                      ctl.mass_flow_battery_coolant_max_kilograms_per_second)
-            chiller_on = (not ptc_on and not heating
-                          and hysteresis(chiller_on, t_bat, ctl.temp_battery_setpoint_kelvin,
-                                         ctl.temp_battery_chiller_on_kelvin, True))
-            if chiller_on:
-                m_cmd = pid_update(ctl.pid_battery, pid_bat, ctl.temp_battery_setpoint_kelvin, t_bat, dt)
-                m_bat, q_chiller_req, t_chiller_return = chiller_request(m_cmd, t_loop, ctl.temp_chiller_supply_kelvin,
-                                                                         bc)
-            elif not ptc_on and abs(t_loop - t_bat) > ctl.temp_pump_overrun_kelvin:
-                m_bat = ctl.mass_flow_battery_coolant_max_kilograms_per_second  # pump overrun: hand the loop's heat on
-        # 3. motor loop: radiator ramp and WHR branch (heating only)
+            bcmd = battery_coolant_command(ptc_on, chiller_on, heating, t_bat, t_loop, pid_bat, dt, ctl, bc)
+            ptc_on, chiller_on, p_ptc = bcmd.ptc_on, bcmd.chiller_on, bcmd.pwr_ptc_watts
+            m_bat, q_chiller_req, t_chiller_return = (bcmd.mass_flow_coolant_kgps, bcmd.q_chiller_request_watts,
+                                                      bcmd.temp_coolant_return_k)
+        # 3. motor loop: radiator ramp and the WHR branch (while the heat pump heats)
         m_mot = m_rad_cmd = 0.0
+        source = SOURCE_AIR
+        t_cool_whr = t_mot
         if active:
             m_mot, m_rad_cmd = motor_cooling_command(t_mot, mc)
-            if whr == 1:
-                whr_on = hysteresis(whr_on, t_mot, t_off, t_on, True)
-            elif whr == 2:
-                whr_on = True
-        source = SOURCE_AIR
-        t_cool_whr = 0.0
-        if heating and whr_on:
-            source = SOURCE_MOTOR if whr == 1 else SOURCE_DUAL
-            m_mot = max(m_mot, ctl.mass_flow_motor_coolant_whr_kilograms_per_second)
-            t_cool_whr = motor_jacket_outlet_kelvin(t_mot, q_whr_prev, m_mot, mc) - KELVIN
-        # 4. heat pump (speed ramp from the previous step), backup heater, front-end air
-        m_ram = hpc.mass_flow_ram_air_per_speed * abs(speed[i])
-        m_outdoor = max(hpc.mass_flow_outdoor_air_kilograms_per_second, m_ram)
-        n_limit = hs.speed_rpm + comp.speed_ramp_rpm_per_second * dt
-        q_cab_del = 0.0
-        q_bat_del = p_ptc
-        p_backup = 0.0
-        uses_outdoor = False
-        if mode == MODE_COOLING or q_chiller_req > 0.0:
-            q_cool = -q_req if mode == MODE_COOLING else 0.0
-            hs = cooling_state(q_cool, t_cab - KELVIN, m_sup if m_sup > 0.0 else 1e-3, q_chiller_req,
-                               t_chiller_return - KELVIN, m_bat if m_bat > 0.0 else 1e-3, t_amb_c, tab, exact,
-                               hpc, comp, hs, m_outdoor, n_limit)
-            uses_outdoor = True
-            q_cab_del = -hs.q_evap_cabin_watts
-            q_bat_del = p_ptc - hs.q_evap_battery_watts
-        elif heating:
-            available = source != SOURCE_AIR or t_amb_c >= hpc.temp_amb_heat_pump_min_celsius
-            hs = _off_state()
-            if available:
-                hs = heating_state(q_req, t_cab - KELVIN, m_sup, t_amb_c, source, t_cool_whr, m_mot, q_whr_set,
-                                   tab, exact, hpc, comp, hs, m_outdoor, n_limit)
-                uses_outdoor = source != SOURCE_MOTOR
-            q_cab_del = hs.q_cond_watts
-            # the backup heater covers what the heat pump cannot at full speed (not its start-up ramp)
-            short = q_req - q_cab_del
-            if short > 1e-6 and (not available or (hs.limited and n_limit >= comp.speed_max_rpm)):
-                p_backup = min(short, ctl.pwr_backup_heater_rated_watts)
-                q_cab_del += p_backup
-        else:
-            hs = _off_state()
-        conditioning = mode == MODE_HEATING or mode == MODE_COOLING
-        # a capacity limit, not the compressor's start-up ramp: the supply air at its limit, or the heat pump
-        # (with the backup heater) short of the demand while the compressor may run at full speed
-        ramping = n_limit < comp.speed_max_rpm
-        short_of_demand = hs.limited or (conditioning and abs(q_cab_del) < abs(q_req) - 1.0)
-        capacity_limited = supply_limited or (short_of_demand and not ramping)
-        # 5. nodes: exchanger mass -> supply air -> cabin (supply temperature that delivers the exchanger's
-        #    heat), pack and its coolant loop, motor; the cabin PI's integral follows what the heat pump and the
-        #    backup heater deliver (a capacity limit does not wind it up; idle delivers nothing)
-        if conditioning or mode == MODE_IDLE:
+            wcmd = waste_heat_command(whr, whr_on, heating, t_mot, t_on, t_off, q_whr_prev, m_mot,
+                                      ctl.mass_flow_motor_coolant_whr_kilograms_per_second, mc)
+            whr_on, m_mot, t_cool_whr = wcmd.whr_on, wcmd.mass_flow_coolant_kgps, wcmd.temp_coolant_whr_k
+            if wcmd.recovering:
+                source = SOURCE_MOTOR if whr == 1 else SOURCE_DUAL
+        # 4. heat pump (speed ramp), chiller and backup heater; front-end air from ram air and fans
+        m_outdoor, m_outdoor_fan, m_rad_air, m_rad_fan = front_end_air_flows(speed[i], True, m_rad_cmd, hpc)
+        ts_ = thermal_system_step(mode, q_req, t_cab - KELVIN, m_sup, q_chiller_req, t_chiller_return - KELVIN, m_bat,
+                                  p_ptc, t_amb_c, source, t_cool_whr - KELVIN, m_mot, q_whr_set, m_outdoor, hs, dt,
+                                  ctl.pwr_backup_heater_rated_watts, tab, exact, hpc, comp)
+        hs, q_cab_del, q_bat_del, p_backup = ts_.state, ts_.q_cabin_watts, ts_.q_battery_loop_watts, \
+            ts_.pwr_backup_heater_watts
+        if not ts_.uses_outdoor_exchanger:
+            m_outdoor_fan = 0.0
+        capacity_limited = supply_limited or ts_.capacity_limited
+        # 5. nodes: exchanger mass -> supply air -> cabin, pack and its coolant loop, motor; the cabin PI's
+        #    integral follows what the heat pump and the backup heater deliver (idle delivers nothing)
+        if mode != MODE_VENTILATION:
             pid_limit_output(ctl.pid_cabin, pid_cab, ctl.temp_cabin_setpoint_kelvin, t_cab, q_cab_del)
         rx = cabin_exchanger_step(e_hx, q_cab_del, m_sup, dt, hpc)
-        t_sup = t_cab
-        if mode == MODE_VENTILATION:
-            t_sup = t_amb + rx.q_to_air_watts / (m_sup * hpc.specific_heat_air_joules_per_kilogram_kelvin)
-        elif m_sup > 0.0:
-            t_sup = supply_temperature_for_heat(t_sh, t_m, t_cab, t_amb, occupants, rx.q_to_air_watts, m_sup, dt, cc)
+        t_sup = supply_air_temperature(mode, rx.q_to_air_watts, m_sup, t_sh, t_m, t_cab, t_amb, occupants, dt, cc)
         rc = cabin_step(t_sh, t_m, t_cab, t_amb, speed[i], i_dir, i_dif, occupants, m_sup, t_sup, dt, cc)
-        p_bat = p_bat_trac[i] + p_tms_prev
-        rb = battery_step(t_bat, p_bat, t_amb, m_bat, t_loop, dt, bc)
+        rb = battery_step(t_bat, p_bat_trac[i] + p_tms_prev, t_amb, m_bat, t_loop, dt, bc)
         t_loop = coolant_loop_step(t_loop, q_bat_del, rb.q_coolant_watts, dt, bc)
-        e_hx = rx.energy_stored_joules
-        m_rad_air = max(m_rad_cmd, m_ram) if m_rad_cmd > 0.0 else 0.0  # shutters closed while the ramp is off
         rm = motor_step(t_mot, q_mot_gen[i], t_amb, m_mot, m_rad_air, hs.q_evap_motor_watts, dt, mc)
+        e_hx = rx.energy_stored_joules
         t_sh, t_m, t_cab = rc.temp_shell_kelvin, rc.temp_interior_kelvin, rc.temp_cabin_kelvin
         t_bat, t_mot, q_whr_prev = rb.temp_battery_kelvin, rm.temp_motor_kelvin, rm.q_whr_watts
-        # 6. electrical power: fans supply only what ram air does not
-        m_outdoor_fan = max(hpc.mass_flow_outdoor_air_kilograms_per_second - m_ram, 0.0) if uses_outdoor else 0.0
-        m_rad_fan = max(m_rad_cmd - m_ram, 0.0)
+        # 6. electrical power, which the next step adds to the battery power (Eqs. 13-14)
         p_fans, p_pumps = fan_and_pump_power_watts(hpc, m_sup, m_outdoor_fan, m_rad_fan, m_bat, m_mot)
-        p_tms = hs.pwr_compressor_watts + p_fans + p_pumps + p_ptc + p_backup
-        p_tms_prev = p_tms
-        whr_active = 1.0 if (heating and whr_on) else 0.0
+        p_tms_prev = hs.pwr_compressor_watts + p_fans + p_pumps + p_ptc + p_backup
+        whr_active = 1.0 if source != SOURCE_AIR else 0.0
         hp_limited = 1.0 if hs.limited else 0.0
         cap_limited = 1.0 if capacity_limited else 0.0
         _store(out, i, StepRecord(
@@ -330,7 +282,7 @@ def _loop(time_s, speed, p_bat_trac, q_mot_gen, t_amb_c, i_dir, i_dif, occupants
             rc.q_interior_convection_watts, rc.q_interior_radiation_watts,
             rb.q_generation_watts, rb.q_air_watts, rb.q_coolant_watts,
             q_mot_gen[i], rm.q_to_coolant_watts, rm.q_radiator_watts, rm.q_whr_watts,
-            m_sup, m_bat, m_mot, hs.pwr_compressor_watts, p_fans, p_pumps, p_ptc, p_backup, p_tms,
+            m_sup, m_bat, m_mot, hs.pwr_compressor_watts, p_fans, p_pumps, p_ptc, p_backup, p_tms_prev,
             hs.temp_evap_celsius, hs.temp_cond_celsius, hs.speed_rpm, t_sup - KELVIN, q_cab_del, q_bat_del,
             t_loop - KELVIN, rx.q_to_air_watts, t_cab - KELVIN + e_hx / hpc.capacitance_cabin_exchanger_joules_per_kelvin,
             float(mode), whr_active, hp_limited, cap_limited))

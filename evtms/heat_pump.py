@@ -42,6 +42,7 @@ import math
 from typing import NamedTuple
 
 from evtms._jit import njit
+from evtms.control import MODE_COOLING, MODE_HEATING
 from evtms.fluids import FluidParameters, affinity_power_watts, effectiveness
 from evtms.parameters import ParameterError, ParameterSet, check_range, param
 from evtms.refrigerant import CycleTable, cycle_point, default_table, raw_properties, saturation_temperature
@@ -52,6 +53,9 @@ __all__ = [
     "HeatPumpParameters",
     "ExchangerStep",
     "cabin_exchanger_step",
+    "ThermalSystemStep",
+    "thermal_system_step",
+    "front_end_air_flows",
     "HeatPumpConstants",
     "HeatPumpState",
     "fan_and_pump_power_watts",
@@ -1106,3 +1110,85 @@ def solve_steady(mode: str, **conditions) -> HeatPumpState:
     if mode == "cooling":
         return cooling_step(**conditions)
     raise ParameterError(f"mode = {mode!r} must be 'heating' or 'cooling'")
+
+
+class ThermalSystemStep(NamedTuple):
+    """Result of :func:`thermal_system_step`."""
+
+    state: HeatPumpState  # the refrigerant cycle of the step (off state when it does not run)
+    q_cabin_watts: float  # heat into the cabin-side exchanger: heat pump plus backup heater (negative = cooling)
+    q_battery_loop_watts: float  # heat into the pack's coolant loop: PTC minus chiller duty
+    pwr_backup_heater_watts: float
+    uses_outdoor_exchanger: bool
+    capacity_limited: bool  # the demand is not met at full compressor speed (not the start-up ramp)
+
+
+@njit
+def thermal_system_step(mode, q_cabin_request_watts, temp_cabin_c, mass_flow_supply_kgps, q_chiller_request_watts,
+                        temp_coolant_return_c, mass_flow_battery_coolant_kgps, pwr_ptc_watts, temp_amb_c, source,
+                        temp_coolant_whr_c, mass_flow_motor_coolant_kgps, q_whr_set_watts, mass_flow_outdoor_air_kgps,
+                        previous, dt_s, pwr_backup_rated_watts, table, exact, hpc, comp):
+    """The heat pump, the chiller and the cabin backup heater for one step (Eqs. 21-26).
+
+    Cooling (cabin or chiller) runs :func:`cooling_state`, heating
+    :func:`heating_state` with the WHR source; the compressor speed may rise
+    at most ``speed_ramp_rpm_per_second`` from the previous step's.  The
+    air-source heat pump is unavailable below ``temp_amb_heat_pump_min_celsius``;
+    the backup heater (COP 1, up to its rating) covers what the heat pump
+    cannot deliver at full speed or when it is unavailable, never what the
+    start-up ramp holds back.
+
+    Returns
+    -------
+    ThermalSystemStep
+    """
+    n_limit = previous.speed_rpm + comp.speed_ramp_rpm_per_second * dt_s
+    q_cab = 0.0
+    q_bat = pwr_ptc_watts
+    p_backup = 0.0
+    outdoor = False
+    hs = _off_state()
+    if mode == MODE_COOLING or q_chiller_request_watts > 0.0:
+        q_cool = -q_cabin_request_watts if mode == MODE_COOLING else 0.0
+        m_air = mass_flow_supply_kgps if mass_flow_supply_kgps > 0.0 else 1e-3
+        m_coolant = mass_flow_battery_coolant_kgps if mass_flow_battery_coolant_kgps > 0.0 else 1e-3
+        hs = cooling_state(q_cool, temp_cabin_c, m_air, q_chiller_request_watts,
+                           temp_coolant_return_c, m_coolant, temp_amb_c, table, exact,
+                           hpc, comp, previous, mass_flow_outdoor_air_kgps, n_limit)
+        outdoor = True
+        q_cab = -hs.q_evap_cabin_watts
+        q_bat = pwr_ptc_watts - hs.q_evap_battery_watts
+    elif mode == MODE_HEATING:
+        available = source != SOURCE_AIR or temp_amb_c >= hpc.temp_amb_heat_pump_min_celsius
+        if available:
+            hs = heating_state(q_cabin_request_watts, temp_cabin_c, mass_flow_supply_kgps, temp_amb_c, source,
+                               temp_coolant_whr_c, mass_flow_motor_coolant_kgps, q_whr_set_watts, table, exact, hpc,
+                               comp, previous, mass_flow_outdoor_air_kgps, n_limit)
+            outdoor = source != SOURCE_MOTOR
+        q_cab = hs.q_cond_watts
+        short = q_cabin_request_watts - q_cab
+        if short > 1e-6 and (not available or (hs.limited and n_limit >= comp.speed_max_rpm)):
+            p_backup = min(short, pwr_backup_rated_watts)
+            q_cab += p_backup
+    conditioning = mode == MODE_HEATING or mode == MODE_COOLING
+    short_of_demand = hs.limited or (conditioning and abs(q_cab) < abs(q_cabin_request_watts) - 1.0)
+    return ThermalSystemStep(hs, q_cab, q_bat, p_backup, outdoor, short_of_demand and n_limit >= comp.speed_max_rpm)
+
+
+@njit
+def front_end_air_flows(speed_meters_per_second, outdoor_exchanger_in_use, mass_flow_radiator_air_kgps, hpc):
+    """Air through the front-end module: ram air from vehicle speed, fans for the rest.
+
+    Returns
+    -------
+    tuple of float
+        ``(mass_flow_outdoor_air, mass_flow_outdoor_fan, mass_flow_radiator_air, mass_flow_radiator_fan)``, kg/s:
+        the outdoor exchanger sees at least its rated fan flow and the ram air; its fan supplies only the part
+        ram air does not, and only while the exchanger is in use; the radiator sees the ramp's flow or the ram
+        air, whichever is larger, while its ramp is on (shutters closed otherwise), its fan the remainder.
+    """
+    m_ram = hpc.mass_flow_ram_air_per_speed * abs(speed_meters_per_second)
+    m_rated = hpc.mass_flow_outdoor_air_kilograms_per_second
+    m_outdoor_fan = max(m_rated - m_ram, 0.0) if outdoor_exchanger_in_use else 0.0
+    m_rad_air = max(mass_flow_radiator_air_kgps, m_ram) if mass_flow_radiator_air_kgps > 0.0 else 0.0
+    return max(m_rated, m_ram), m_outdoor_fan, m_rad_air, max(mass_flow_radiator_air_kgps - m_ram, 0.0)

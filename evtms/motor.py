@@ -42,6 +42,7 @@ import math
 from typing import NamedTuple
 
 from evtms._jit import njit
+from evtms.control import hysteresis
 from evtms.fluids import FluidParameters, effectiveness
 from evtms.parameters import ParameterSet, param
 
@@ -55,6 +56,8 @@ __all__ = [
     "motor_step",
     "motor_cooling_command",
     "motor_coolant_available_heat",
+    "WasteHeatCommand",
+    "waste_heat_command",
 ]
 
 
@@ -291,3 +294,38 @@ def motor_coolant_available_heat(temp_motor_k, temp_refrigerant_k, mass_flow_coo
     c = mass_flow_coolant_kgps * const.specific_heat_coolant
     a = effectiveness(const.conductance_jacket, c)
     return c * (temp_motor_k - temp_refrigerant_k) / (1.0 / effectiveness_whr + 1.0 / a - 1.0)
+
+
+class WasteHeatCommand(NamedTuple):
+    """Result of :func:`waste_heat_command`."""
+
+    whr_on: bool  # the strategy's switch state (S1 hysteresis, S2 always)
+    recovering: bool  # recovery feeds the heat pump this step
+    mass_flow_coolant_kgps: float
+    temp_coolant_whr_k: float  # coolant entering the WHR exchanger
+
+
+@njit
+def waste_heat_command(strategy, whr_on, cabin_heating, temp_motor_k, temp_on_k, temp_off_k, q_whr_prev_watts,
+                       mass_flow_coolant_kgps, mass_flow_whr_kgps, const):
+    """Motor waste-heat recovery for one step (paper, "WHR mode definition").
+
+    S1 (``strategy`` 1) switches on at ``T_on`` and off at ``T_off``
+    (:func:`evtms.control.hysteresis`); S2 (2) is always on; S0 (0) never.
+    Recovery feeds the heat pump only while it heats the cabin; the motor
+    pump then runs at least at ``mass_flow_whr_kgps`` and the exchanger sees
+    the jacket outlet temperature with the previous step's recovered heat
+    (:func:`motor_jacket_outlet_kelvin`).
+
+    Returns
+    -------
+    WasteHeatCommand
+    """
+    if strategy == 1:
+        whr_on = hysteresis(whr_on, temp_motor_k, temp_off_k, temp_on_k, True)
+    elif strategy == 2:
+        whr_on = True
+    if not (cabin_heating and whr_on):
+        return WasteHeatCommand(whr_on, False, mass_flow_coolant_kgps, temp_motor_k)
+    m = max(mass_flow_coolant_kgps, mass_flow_whr_kgps)
+    return WasteHeatCommand(whr_on, True, m, motor_jacket_outlet_kelvin(temp_motor_k, q_whr_prev_watts, m, const))

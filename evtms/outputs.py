@@ -25,6 +25,7 @@ import signal
 import stat
 import sys
 import tempfile
+import threading
 from typing import Callable, TextIO
 
 from evtms.parameters import ParameterError
@@ -168,6 +169,17 @@ def _umask() -> int:
     return mask
 
 
+def _block_signals():
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    return signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+
+
+def _restore_signals(previous) -> None:
+    if previous is not None:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
+
 def write_output(path: str | os.PathLike, write: Callable[[TextIO], None]) -> None:
     """Write an output file with ``write(text_file)``, never leaving a half-written file.
 
@@ -191,7 +203,13 @@ def write_output(path: str | os.PathLike, write: Callable[[TextIO], None]) -> No
     folder, name = os.path.split(target)
     tmp = None
     try:
-        fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{name[:_TMP_PREFIX_CHARS]}.", suffix=".tmp")
+        # a signal inside mkstemp (file created, name not yet returned) would leave the file behind: hold
+        # SIGINT/SIGTERM until the name is known, so the cleanup below sees it
+        blocked = _block_signals()
+        try:
+            fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{name[:_TMP_PREFIX_CHARS]}.", suffix=".tmp")
+        finally:
+            _restore_signals(blocked)
         with os.fdopen(fd, "w", newline="") as f:
             if st is None:
                 os.fchmod(f.fileno(), 0o666 & ~_umask())

@@ -48,7 +48,9 @@ def test_evtms_signs_and_policies(aw):
     # below the heat pump's limit the backup heater, not the compressor, heats the cabin
     assert value_at(evt, "pwr_tms_avg_watts.compressor", -25.0, battery_policy="paper", sun="none") == 0.0
     assert value_at(evt, "energy_backup_heater_joules", -25.0, battery_policy="paper", sun="none") > 0.0
-    assert value_at(evt, "energy_backup_heater_joules", -5.0, battery_policy="paper", sun="none") == 0.0
+    # above it the heat pump carries the cabin; the backup heater only tops up the first seconds at full speed
+    assert value_at(evt, "energy_backup_heater_joules", -5.0, battery_policy="paper", sun="none") < \
+        0.01 * 3600.0 * value_at(evt, "pwr_tms_avg_watts.total", -5.0, battery_policy="paper", sun="none")
 
 
 def test_fastsim_rows(aw):

@@ -15,7 +15,10 @@ mode comes from the cabin's heat demand (not the season), a backup heater,
 compressor speed ramp, ram air on the front-end exchangers, chiller and PTC
 hysteresis, thermal masses of the pack's coolant loop and of the
 cabin-side exchangers (new columns; every value moves, see README "Where
-evtms differs").  Regenerate only on a deliberate change of the physics:
+evtms differs").  Re-recorded when the heating solver came to start from
+the previous step's state (it had started from the off state): summary
+heat-pump power moved by at most 0.0013 %, backup-heater energy by 0.07 %, within the solver's
+tolerance.  Regenerate only on a deliberate change of the physics:
 
     python tests/data/make_regression.py
 """
