@@ -102,30 +102,36 @@ class BatteryParameters(ParameterSet):
         source="NCA cylindrical cell, ~830 J/(kg K) at 30-40 C and 50% SoC "
                "(literature summary, batterydesign.net 'Specific heat capacity of lithium ion cells')")
     resistance_cell_ohms: float = param(
-        0.025, unit="ohm", bounds=(1e-4, 1.0),
+        0.025, plausible=(0.015, 0.04), unit="ohm", bounds=(1e-4, 1.0),
         source="engineering estimate: DC resistance of 2170/21700 NCA/NMC cells is typically "
-               "20-30 mOhm at 25 C and mid SoC (manufacturer datasheets, pulse tests); pack 96s31p -> 77 mOhm")
+               "20-30 mOhm at 25 C and mid SoC (manufacturer datasheets, pulse tests); pack 96s31p -> 77 mOhm"
+               "; plausible range: datasheet 20-30 mOhm at 25 C; lower for recent cells, higher below 20 C and at low SoC")
     entropy_coefficient_volts_per_kelvin: float = param(
-        -1.0e-4, unit="V/K", bounds=(-2e-3, 2e-3),
+        -1.0e-4, plausible=(-0.0003, 0.0001), unit="V/K", bounds=(-2e-3, 2e-3),
         source="engineering estimate: mid-SoC dU_OC/dT of NCA/graphite cylindrical cells is of order "
-               "-0.1 mV/K, sign and size vary with SoC (entropy profiles of Panasonic NCR18650, e.g. Serik et al. 2024)")
+               "-0.1 mV/K, sign and size vary with SoC (entropy profiles of Panasonic NCR18650, e.g. Serik et al. 2024)"
+               "; plausible range: sign and size vary with SoC over the drive")
     h_air_watts_per_square_meter_kelvin: float = param(
-        5.0, unit="W/(m2 K)", bounds=(0.0, 50.0),
-        source="natural convection under the floor, 2-10 W/(m2 K) for gases (Incropera et al. 2007); Eq. (15)")
+        5.0, plausible=(2.0, 10.0), unit="W/(m2 K)", bounds=(0.0, 50.0),
+        source="natural convection under the floor, 2-10 W/(m2 K) for gases (Incropera et al. 2007); Eq. (15)"
+               "; plausible range: natural convection of gases 2-10 W/(m2 K), more with underbody air flow")
     area_bottom_square_meters: float = param(
-        3.0, unit="m2", bounds=(0.0, 20.0),
-        source="engineering estimate: Model 3 pack footprint ~2.1 m x 1.45 m (Eq. 15)")
+        3.0, plausible=(2.5, 3.3), unit="m2", bounds=(0.0, 20.0),
+        source="engineering estimate: Model 3 pack footprint ~2.1 m x 1.45 m (Eq. 15)"
+               "; plausible range: pack footprint +-15 %")
     h_coolant_watts_per_square_meter_kelvin: float = param(
-        300.0, unit="W/(m2 K)", bounds=(1.0, 10000.0),
+        300.0, plausible=(150.0, 600.0), unit="W/(m2 K)", bounds=(1.0, 10000.0),
         source="engineering estimate: laminar 50% EG flow in the cooling ribbon (~1000 W/(m2 K)) "
-               "in series with the thermal-interface layer, effective 300 W/(m2 K); Eq. (16)")
+               "in series with the thermal-interface layer, effective 300 W/(m2 K); Eq. (16)"
+               "; plausible range: thermal-interface resistance uncertain by a factor of 2 either way")
     contact_fraction_side_area: float = param(
         1.0 / 6.0, unit="-", bounds=(0.0, 1.0), source="Zhao et al. 2025: 1/6 of each cell side area")
     capacitance_coolant_loop_joules_per_kelvin: float = param(
-        17000.0, unit="J/K", bounds=(100.0, 200000.0),
+        17000.0, plausible=(10000.0, 30000.0), unit="J/K", bounds=(100.0, 200000.0),
         source="engineering estimate: ~4 L of 50 % glycol in the pack loop (4.3 kg x 3300 J/(kg K) = 14 kJ/K) plus "
                "~3 kg of aluminium in cooling ribbons, chiller and PTC core (2.7 kJ/K); the heat of the PTC and "
-               "the chiller passes through this mass on its way to or from the pack")
+               "the chiller passes through this mass on its way to or from the pack"
+               "; plausible range: 3-7 L of coolant and 2-5 kg of aluminium in the loop")
 
     def constants(self, pack: PackParameters | None = None, fluids: FluidParameters | None = None) -> "BatteryConstants":
         """Derived constants for the step functions, computed once.

@@ -78,9 +78,10 @@ class CabinParameters(ParameterSet):
 
     # --- cabin shell, Eqs. (1)-(5) ---
     mass_shell_kilograms: float = param(
-        180.0, unit="kg", bounds=(20.0, 1000.0),
+        180.0, plausible=(120, 260), unit="kg", bounds=(20.0, 1000.0),
         source="engineering estimate: ~60 kg glazing (about 5 m2 x 5 mm x 2500 kg/m3) + ~120 kg "
-               "of body panels enclosing the cabin (Model 3 body-in-white ~300 kg)")
+               "of body panels enclosing the cabin (Model 3 body-in-white ~300 kg)"
+               "; plausible range: 4-6 mm glazing and 80-170 kg of panels; the range also covers the uncertainty of the heat capacity (specific heat held at its handbook mix)")
     specific_heat_shell_joules_per_kilogram_kelvin: float = param(
         620.0, unit="J/(kg K)", bounds=(300.0, 2000.0),
         source="mass-weighted mix of glass 840 and steel/aluminium 480-900 J/(kg K) (Incropera et al. 2007, Table A.1/A.3)")
@@ -88,46 +89,56 @@ class CabinParameters(ParameterSet):
         0.5, unit="-", bounds=(0.0, 1.0),
         source="Zhao et al. 2025, Eq. (2): grey vehicle, alpha_sh = 0.5")
     area_shell_sunlit_square_meters: float = param(
-        1.8, unit="m2", bounds=(0.0, 20.0),
+        1.8, plausible=(1.2, 2.6), unit="m2", bounds=(0.0, 20.0),
         source="engineering estimate: opaque part (roof rails, pillars, door tops) of the cabin plan area "
-               "~2.9 m x 1.75 m = 5.0 m2 of the Model 3, glazing excluded (Eq. 2)")
+               "~2.9 m x 1.75 m = 5.0 m2 of the Model 3, glazing excluded (Eq. 2)"
+               "; plausible range: opaque share of the 5.0 m2 plan area depends on the glass-roof extent, +-0.6 m2")
     area_shell_outer_square_meters: float = param(
-        16.0, unit="m2", bounds=(1.0, 60.0),
-        source="engineering estimate: cabin envelope of a 2.6 m x 1.6 m x 1.1 m box incl. glazing (Eq. 3)")
+        16.0, plausible=(13.0, 19.0), unit="m2", bounds=(1.0, 60.0),
+        source="engineering estimate: cabin envelope of a 2.6 m x 1.6 m x 1.1 m box incl. glazing (Eq. 3)"
+               "; plausible range: box dimensions of the cabin +-10 %")
     area_shell_inner_square_meters: float = param(
-        15.0, unit="m2", bounds=(1.0, 60.0),
-        source="engineering estimate: outer area less shell/trim thickness (Eq. 5)")
+        15.0, plausible=(12.0, 17.5), unit="m2", bounds=(1.0, 60.0),
+        source="engineering estimate: outer area less shell/trim thickness (Eq. 5)"
+               "; plausible range: outer area less 0.5-1 m2 for shell and trim thickness")
     h_air_shell_watts_per_square_meter_kelvin: float = param(
-        5.0, unit="W/(m2 K)", bounds=(0.5, 50.0),
+        5.0, plausible=(2.5, 8.0), unit="W/(m2 K)", bounds=(0.5, 50.0),
         source="free convection, constant (Zhao et al. 2025, Eq. 5); Churchill-Chu/horizontal-plate "
                "correlations give 2.5-4 for dT~10 K on 1 m surfaces (Incropera et al. 2007, ch. 9), "
-               "5 allows for weak recirculation")
+               "5 allows for weak recirculation"
+               "; plausible range: 2.5-4 by free-convection correlations, up to 8 with blower-driven recirculation")
     # --- interior mass, Eqs. (7)-(9) ---
     mass_interior_kilograms: float = param(
-        60.0, unit="kg", bounds=(5.0, 500.0),
-        source="engineering estimate: thermally active part of seats, dashboard, trim and carpet")
+        60.0, plausible=(35.0, 100.0), unit="kg", bounds=(5.0, 500.0),
+        source="engineering estimate: thermally active part of seats, dashboard, trim and carpet"
+               "; plausible range: thermally active part of ~150 kg of seats, dashboard and trim, 25-65 %")
     specific_heat_interior_joules_per_kilogram_kelvin: float = param(
         1300.0, unit="J/(kg K)", bounds=(300.0, 3000.0),
         source="polymers, PU foam, leather 1200-1500 J/(kg K) (Incropera et al. 2007, Table A.3)")
     absorptivity_interior: float = param(
-        0.8, unit="-", bounds=(0.0, 1.0),
-        source="dark interior trim/upholstery, solar absorptance 0.8-0.9 (engineering estimate)")
+        0.8, plausible=(0.6, 0.9), unit="-", bounds=(0.0, 1.0),
+        source="dark interior trim/upholstery, solar absorptance 0.8-0.9 (engineering estimate)"
+               "; plausible range: grey to black trim and upholstery")
     transmittance_window: float = param(
         0.5, unit="-", bounds=(0.0, 1.0),
         source="Zhao et al. 2025 summer reference tau_w = 0.5 (the paper's cited glazing study gives 0.45)")
     area_window_sunlit_square_meters: float = param(
-        3.2, unit="m2", bounds=(0.0, 20.0),
+        3.2, plausible=(2.6, 3.8), unit="m2", bounds=(0.0, 20.0),
         source="engineering estimate: plan-view area of Model 3 windshield, glass roof and rear glass "
-               "(cabin plan area 5.0 m2 minus 1.8 m2 opaque), Eq. (8)")
+               "(cabin plan area 5.0 m2 minus 1.8 m2 opaque), Eq. (8)"
+               "; plausible range: plan-view glazing +-0.6 m2 (complement of the opaque share)")
     area_interior_square_meters: float = param(
-        8.0, unit="m2", bounds=(0.5, 40.0),
-        source="engineering estimate: exposed surface of 5 seats, dashboard, door trims, carpet (Eqs. 4, 9)")
+        8.0, plausible=(5.0, 12.0), unit="m2", bounds=(0.5, 40.0),
+        source="engineering estimate: exposed surface of 5 seats, dashboard, door trims, carpet (Eqs. 4, 9)"
+               "; plausible range: which seat, dash and trim surfaces exchange heat with the air")
     view_factor_interior_shell: float = param(
-        0.9, unit="-", bounds=(0.0, 1.0),
-        source="interior enclosed by the shell (F ~ 1) times grey-body emissivity ~0.9 (engineering estimate), Eq. (4)")
+        0.9, plausible=(0.7, 1.0), unit="-", bounds=(0.0, 1.0),
+        source="interior enclosed by the shell (F ~ 1) times grey-body emissivity ~0.9 (engineering estimate), Eq. (4)"
+               "; plausible range: grey-body emissivity 0.8-0.95 and partial enclosure")
     h_air_interior_watts_per_square_meter_kelvin: float = param(
-        5.0, unit="W/(m2 K)", bounds=(0.5, 50.0),
-        source="free convection, same basis as h_air_shell (Incropera et al. 2007, ch. 9), Eq. (9)")
+        5.0, plausible=(2.5, 8.0), unit="W/(m2 K)", bounds=(0.5, 50.0),
+        source="free convection, same basis as h_air_shell (Incropera et al. 2007, ch. 9), Eq. (9)"
+               "; plausible range: same basis as h_air_shell")
     # --- cabin air, Eqs. (10)-(11) ---
     volume_cabin_air_cubic_meters: float = param(
         2.75, unit="m3", bounds=(0.5, 20.0),

@@ -265,34 +265,42 @@ class ControlParameters(ParameterSet):
         10000.0, unit="W", bounds=(100.0, 50000.0),
         source="limit of the cabin heat demand (PI output), above every installed capacity")
     pwr_cabin_mode_on_watts: float = param(
-        150.0, unit="W", bounds=(0.0, 5000.0),
+        150.0, plausible=(50.0, 300.0), unit="W", bounds=(0.0, 5000.0),
         source="engineering estimate: heating or cooling starts above 150 W of demand and ends when the "
-               "demand changes sign (hysteresis against mode chatter)")
+               "demand changes sign (hysteresis against mode chatter)"
+               "; plausible range: mode hysteresis of 50-300 W")
     temp_cabin_dead_band_kelvin: float = param(
-        1.0, unit="K", bounds=(0.0, 5.0),
+        1.0, plausible=(0.5, 1.5), unit="K", bounds=(0.0, 5.0),
         source="engineering estimate: the compressor starts heating or cooling only when the cabin is 1 K off its "
-               "set point (the comfort band), so a cabin inside its comfort band never starts it")
+               "set point (the comfort band), so a cabin inside its comfort band never starts it"
+               "; plausible range: dead band 0.5-1.5 K")
     temp_economizer_margin_kelvin: float = param(
-        2.0, unit="K", bounds=(0.0, 20.0),
+        2.0, plausible=(1.0, 4.0), unit="K", bounds=(0.0, 20.0),
         source="engineering estimate: outside air replaces the heat pump when it is at least 2 K cooler "
-               "(cooling) or warmer (heating) than the cabin")
-    temp_supply_cooling_celsius: float = param(12.0, unit="°C", bounds=(0.0, 20.0),
-                                               source="engineering estimate: lowest evaporator discharge air 10–13 °C")
-    temp_supply_heating_celsius: float = param(50.0, unit="°C", bounds=(30.0, 70.0),
-                                               source="engineering estimate: highest heating discharge air 45–55 °C")
+               "(cooling) or warmer (heating) than the cabin"
+               "; plausible range: economizer margin 1-4 K")
+    temp_supply_cooling_celsius: float = param(12.0, plausible=(10.0, 14.0), unit="°C", bounds=(0.0, 20.0),
+                                               source="engineering estimate: lowest evaporator discharge air 10–13 °C"
+                                                      "; plausible range: evaporator discharge air 10-14 C")
+    temp_supply_heating_celsius: float = param(50.0, plausible=(45.0, 55.0), unit="°C", bounds=(30.0, 70.0),
+                                               source="engineering estimate: highest heating discharge air 45–55 °C"
+                                                      "; plausible range: heating discharge air 45-55 C")
     mass_flow_supply_min_kilograms_per_second: float = param(
-        0.02, unit="kg/s", bounds=(0.0, 0.1), source="engineering estimate: lowest blower stage (~60 m3/h)")
+        0.02, plausible=(0.015, 0.04), unit="kg/s", bounds=(0.0, 0.1), source="engineering estimate: lowest blower stage (~60 m3/h)"
+                                                     "; plausible range: lowest blower stage 45-120 m3/h")
     mass_flow_supply_max_kilograms_per_second: float = param(
         0.16, unit="kg/s", bounds=(0.02, 0.5), source="blower rated flow of HeatPumpParameters (~480 m3/h)")
     pwr_backup_heater_rated_watts: float = param(
-        5000.0, unit="W", bounds=(0.0, 20000.0),
+        5000.0, plausible=(4000.0, 7000.0), unit="W", bounds=(0.0, 20000.0),
         source="high-voltage air PTC heaters of EV HVAC modules are rated 4–7 kW (e.g. Eberspächer, "
-               "BorgWarner HV air heaters); COP 1; covers what the heat pump cannot")
+               "BorgWarner HV air heaters); COP 1; covers what the heat pump cannot"
+               "; plausible range: HV air heaters rated 4-7 kW")
     temp_battery_setpoint_celsius: float = param(25.0, unit="°C", bounds=(10.0, 40.0),
                                                  source="paper: battery optimum ~25 °C")
     temp_battery_chiller_band_kelvin: float = param(
-        2.0, unit="K", bounds=(0.0, 20.0),
-        source="engineering estimate: the chiller starts 2 K above the battery set point and stops at it")
+        2.0, plausible=(1.0, 3.0), unit="K", bounds=(0.0, 20.0),
+        source="engineering estimate: the chiller starts 2 K above the battery set point and stops at it"
+               "; plausible range: chiller hysteresis 1-3 K")
     temp_battery_window_min_celsius: float = param(
         15.0, unit="°C", bounds=(-40.0, 40.0),
         source="Li-ion operating window 15–35 °C (Pesaran 2001, NREL/CP-540-30712), for reporting")
@@ -301,32 +309,39 @@ class ControlParameters(ParameterSet):
         source="Li-ion operating window 15–35 °C (Pesaran 2001, NREL/CP-540-30712), for reporting")
     temp_ptc_target_celsius: float = param(20.0, unit="°C", bounds=(0.0, 30.0),
                                            source="paper policy: the PTC preheats the pack to 20 °C")
-    temp_ptc_restart_celsius: float = param(17.0, unit="°C", bounds=(-40.0, 30.0),
+    temp_ptc_restart_celsius: float = param(17.0, plausible=(15.0, 19.0), unit="°C", bounds=(-40.0, 30.0),
                                             source="paper policy, engineering estimate: 3 K hysteresis before the "
-                                                   "PTC restarts")
+                                                   "PTC restarts"
+                                                   "; plausible range: hysteresis of 1-5 K below the paper's 20 C target")
     temp_ptc_cold_target_celsius: float = param(
         10.0, unit="°C", bounds=(-20.0, 30.0),
         source="cold-only policy: heat the pack only to the lower edge of full power and regeneration "
                "(~10 °C; Li-ion power fades below ~10 °C, Pesaran 2001)")
     temp_ptc_cold_restart_celsius: float = param(
         5.0, unit="°C", bounds=(-40.0, 30.0), source="cold-only policy: restart below 5 °C (5 K hysteresis)")
-    pwr_ptc_rated_watts: float = param(5000.0, unit="W", bounds=(0.0, 20000.0),
+    pwr_ptc_rated_watts: float = param(5000.0, plausible=(5000.0, 7000.0), unit="W", bounds=(0.0, 20000.0),
                                        source="high-voltage coolant heaters of EVs are rated 5–7 kW "
-                                              "(e.g. Eberspächer HVH 5–7 kW); lower end chosen")
+                                              "(e.g. Eberspächer HVH 5–7 kW); lower end chosen"
+                                              "; plausible range: HV coolant heaters rated 5-7 kW")
     temp_pump_overrun_kelvin: float = param(
-        1.0, unit="K", bounds=(0.1, 20.0),
+        1.0, plausible=(0.5, 2.0), unit="K", bounds=(0.1, 20.0),
         source="engineering estimate: after the PTC or the chiller stops, the battery pump runs on until the "
-               "loop is within 1 K of the pack, so the heat held in the loop reaches the pack")
+               "loop is within 1 K of the pack, so the heat held in the loop reaches the pack"
+               "; plausible range: pump overrun until 0.5-2 K")
     mass_flow_battery_coolant_max_kilograms_per_second: float = param(
         0.25, unit="kg/s", bounds=(0.0, 2.0), source="battery pump rated flow of HeatPumpParameters (~14 L/min)")
-    temp_chiller_supply_celsius: float = param(15.0, unit="°C", bounds=(0.0, 25.0),
-                                               source="engineering estimate: chiller coolant supply 15 °C")
+    temp_chiller_supply_celsius: float = param(15.0, plausible=(10.0, 18.0), unit="°C", bounds=(0.0, 25.0),
+                                               source="engineering estimate: chiller coolant supply 15 °C"
+                                                      "; plausible range: chiller coolant supply 10-18 C")
     gain_battery_kilograms_per_second_kelvin: float = param(
-        0.1, unit="kg/(s K)", bounds=(0.0, 10.0), source="tuned: full flow 2.5 K above set point")
+        0.1, plausible=(0.05, 0.2), unit="kg/(s K)", bounds=(0.0, 10.0), source="tuned: full flow 2.5 K above set point"
+                                                         "; plausible range: full flow 1.25-5 K above set point")
     gain_battery_integral_kilograms_per_second2_kelvin: float = param(
-        2e-4, unit="kg/(s2 K)", bounds=(0.0, 1.0), source="tuned: slow integral, pack time constant ~10 min")
+        2e-4, plausible=(0.0001, 0.0004), unit="kg/(s2 K)", bounds=(0.0, 1.0), source="tuned: slow integral, pack time constant ~10 min"
+                                                          "; plausible range: integral time of the pack loop within a factor of 2")
     mass_flow_motor_coolant_whr_kilograms_per_second: float = param(
-        0.15, unit="kg/s", bounds=(0.01, 2.0), source="engineering estimate: ~8 L/min through the WHR exchanger")
+        0.15, plausible=(0.1, 0.25), unit="kg/s", bounds=(0.01, 2.0), source="engineering estimate: ~8 L/min through the WHR exchanger"
+                                                      "; plausible range: 5-14 L/min through the WHR exchanger")
 
     def __post_init__(self) -> None:
         super().__post_init__()

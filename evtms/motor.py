@@ -63,31 +63,37 @@ class MotorParameters(ParameterSet):
     """Parameters of the motor thermal model (Eqs. 17-20)."""
 
     mass_motor_kilograms: float = param(
-        60.0, unit="kg", bounds=(1.0, 500.0),
+        60.0, plausible=(40.0, 90.0), unit="kg", bounds=(1.0, 500.0),
         source="engineering estimate: stator, rotor and housing of the ~200 kW Model 3 rear PMSRM "
-               "(complete drive unit with gearbox and inverter ~90 kg)")
+               "(complete drive unit with gearbox and inverter ~90 kg)"
+               "; plausible range: thermally coupled share of the drive unit; covers the heat capacity's uncertainty (specific heat held)")
     specific_heat_motor_joules_per_kilogram_kelvin: float = param(
         600.0, unit="J/(kg K)", bounds=(200.0, 2000.0),
         source="mass-weighted mix: electrical steel 460, copper 385, aluminium housing 900 J/(kg K) "
                "(Incropera et al. 2007, Table A.1), ~40% Al")
     conductance_jacket_watts_per_kelvin: float = param(
-        250.0, unit="W/K", bounds=(1.0, 10000.0),
-        source="engineering estimate: water jacket h ~1500 W/(m2 K) x 0.17 m2 wetted area (h_mot,cool A_mot,cool, Eq. 19)")
+        250.0, plausible=(125.0, 500.0), unit="W/K", bounds=(1.0, 10000.0),
+        source="engineering estimate: water jacket h ~1500 W/(m2 K) x 0.17 m2 wetted area (h_mot,cool A_mot,cool, Eq. 19)"
+               "; plausible range: jacket h and wetted area each uncertain by ~40 %")
     conductance_radiator_watts_per_kelvin: float = param(
-        600.0, unit="W/K", bounds=(1.0, 20000.0),
-        source="engineering estimate: compact automotive radiator rejecting ~20 kW at 50 K ITD with fan (UA, Eq. 20)")
+        600.0, plausible=(400.0, 900.0), unit="W/K", bounds=(1.0, 20000.0),
+        source="engineering estimate: compact automotive radiator rejecting ~20 kW at 50 K ITD with fan (UA, Eq. 20)"
+               "; plausible range: radiator size class +-40 %")
     temp_setpoint_kelvin: float = param(
         348.15, unit="K", bounds=(273.15, 423.15), source="Zhao et al. 2025: motor set point 75 C")
     control_band_kelvin: float = param(
-        3.0, unit="K", bounds=(0.1, 50.0),
+        3.0, plausible=(1.0, 6.0), unit="K", bounds=(0.1, 50.0),
         source="engineering estimate: radiator fan and pump ramp over the last 3 K below the 75 C set point, "
-               "so the motor stays below it")
+               "so the motor stays below it"
+               "; plausible range: ramp width of a fan/pump controller, 1-6 K")
     mass_flow_coolant_max_kilograms_per_second: float = param(
-        0.2, unit="kg/s", bounds=(0.0, 2.0),
-        source="engineering estimate: ~11 L/min of 50% EG, typical drive-unit loop")
+        0.2, plausible=(0.12, 0.3), unit="kg/s", bounds=(0.0, 2.0),
+        source="engineering estimate: ~11 L/min of 50% EG, typical drive-unit loop"
+               "; plausible range: 7-17 L/min drive-unit loops")
     mass_flow_radiator_air_max_kilograms_per_second: float = param(
-        0.6, unit="kg/s", bounds=(0.0, 5.0),
-        source="engineering estimate: radiator fan ~0.5 m3/s")
+        0.6, plausible=(0.4, 0.9), unit="kg/s", bounds=(0.0, 5.0),
+        source="engineering estimate: radiator fan ~0.5 m3/s"
+               "; plausible range: radiator fan 0.35-0.75 m3/s")
 
     def constants(self, fluids: FluidParameters | None = None) -> "MotorConstants":
         """Derived constants for the step functions, computed once (fluids: default :class:`FluidParameters`)."""

@@ -43,6 +43,7 @@ def param(
     flag: str | None = None,
     metavar: str | None = None,
     help: str | None = None,
+    plausible: tuple[float, float] | None = None,
 ):
     """Declare a parameter field.
 
@@ -69,6 +70,12 @@ def param(
         Short placeholder of the value in ``--help``, e.g. ``"C"``.
     help : str, optional
         One-line help text of the flag (bounds, unit and default are appended).
+    plausible : tuple of float, optional
+        Range ``(low, high)`` in which the true value plausibly lies, for an
+        estimated parameter whose value is uncertain (the reason belongs in
+        ``source``); it must contain the default and lie inside ``bounds``.
+        :mod:`evtms.uncertainty` samples these ranges; parameters without one
+        are held fixed there (paper values, measurements, handbook data).
     """
     if choices is not None:
         kind = "choice"
@@ -78,9 +85,17 @@ def param(
         kind = "integer"
     else:
         kind = "number"
+    if plausible is not None:
+        plausible = (float(plausible[0]), float(plausible[1]))
+        if kind != "number" or not isinstance(default, numbers.Real):
+            raise ParameterError(f"plausible range {plausible} given for a non-numeric parameter")
+        if not plausible[0] < plausible[1] or not plausible[0] <= default <= plausible[1]:
+            raise ParameterError(f"plausible range {plausible} must be increasing and contain the default {default}")
+        if bounds is not None and (plausible[0] < bounds[0] or plausible[1] > bounds[1]):
+            raise ParameterError(f"plausible range {plausible} lies outside the allowed range {bounds}")
     metadata = {"unit": unit, "source": source, "bounds": bounds, "kind": kind, "optional": optional,
                 "choices": tuple(choices) if choices is not None else None, "flag": flag, "metavar": metavar,
-                "help": help}
+                "help": help, "plausible": plausible}
     return dataclasses.field(default=default, metadata=metadata)
 
 
@@ -273,13 +288,18 @@ class ParameterSet:
         return cls.field(name).metadata.get("bounds")
 
     @classmethod
+    def plausible(cls, name: str) -> tuple[float, float] | None:
+        """Plausible range of the estimated parameter ``name`` (``None``: held fixed under uncertainty)."""
+        return cls.field(name).metadata.get("plausible")
+
+    @classmethod
     def flags(cls) -> dict[str, str]:
         """Field name → command-line flag, for the fields the command line sets."""
         return {f.name: f.metadata["flag"] for f in dataclasses.fields(cls) if f.metadata.get("flag")}
 
     @classmethod
     def describe(cls) -> list[dict[str, Any]]:
-        """One row per parameter: name, default, unit, bounds, choices, flag and source."""
+        """One row per parameter: name, default, unit, bounds, plausible range, choices, flag and source."""
         rows = []
         for f in dataclasses.fields(cls):
             rows.append(
@@ -288,6 +308,7 @@ class ParameterSet:
                     "default": f.default,
                     "unit": f.metadata.get("unit", ""),
                     "bounds": f.metadata.get("bounds"),
+                    "plausible": f.metadata.get("plausible"),
                     "choices": f.metadata.get("choices"),
                     "flag": f.metadata.get("flag"),
                     "source": f.metadata.get("source", ""),
