@@ -18,6 +18,7 @@ import re
 import sys
 
 from evtms import __version__, outputs
+from evtms.calibration import PARAMETER_SETS
 from evtms.optimize import OBJECTIVES, STRATEGIES, GAConfig
 from evtms.parallel import ParallelConfig
 from evtms.parameters import ParameterError, ParameterSet, describe_allowed, field_kind, format_number, parse_text
@@ -35,6 +36,7 @@ _EXAMPLES = {
   evtms simulate --season summer --json
   evtms simulate --season winter --t-amb -10 --occupants 3
   evtms simulate --season winter --whr S1 --t-on 63.2 --t-off 11.4 --timeseries s1.csv
+  evtms simulate --season summer --parameters paper-calibrated
   evtms simulate --cycle parked --duration 7200 --solar-direct 800""",
     "sweep": """examples:
   evtms sweep t-amb --values 25,30,35,40,45 --season summer
@@ -133,6 +135,9 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("simulate", help="run one scenario and print its summary", epilog=_EXAMPLES["simulate"],
                        description="Run one coupled vehicle/thermal simulation.")
     _add_declared(s, Scenario)
+    s.add_argument("--parameters", choices=PARAMETER_SETS, default="estimates",
+                   help="thermal parameter set: the estimates (default) or the fit to the paper's numbers "
+                        "(data/paper_calibrated.json)")
     s.add_argument("--json", action="store_true", help="print the summary as JSON")
     s.add_argument("--timeseries", metavar="PATH", type=_nonempty("--timeseries"), help="write the time series as CSV")
 
@@ -193,7 +198,7 @@ def _cmd_simulate(args) -> int:
 
     scenario = Scenario(**_fields(args, Scenario))
     outputs.check_output_path(args.timeseries, "--timeseries")
-    result = simulate(scenario)
+    result = simulate(scenario, thermal=args.parameters)
     message = shortfall_message(result.summary)
     if message:
         print(f"evtms simulate: warning: {message}", file=sys.stderr)

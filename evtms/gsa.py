@@ -77,7 +77,7 @@ SENSITIVITY_OUTPUTS = ("range_reduction_summer_percent", "range_reduction_winter
                        "savings_s1_percent", "savings_s2_percent")
 
 #: Default sample sizes and seeds of the stored campaigns.
-DEFAULTS = {"morris_trajectories": 40, "sobol_n": 1024, "mc_n": 2000, "seed": 20250513, "max_sobol_inputs": 12,
+DEFAULTS = {"morris_trajectories": 40, "sobol_n": 1024, "mc_n": 2000, "seed": 20250513, "max_sobol_inputs": 16,
             "threshold": 0.1, "chunk": 256}
 
 
@@ -133,13 +133,18 @@ def evaluate(thermal: Any = None) -> dict[str, float]:
 
     Parameters
     ----------
-    thermal : mapping or ThermalConfig, optional
-        Thermal parameters (overrides of the estimates; ``None``: the estimates).
+    thermal : mapping, ThermalConfig or str, optional
+        Thermal parameters (overrides of the estimates; ``None``: the estimates), or the name of a
+        parameter set (:data:`evtms.calibration.PARAMETER_SETS`).
     """
+    from evtms.calibration import parameter_set
     from evtms.cosim import ThermalConfig
     from evtms.simulation import simulate
 
-    config = thermal if isinstance(thermal, ThermalConfig) else ThermalConfig.from_mapping(thermal)
+    if isinstance(thermal, str):
+        config = parameter_set(thermal)
+    else:
+        config = thermal if isinstance(thermal, ThermalConfig) else ThermalConfig.from_mapping(thermal)
     runs = {k: simulate(s, thermal=config).summary for k, s in paper_scenarios().items()}
     return outputs_of(runs["summer"], runs["s0"], runs["s1"], runs["s2"])
 

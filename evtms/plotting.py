@@ -16,7 +16,8 @@ from matplotlib.ticker import MaxNLocator
 from evtms import paper, paths
 from evtms.cosim import TMS_POWER_COMPONENTS
 
-__all__ = ["save", "apply_style", "panel_letter", "number", "plot_powertrain", "plot_range_bars", "PAPER_COLORS"]
+__all__ = ["save", "apply_style", "panel_letter", "number", "plot_powertrain", "plot_range_bars", "PAPER_COLORS",
+           "plot_morris", "plot_sobol", "plot_intervals", "plot_calibration_residuals"]
 
 PAPER_COLORS = {
     "cabin": "#1f77b4",
@@ -619,3 +620,153 @@ def plot_ga_convergence(generations_by_case: dict, title: str = "GA convergence"
     axes[0].set_ylabel("penalised mean heat-pump power $\\hat J$ [W]")
     fig.suptitle(title)
     return _finish(fig), axes
+
+
+# --------------------------------------------------------------------------- uncertainty (notebook 08)
+
+def _short_input(key: str) -> str:
+    """``heat_pump.ua_cabin_condenser_watts_per_kelvin`` → ``heat_pump.ua_cabin_condenser`` (unit words dropped)."""
+    section, name = key.split(".", 1)
+    for unit in ("_watts_per_square_meter_kelvin", "_watts_per_kelvin", "_joules_per_kelvin", "_kilograms_per_second",
+                 "_kilograms", "_square_meters", "_cubic_meters", "_celsius", "_kelvin", "_watts", "_ohms",
+                 "_rpm_per_second", "_rpm", "_volts_per_kelvin", "_kilograms_per_second_kelvin",
+                 "_kilograms_per_second2_kelvin"):
+        if name.endswith(unit):
+            name = name[: -len(unit)]
+            break
+    return f"{section}.{name}"
+
+
+def plot_morris(morris, outputs: dict[str, str], top: int = 8, title: str = "Morris screening"):
+    """Morris μ* (with its 95 % confidence bar) against σ, one panel per output; the ``top`` inputs labelled.
+
+    ``morris`` is the frame of :func:`evtms.gsa.morris_indices`; ``outputs`` maps output → panel title.
+    """
+    n = len(outputs)
+    cols = min(4, n)
+    rows = int(np.ceil(n / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(4.1 * cols, 3.7 * rows), squeeze=False)
+    for k, (ax, (out, label)) in enumerate(zip(axes.flat, outputs.items())):
+        df = morris[morris["output"] == out].sort_values("mu_star", ascending=False)
+        rest, head = df.iloc[top:], df.iloc[:top]
+        ax.scatter(rest["mu_star"], rest["sigma"], s=10, color="0.65", label="other inputs")
+        ax.errorbar(head["mu_star"], head["sigma"], xerr=head["mu_star_conf"], fmt="o", ms=4, color="#1f77b4",
+                    ecolor="#1f77b4", elinewidth=0.8, capsize=2, label=f"top {top} (μ* ± 95 % CI)")
+        for i, (_, r) in enumerate(head.iterrows()):
+            ax.annotate(_short_input(r["input"]), (r["mu_star"], r["sigma"]), fontsize=5.5,
+                        xytext=(3, 2 - 7 * (i % 2)), textcoords="offset points")
+        hi = max(df["mu_star"].max(), df["sigma"].max()) * 1.05 or 1.0
+        ax.plot([0, hi], [0, hi], color="0.7", lw=0.7, ls="--")
+        ax.set_xlim(0, hi * 1.25)
+        ax.set_ylim(0, hi)
+        ax.set_xlabel("μ* [output unit]")
+        ax.set_ylabel("σ [output unit]")
+        ax.set_title(label)
+        panel_letter(ax, chr(ord("A") + k))
+        if k == 0:
+            ax.legend(loc="upper left", fontsize="x-small")
+    for ax in list(axes.flat)[n:]:
+        ax.set_visible(False)
+    fig.suptitle(title)
+    return _finish(fig), axes
+
+
+def plot_sobol(sobol, outputs: dict[str, str], title: str = "Sobol' indices (95 % confidence bars)"):
+    """First-order and total Sobol' indices with their confidence bars, one panel per output.
+
+    ``sobol`` is the frame of :func:`evtms.gsa.sobol_indices`; inputs are ordered by their
+    total index over all outputs.
+    """
+    n = len(outputs)
+    cols = min(4, n)
+    rows = int(np.ceil(n / cols))
+    order = sobol.groupby("input")["ST"].max().sort_values(ascending=False).index.tolist()
+    fig, axes = plt.subplots(rows, cols, figsize=(4.1 * cols, 0.25 * len(order) * rows + 1.6 * rows),
+                             squeeze=False, sharey=True)
+    y = np.arange(len(order))
+    for k, (ax, (out, label)) in enumerate(zip(axes.flat, outputs.items())):
+        df = sobol[sobol["output"] == out].set_index("input").loc[order]
+        ax.barh(y - 0.2, df["S1"], 0.4, xerr=df["S1_conf"], color="#1f77b4", label="first order $S_1$",
+                error_kw={"elinewidth": 0.8, "capsize": 1.5})
+        ax.barh(y + 0.2, df["ST"], 0.4, xerr=df["ST_conf"], color="#ff7f0e", label="total $S_T$",
+                error_kw={"elinewidth": 0.8, "capsize": 1.5})
+        ax.set_yticks(y, [_short_input(i) for i in order], fontsize=6.5)
+        ax.invert_yaxis()
+        ax.set_xlim(-0.05, 1.05)
+        ax.axvline(0, color="0.3", lw=0.6)
+        ax.set_xlabel("Sobol' index [–]")
+        ax.set_title(label)
+        panel_letter(ax, chr(ord("A") + k))
+        if k == 0:
+            ax.legend(loc="lower right", fontsize="x-small")
+    for ax in list(axes.flat)[n:]:
+        ax.set_visible(False)
+    fig.suptitle(title)
+    return _finish(fig), axes
+
+
+def plot_intervals(table, estimates: dict[str, float] | None = None, calibrated: dict[str, float] | None = None,
+                   title: str = "Headline numbers: median and 90 % interval over the plausible ranges"):
+    """One small panel per output: the 90 % interval and median, the paper's number (bounds as arrows).
+
+    ``table`` is the frame of :func:`evtms.gsa.intervals`; ``estimates`` and ``calibrated`` (output →
+    value) add the default estimates and the paper-calibrated set as markers.
+    """
+    rows = [r for r in table.itertuples()]
+    cols = 4
+    nrows = int(np.ceil(len(rows) / cols))
+    fig, axes = plt.subplots(nrows, cols, figsize=(3.6 * cols, 1.45 * nrows + 0.6), squeeze=False)
+    for k, (ax, r) in enumerate(zip(axes.flat, rows)):
+        ax.plot([r.low, r.high], [0, 0], color="#1f77b4", lw=6, solid_capstyle="butt", alpha=0.5,
+                label="90 % interval")
+        ax.plot([r.median], [0], "|", color="#1f77b4", ms=16, mew=2, label="median")
+        xs = [r.low, r.high]
+        if estimates is not None:
+            ax.plot([estimates[r.Index]], [0.45], "v", color="0.3", ms=6, label="estimates")
+            xs.append(estimates[r.Index])
+        if calibrated is not None:
+            ax.plot([calibrated[r.Index]], [-0.45], "^", color="#2ca02c", ms=6, label="paper-calibrated")
+            xs.append(calibrated[r.Index])
+        if np.isfinite(r.paper_value):
+            marker = {">": "$\u2192$", "<": "$\u2190$"}.get(r.paper_relation, "D")
+            ax.plot([r.paper_value], [0], marker, color="#d62728", ms=9 if marker != "D" else 5,
+                    label="paper (value, or bound →)")
+            xs.append(r.paper_value)
+            verdict = r.paper_in_interval
+        else:
+            verdict = "no paper number"
+        lo, hi = min(xs), max(xs)
+        pad = 0.12 * (hi - lo or abs(hi) or 1.0)
+        ax.set_xlim(lo - pad, hi + pad)
+        ax.set_ylim(-1, 1)
+        ax.set_yticks([])
+        ax.grid(axis="y", visible=False)
+        ax.set_title(f"{r.quantity}\npaper {r.paper or '–'}: {verdict}", fontsize="small")
+        ax.tick_params(axis="x", labelsize="small")
+    for ax in list(axes.flat)[len(rows):]:
+        ax.set_visible(False)
+    handles, labels = axes.flat[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize="small", bbox_to_anchor=(0.5, -0.01))
+    fig.suptitle(title)
+    fig.tight_layout(rect=(0, 0.04, 1, 1))
+    return fig, axes
+
+
+def plot_calibration_residuals(table, title: str = "Calibration to the paper: residual per target"):
+    """Relative residual of each target for the estimates and the paper-calibrated set (bars, in %).
+
+    ``table`` is the frame of :func:`evtms.calibration.residual_table`.
+    """
+    fig, ax = plt.subplots(figsize=(8, 0.45 * len(table) + 1.2))
+    y = np.arange(len(table))
+    ax.barh(y - 0.2, table["residual_estimates_percent"], 0.4, color="0.6", label="estimates")
+    ax.barh(y + 0.2, table["residual_calibrated_percent"], 0.4, color="#2ca02c", label="paper-calibrated")
+    ax.axvline(0, color="0.2", lw=0.8)
+    for b in (-5, 5):
+        ax.axvline(b, color="0.6", ls="--", lw=0.7)
+    ax.set_yticks(y, [f"{q} (paper {p})" for q, p in zip(table["quantity"], table["paper"])], fontsize="small")
+    ax.invert_yaxis()
+    ax.set_xlabel("residual (model − paper)/|paper| [%]; bounds count only when violated; dashed: ±5 %")
+    ax.legend(loc="lower right", fontsize="small")
+    ax.set_title(title)
+    return _finish(fig), ax

@@ -143,8 +143,11 @@ def simulate(scenario: Scenario, *, thermal: Any = None) -> SimulationResult:
     ----------
     scenario : Scenario
         What to simulate.
-    thermal : optional
-        Thermal parameter overrides (see :mod:`evtms.cosim`).
+    thermal : ThermalConfig, mapping or str, optional
+        Thermal parameter overrides (see :mod:`evtms.cosim`), or the name of a
+        parameter set: ``"estimates"`` (the default values) or
+        ``"paper-calibrated"`` (the fit to the paper's numbers,
+        :mod:`evtms.calibration`).
 
     Returns
     -------
@@ -153,6 +156,10 @@ def simulate(scenario: Scenario, *, thermal: Any = None) -> SimulationResult:
     """
     if not isinstance(scenario, Scenario):
         raise ParameterError("simulate: expected an evtms.Scenario")
+    if isinstance(thermal, str):
+        from evtms.calibration import parameter_set
+
+        thermal = parameter_set(thermal)
     trace = trace_for(scenario)
     from evtms import cosim
 
