@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import io
 import json
 import math
 import sys
@@ -245,9 +246,22 @@ def run_campaign(method: str, out_dir: str | Path, *, size: int, seed: int = DEF
     design = {k: meta[k] for k in ("method", "size", "seed", "inputs")}
     if meta_file.exists():
         old = json.loads(meta_file.read_text())
-        if {k: old.get(k) for k in design} != design:
-            raise ParameterError(f"{out}: holds a different campaign; use another directory")
         x = pd.read_csv(samples_file, index_col="index")[[u.key for u in inputs]].to_numpy()
+        same = {k: old.get(k) for k in design if k != "size"} == {k: v for k, v in design.items() if k != "size"}
+        if same and method in ("sobol", "mc") and size > old["size"]:
+            # a larger Saltelli (Sobol' sequence) or Monte Carlo sample starts with the smaller one: grow it
+            frame = pd.DataFrame(_sample(method, inputs, size, seed), columns=[u.key for u in inputs])
+            frame.index.name = "index"
+            text = frame.to_csv(float_format="%.10g")
+            head = pd.read_csv(io.StringIO(text), index_col="index").to_numpy()[:len(x)]
+            if not np.array_equal(head, x):
+                raise ParameterError(f"{out}: the stored sample is not the start of the larger one")
+            samples_file.write_text(text)
+            x = pd.read_csv(samples_file, index_col="index").to_numpy()
+            old.update(size=int(size), points=int(len(x)), status="running")
+            meta_file.write_text(json.dumps(old, indent=1, default=float) + "\n")
+        elif {k: old.get(k) for k in design} != design:
+            raise ParameterError(f"{out}: holds a different campaign; use another directory")
     else:
         x = _sample(method, inputs, size, seed)
         frame = pd.DataFrame(x, columns=[u.key for u in inputs])

@@ -87,6 +87,17 @@ def test_campaign_resumes_to_the_same_rows(tmp_path):
         gsa.run_campaign("mc", part, size=4, seed=7, inputs=inputs, backend="serial")
 
 
+def test_a_sobol_sample_grows_from_its_start(tmp_path):
+    inputs = uncertainty.uncertain_inputs()[:1]
+    small = gsa._sample("sobol", inputs, 4, 3)
+    gsa.run_campaign("sobol", tmp_path, size=4, seed=3, inputs=inputs, backend="serial", limit=0)
+    gsa.run_campaign("sobol", tmp_path, size=8, seed=3, inputs=inputs, backend="serial", limit=0)
+    meta = json.loads((tmp_path / "campaign.json").read_text())
+    grown = pd.read_csv(tmp_path / "samples.csv", index_col="index").to_numpy()
+    assert meta["size"] == 8 and len(grown) == 8 * (len(inputs) + 2)
+    np.testing.assert_allclose(grown[:len(small)], small, rtol=1e-9)
+
+
 def test_outputs_of_the_estimates_match_the_single_runs():
     out = gsa.evaluate()
     s = evtms.simulate(evtms.Scenario(season="summer")).summary
