@@ -135,7 +135,7 @@ def _cost(unit_point: np.ndarray, keys: tuple[str, ...], target_names: tuple[str
 
     targets = [t for t in TARGETS if t.output in target_names]
     try:
-        return objective(evaluate(_point_mapping(unit_point, keys)), targets)
+        return objective(evaluate(_point_mapping(unit_point, keys), outputs=target_names), targets)
     except ParameterError:
         return math.inf
 
@@ -303,7 +303,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             sub = calibrate(keys, targets=outs, seed=args.seed, popsize=args.popsize, maxiter=args.subset_maxiter,
                             backend="dask" if args.scheduler else args.backend, workers=args.workers,
                             dask_address=args.scheduler)
-            res = residuals(evaluate(sub["parameters"]), [t for t in TARGETS if t.output in outs])
+            res = residuals(evaluate(sub["parameters"], outputs=outs), [t for t in TARGETS if t.output in outs])
             subsets[name] = {"targets": list(outs), "objective": sub["objective"], "evaluations": sub["evaluations"],
                              "residuals_percent": {k: 100.0 * v for k, v in res.items()}}
             print(f"subset {name}: {subsets[name]['residuals_percent']}", file=sys.stderr)

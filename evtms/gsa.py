@@ -46,7 +46,7 @@ from evtms.paths import REPO_ROOT
 from evtms.uncertainty import UncertainInput, thermal_mapping, uncertain_inputs
 
 __all__ = [
-    "OUTPUTS", "SENSITIVITY_OUTPUTS", "DATA_DIR", "evaluate", "outputs_of", "paper_scenarios", "problem",
+    "OUTPUTS", "NEEDS", "SENSITIVITY_OUTPUTS", "DATA_DIR", "evaluate", "outputs_of", "paper_scenarios", "problem",
     "run_campaign", "load_campaign", "morris_indices", "select_influential", "sobol_indices", "intervals",
     "main",
 ]
@@ -99,11 +99,20 @@ def _share(part: float, total: float) -> float:
     return 100.0 * part / total if total else math.nan
 
 
-def outputs_of(summer: Mapping, s0: Mapping, s1: Mapping, s2: Mapping) -> dict[str, float]:
-    """:data:`OUTPUTS` from the summaries of the four runs of one point."""
-    ps, pw = summer["pwr_tms_avg_watts"], s0["pwr_tms_avg_watts"]
-    lw = s0["load_cabin_avg_watts"]
-    hp0, hp1, hp2 = (s["pwr_heat_pump_avg_watts"] for s in (s0, s1, s2))
+#: Runs each output needs (of :func:`paper_scenarios`).
+NEEDS: dict[str, tuple[str, ...]] = {
+    **{k: ("summer",) for k in ("range_reduction_summer_percent", "range_reduction_summer_miles",
+                                "pwr_tms_summer_watts", "compressor_share_summer_percent")},
+    **{k: ("s0",) for k in ("range_reduction_winter_percent", "range_reduction_winter_miles", "pwr_tms_winter_watts",
+                            "ptc_share_winter_percent", "shell_share_winter_percent", "pwr_heat_pump_s0_watts")},
+    "pwr_heat_pump_s1_watts": ("s1",), "pwr_heat_pump_s2_watts": ("s2",),
+    "savings_s1_percent": ("s0", "s1"), "savings_s2_percent": ("s0", "s2"),
+}
+
+
+def outputs_of(summer: Mapping | None, s0: Mapping | None, s1: Mapping | None, s2: Mapping | None) -> dict[str, float]:
+    """:data:`OUTPUTS` from the summaries of the four runs of one point (a run left out: its outputs are NaN)."""
+    out = dict.fromkeys(OUTPUTS, math.nan)
 
     def miles(s):
         return s["range_no_tms_miles"] - s["range_miles"]
@@ -111,32 +120,38 @@ def outputs_of(summer: Mapping, s0: Mapping, s1: Mapping, s2: Mapping) -> dict[s
     def nan(x):
         return math.nan if x is None else float(x)
 
-    return {
-        "range_reduction_summer_percent": nan(summer["range_reduction_percent"]),
-        "range_reduction_winter_percent": nan(s0["range_reduction_percent"]),
-        "range_reduction_summer_miles": miles(summer),
-        "range_reduction_winter_miles": miles(s0),
-        "pwr_tms_summer_watts": ps["total"],
-        "compressor_share_summer_percent": _share(ps["compressor"], ps["total"]),
-        "pwr_tms_winter_watts": pw["total"],
-        "ptc_share_winter_percent": _share(pw["ptc"], pw["total"]),
-        "shell_share_winter_percent": _share(lw["shell"], lw["total"]),
-        "pwr_heat_pump_s0_watts": hp0,
-        "pwr_heat_pump_s1_watts": hp1,
-        "pwr_heat_pump_s2_watts": hp2,
-        "savings_s1_percent": _share(hp0 - hp1, hp0),
-        "savings_s2_percent": _share(hp0 - hp2, hp0),
-    }
+    if summer is not None:
+        ps = summer["pwr_tms_avg_watts"]
+        out.update(range_reduction_summer_percent=nan(summer["range_reduction_percent"]),
+                   range_reduction_summer_miles=miles(summer), pwr_tms_summer_watts=ps["total"],
+                   compressor_share_summer_percent=_share(ps["compressor"], ps["total"]))
+    if s0 is not None:
+        pw, lw = s0["pwr_tms_avg_watts"], s0["load_cabin_avg_watts"]
+        out.update(range_reduction_winter_percent=nan(s0["range_reduction_percent"]),
+                   range_reduction_winter_miles=miles(s0), pwr_tms_winter_watts=pw["total"],
+                   ptc_share_winter_percent=_share(pw["ptc"], pw["total"]),
+                   shell_share_winter_percent=_share(lw["shell"], lw["total"]),
+                   pwr_heat_pump_s0_watts=s0["pwr_heat_pump_avg_watts"])
+    for name, s in (("s1", s1), ("s2", s2)):
+        if s is not None:
+            hp = s["pwr_heat_pump_avg_watts"]
+            out[f"pwr_heat_pump_{name}_watts"] = hp
+            if s0 is not None:
+                hp0 = s0["pwr_heat_pump_avg_watts"]
+                out[f"savings_{name}_percent"] = _share(hp0 - hp, hp0)
+    return out
 
 
-def evaluate(thermal: Any = None) -> dict[str, float]:
-    """:data:`OUTPUTS` of one parameter set (four simulations).
+def evaluate(thermal: Any = None, outputs: Sequence[str] | None = None) -> dict[str, float]:
+    """:data:`OUTPUTS` of one parameter set (four simulations, or only those ``outputs`` need).
 
     Parameters
     ----------
     thermal : mapping, ThermalConfig or str, optional
         Thermal parameters (overrides of the estimates; ``None``: the estimates), or the name of a
         parameter set (:data:`evtms.calibration.PARAMETER_SETS`).
+    outputs : sequence of str, optional
+        Outputs wanted (default: all); the others come back NaN.
     """
     from evtms.calibration import parameter_set
     from evtms.cosim import ThermalConfig
@@ -146,7 +161,8 @@ def evaluate(thermal: Any = None) -> dict[str, float]:
         config = parameter_set(thermal)
     else:
         config = thermal if isinstance(thermal, ThermalConfig) else ThermalConfig.from_mapping(thermal)
-    runs = {k: simulate(s, thermal=config).summary for k, s in paper_scenarios().items()}
+    needed = {run for out in (OUTPUTS if outputs is None else outputs) for run in NEEDS[out]}
+    runs = {k: simulate(s, thermal=config).summary if k in needed else None for k, s in paper_scenarios().items()}
     return outputs_of(runs["summer"], runs["s0"], runs["s1"], runs["s2"])
 
 
