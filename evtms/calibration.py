@@ -318,9 +318,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     return 0
 
 
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
-
 
 #: Subsets of targets fitted on their own, to show which paper numbers can hold together (name → outputs).
 SUBSETS: dict[str, tuple[str, ...]] = {
@@ -360,3 +357,7 @@ def s2_optimum(thermal: Any = None, q_values: Sequence[float] | None = None) -> 
         Scenario(season="winter", whr="S2", q_whr_watts=float(q)), thermal=thermal).summary["pwr_heat_pump_avg_watts"]}
         for q in q_values]
     return pd.DataFrame(rows)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -627,10 +627,10 @@ def plot_ga_convergence(generations_by_case: dict, title: str = "GA convergence"
 def _short_input(key: str) -> str:
     """``heat_pump.ua_cabin_condenser_watts_per_kelvin`` → ``heat_pump.ua_cabin_condenser`` (unit words dropped)."""
     section, name = key.split(".", 1)
-    for unit in ("_watts_per_square_meter_kelvin", "_watts_per_kelvin", "_joules_per_kelvin", "_kilograms_per_second",
+    for unit in sorted(("_watts_per_square_meter_kelvin", "_watts_per_kelvin", "_joules_per_kelvin", "_kilograms_per_second",
                  "_kilograms", "_square_meters", "_cubic_meters", "_celsius", "_kelvin", "_watts", "_ohms",
                  "_rpm_per_second", "_rpm", "_volts_per_kelvin", "_kilograms_per_second_kelvin",
-                 "_kilograms_per_second2_kelvin"):
+                 "_kilograms_per_second2_kelvin"), key=len, reverse=True):
         if name.endswith(unit):
             name = name[: -len(unit)]
             break
@@ -638,33 +638,29 @@ def _short_input(key: str) -> str:
 
 
 def plot_morris(morris, outputs: dict[str, str], top: int = 8, title: str = "Morris screening"):
-    """Morris μ* (with its 95 % confidence bar) against σ, one panel per output; the ``top`` inputs labelled.
+    """Morris μ* (bars, with their 95 % confidence) and σ (diamonds) of the ``top`` inputs, one panel per output.
 
-    ``morris`` is the frame of :func:`evtms.gsa.morris_indices`; ``outputs`` maps output → panel title.
+    ``morris`` is the frame of :func:`evtms.gsa.morris_indices`; ``outputs`` maps output → panel title
+    (with its unit in brackets, which is also the unit of μ* and σ).
     """
     n = len(outputs)
-    cols = min(4, n)
+    cols = 2
     rows = int(np.ceil(n / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(4.1 * cols, 3.7 * rows), squeeze=False)
+    fig, axes = plt.subplots(rows, cols, figsize=(12.5, 2.9 * rows), squeeze=False)
     for k, (ax, (out, label)) in enumerate(zip(axes.flat, outputs.items())):
-        df = morris[morris["output"] == out].sort_values("mu_star", ascending=False)
-        rest, head = df.iloc[top:], df.iloc[:top]
-        ax.scatter(rest["mu_star"], rest["sigma"], s=10, color="0.65", label="other inputs")
-        ax.errorbar(head["mu_star"], head["sigma"], xerr=head["mu_star_conf"], fmt="o", ms=4, color="#1f77b4",
-                    ecolor="#1f77b4", elinewidth=0.8, capsize=2, label=f"top {top} (μ* ± 95 % CI)")
-        for i, (_, r) in enumerate(head.iterrows()):
-            ax.annotate(_short_input(r["input"]), (r["mu_star"], r["sigma"]), fontsize=5.5,
-                        xytext=(3, 2 - 7 * (i % 2)), textcoords="offset points")
-        hi = max(df["mu_star"].max(), df["sigma"].max()) * 1.05 or 1.0
-        ax.plot([0, hi], [0, hi], color="0.7", lw=0.7, ls="--")
-        ax.set_xlim(0, hi * 1.25)
-        ax.set_ylim(0, hi)
-        ax.set_xlabel("μ* [output unit]")
-        ax.set_ylabel("σ [output unit]")
-        ax.set_title(label)
+        df = morris[morris["output"] == out].sort_values("mu_star", ascending=False).head(top)
+        y = np.arange(len(df))
+        ax.barh(y, df["mu_star"], 0.6, xerr=df["mu_star_conf"], color="#1f77b4", label="μ* (95 % CI)",
+                error_kw={"elinewidth": 0.8, "capsize": 2})
+        ax.plot(df["sigma"], y, "D", color="0.15", ms=4, label="σ")
+        ax.set_yticks(y, [_short_input(i) for i in df["input"]], fontsize=7)
+        ax.invert_yaxis()
+        unit = label[label.rfind("(") + 1:label.rfind(")")] if "(" in label else "–"
+        ax.set_xlabel(f"μ*, σ [{unit}]")
+        ax.set_title(_units_in_brackets(label))
         panel_letter(ax, chr(ord("A") + k))
         if k == 0:
-            ax.legend(loc="upper left", fontsize="x-small")
+            ax.legend(loc="lower right", fontsize="small")
     for ax in list(axes.flat)[n:]:
         ax.set_visible(False)
     fig.suptitle(title)
@@ -695,7 +691,7 @@ def plot_sobol(sobol, outputs: dict[str, str], title: str = "Sobol' indices (95 
         ax.set_xlim(-0.05, 1.05)
         ax.axvline(0, color="0.3", lw=0.6)
         ax.set_xlabel("Sobol' index [–]")
-        ax.set_title(label)
+        ax.set_title(_units_in_brackets(label))
         panel_letter(ax, chr(ord("A") + k))
         if k == 0:
             ax.legend(loc="lower right", fontsize="x-small")
@@ -729,8 +725,8 @@ def plot_intervals(table, estimates: dict[str, float] | None = None, calibrated:
             xs.append(calibrated[r.Index])
         if np.isfinite(r.paper_value):
             marker = {">": "$\u2192$", "<": "$\u2190$"}.get(r.paper_relation, "D")
-            ax.plot([r.paper_value], [0], marker, color="#d62728", ms=9 if marker != "D" else 5,
-                    label="paper (value, or bound →)")
+            ax.plot([r.paper_value], [0], linestyle="none", marker=marker, color="#d62728",
+                    ms=12 if marker != "D" else 5, label="paper (value, or bound →)")
             xs.append(r.paper_value)
             verdict = r.paper_in_interval
         else:
@@ -741,7 +737,8 @@ def plot_intervals(table, estimates: dict[str, float] | None = None, calibrated:
         ax.set_ylim(-1, 1)
         ax.set_yticks([])
         ax.grid(axis="y", visible=False)
-        ax.set_title(f"{r.quantity}\npaper {r.paper or '–'}: {verdict}", fontsize="small")
+        ax.set_title(f"{_units_in_brackets(r.quantity)}\n" + (f"paper {r.paper}: {verdict}" if r.paper else verdict),
+                     fontsize="small")
         ax.tick_params(axis="x", labelsize="small")
     for ax in list(axes.flat)[len(rows):]:
         ax.set_visible(False)
