@@ -752,18 +752,25 @@ def plot_intervals(table, estimates: dict[str, float] | None = None, calibrated:
 def plot_calibration_residuals(table, title: str = "Calibration to the paper: residual per target"):
     """Relative residual of each target for the estimates and the paper-calibrated set (bars, in %).
 
-    ``table`` is the frame of :func:`evtms.calibration.residual_table`.
+    ``table`` is the frame of :func:`evtms.calibration.residual_table`; a met bound has no bar and is
+    marked "bound met".
     """
-    fig, ax = plt.subplots(figsize=(8, 0.45 * len(table) + 1.2))
+    fig, ax = plt.subplots(figsize=(9, 0.5 * len(table) + 1.6))
     y = np.arange(len(table))
-    ax.barh(y - 0.2, table["residual_estimates_percent"], 0.4, color="0.6", label="estimates")
-    ax.barh(y + 0.2, table["residual_calibrated_percent"], 0.4, color="#2ca02c", label="paper-calibrated")
+    for offset, column, color, label in ((-0.2, "residual_estimates_percent", "0.6", "estimates"),
+                                         (0.2, "residual_calibrated_percent", "#2ca02c", "paper-calibrated")):
+        values = table[column].to_numpy(float)
+        ax.barh(y + offset, values, 0.4, color=color, label=label)
+        for yi, v in zip(y, values):
+            if v == 0.0:
+                ax.text(0.5, yi + offset, "bound met", va="center", fontsize="x-small", color=color)
     ax.axvline(0, color="0.2", lw=0.8)
     for b in (-5, 5):
         ax.axvline(b, color="0.6", ls="--", lw=0.7)
-    ax.set_yticks(y, [f"{q} (paper {p})" for q, p in zip(table["quantity"], table["paper"])], fontsize="small")
+    ax.set_yticks(y, [f"{_units_in_brackets(q)}: paper {p}" for q, p in zip(table["quantity"], table["paper"])],
+                  fontsize="small")
     ax.invert_yaxis()
-    ax.set_xlabel("residual (model − paper)/|paper| [%]; bounds count only when violated; dashed: ±5 %")
-    ax.legend(loc="lower right", fontsize="small")
+    ax.set_xlabel("residual (model − paper) / |paper| [%]  (a bound counts only when violated; dashed: ±5 %)")
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2, fontsize="small")
     ax.set_title(title)
     return _finish(fig), ax
