@@ -84,7 +84,9 @@ def test_campaign_resumes_to_the_same_rows(tmp_path):
     for u in inputs:  # samples inside the ranges
         assert samples[u.key].between(u.low, u.high).all()
     with pytest.raises(ParameterError, match="different campaign"):
-        gsa.run_campaign("mc", part, size=4, seed=7, inputs=inputs, backend="serial")
+        gsa.run_campaign("mc", part, size=3, seed=8, inputs=inputs, backend="serial")
+    with pytest.raises(ParameterError, match="different campaign"):
+        gsa.run_campaign("morris", part, size=3, seed=7, inputs=inputs, backend="serial")
 
 
 def test_a_sobol_sample_grows_from_its_start(tmp_path):
