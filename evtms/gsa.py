@@ -78,7 +78,7 @@ SENSITIVITY_OUTPUTS = ("range_reduction_summer_percent", "range_reduction_winter
                        "savings_s1_percent", "savings_s2_percent")
 
 #: Default sample sizes and seeds of the stored campaigns.
-DEFAULTS = {"morris_trajectories": 40, "sobol_n": 512, "mc_n": 2000, "seed": 20250513, "max_sobol_inputs": 16,
+DEFAULTS = {"morris_trajectories": 40, "sobol_n": 1024, "mc_n": 2000, "seed": 20250513, "max_sobol_inputs": 16,
             "threshold": 0.1, "chunk": 256}
 
 
