@@ -105,7 +105,8 @@ class BatteryParameters(ParameterSet):
         0.025, plausible=(0.015, 0.04), unit="ohm", bounds=(1e-4, 1.0),
         source="engineering estimate: DC resistance of 2170/21700 NCA/NMC cells is typically "
                "20-30 mOhm at 25 C and mid SoC (manufacturer datasheets, pulse tests); pack 96s31p -> 77 mOhm"
-               "; plausible range: datasheet 20-30 mOhm at 25 C; lower for recent cells, higher below 20 C and at low SoC")
+               "; plausible range: datasheet 20-30 mOhm at 25 C; lower for recent cells, higher below 20 C and at low "
+               "SoC")
     entropy_coefficient_volts_per_kelvin: float = param(
         -1.0e-4, plausible=(-0.0003, 0.0001), unit="V/K", bounds=(-2e-3, 2e-3),
         source="engineering estimate: mid-SoC dU_OC/dT of NCA/graphite cylindrical cells is of order "

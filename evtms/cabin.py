@@ -81,7 +81,8 @@ class CabinParameters(ParameterSet):
         180.0, plausible=(120, 260), unit="kg", bounds=(20.0, 1000.0),
         source="engineering estimate: ~60 kg glazing (about 5 m2 x 5 mm x 2500 kg/m3) + ~120 kg "
                "of body panels enclosing the cabin (Model 3 body-in-white ~300 kg)"
-               "; plausible range: 4-6 mm glazing and 80-170 kg of panels; the range also covers the uncertainty of the heat capacity (specific heat held at its handbook mix)")
+               "; plausible range: 4-6 mm glazing and 80-170 kg of panels; the range also covers the uncertainty of "
+               "the heat capacity (specific heat held at its handbook mix)")
     specific_heat_shell_joules_per_kilogram_kelvin: float = param(
         620.0, unit="J/(kg K)", bounds=(300.0, 2000.0),
         source="mass-weighted mix of glass 840 and steel/aluminium 480-900 J/(kg K) (Incropera et al. 2007, Table A.1/A.3)")

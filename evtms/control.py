@@ -286,8 +286,9 @@ class ControlParameters(ParameterSet):
                                                source="engineering estimate: highest heating discharge air 45–55 °C"
                                                       "; plausible range: heating discharge air 45-55 C")
     mass_flow_supply_min_kilograms_per_second: float = param(
-        0.02, plausible=(0.015, 0.04), unit="kg/s", bounds=(0.0, 0.1), source="engineering estimate: lowest blower stage (~60 m3/h)"
-                                                     "; plausible range: lowest blower stage 45-120 m3/h")
+        0.02, plausible=(0.015, 0.04), unit="kg/s", bounds=(0.0, 0.1),
+        source="engineering estimate: lowest blower stage (~60 m3/h)"
+               "; plausible range: lowest blower stage 45-120 m3/h")
     mass_flow_supply_max_kilograms_per_second: float = param(
         0.16, unit="kg/s", bounds=(0.02, 0.5), source="blower rated flow of HeatPumpParameters (~480 m3/h)")
     pwr_backup_heater_rated_watts: float = param(
@@ -309,10 +310,11 @@ class ControlParameters(ParameterSet):
         source="Li-ion operating window 15–35 °C (Pesaran 2001, NREL/CP-540-30712), for reporting")
     temp_ptc_target_celsius: float = param(20.0, unit="°C", bounds=(0.0, 30.0),
                                            source="paper policy: the PTC preheats the pack to 20 °C")
-    temp_ptc_restart_celsius: float = param(17.0, plausible=(15.0, 19.0), unit="°C", bounds=(-40.0, 30.0),
-                                            source="paper policy, engineering estimate: 3 K hysteresis before the "
-                                                   "PTC restarts"
-                                                   "; plausible range: hysteresis of 1-5 K below the paper's 20 C target")
+    temp_ptc_restart_celsius: float = param(
+        17.0, plausible=(15.0, 19.0), unit="°C", bounds=(-40.0, 30.0),
+        source="paper policy, engineering estimate: 3 K hysteresis before the "
+               "PTC restarts"
+               "; plausible range: hysteresis of 1-5 K below the paper's 20 C target")
     temp_ptc_cold_target_celsius: float = param(
         10.0, unit="°C", bounds=(-20.0, 30.0),
         source="cold-only policy: heat the pack only to the lower edge of full power and regeneration "
@@ -337,11 +339,13 @@ class ControlParameters(ParameterSet):
         0.1, plausible=(0.05, 0.2), unit="kg/(s K)", bounds=(0.0, 10.0), source="tuned: full flow 2.5 K above set point"
                                                          "; plausible range: full flow 1.25-5 K above set point")
     gain_battery_integral_kilograms_per_second2_kelvin: float = param(
-        2e-4, plausible=(0.0001, 0.0004), unit="kg/(s2 K)", bounds=(0.0, 1.0), source="tuned: slow integral, pack time constant ~10 min"
-                                                          "; plausible range: integral time of the pack loop within a factor of 2")
+        2e-4, plausible=(0.0001, 0.0004), unit="kg/(s2 K)", bounds=(0.0, 1.0),
+        source="tuned: slow integral, pack time constant ~10 min"
+               "; plausible range: integral time of the pack loop within a factor of 2")
     mass_flow_motor_coolant_whr_kilograms_per_second: float = param(
-        0.15, plausible=(0.1, 0.25), unit="kg/s", bounds=(0.01, 2.0), source="engineering estimate: ~8 L/min through the WHR exchanger"
-                                                      "; plausible range: 5-14 L/min through the WHR exchanger")
+        0.15, plausible=(0.1, 0.25), unit="kg/s", bounds=(0.01, 2.0),
+        source="engineering estimate: ~8 L/min through the WHR exchanger"
+               "; plausible range: 5-14 L/min through the WHR exchanger")
 
     def __post_init__(self) -> None:
         super().__post_init__()

@@ -105,50 +105,84 @@ class CompressorParameters(ParameterSet):
         source=f"{_EST}: 27-34 cm3/rev automotive electric scroll class"
                "; plausible range: electric scrolls of 27-40 cm3/rev",
     )
-    speed_min_rpm: float = param(800.0, plausible=(600.0, 1500.0), unit="rpm", bounds=(0.0, 5000.0), source=f"{_EST}: inverter-driven scroll minimum speed"
-                                                                                 "; plausible range: inverter minimum speed 600-1500 rpm")
-    speed_max_rpm: float = param(8600.0, plausible=(7000.0, 10000.0), unit="rpm", bounds=(1000.0, 20000.0), source=f"{_EST}: automotive electric scroll maximum speed"
-                                                                                      "; plausible range: maximum speed 7000-10000 rpm")
+    speed_min_rpm: float = param(
+        800.0, plausible=(600.0, 1500.0), unit="rpm", bounds=(0.0, 5000.0),
+        source=f"{_EST}: inverter-driven scroll minimum speed"
+               "; plausible range: inverter minimum speed 600-1500 rpm")
+    speed_max_rpm: float = param(
+        8600.0, plausible=(7000.0, 10000.0), unit="rpm", bounds=(1000.0, 20000.0),
+        source=f"{_EST}: automotive electric scroll maximum speed"
+               "; plausible range: maximum speed 7000-10000 rpm")
     speed_ramp_rpm_per_second: float = param(
         500.0, plausible=(200.0, 1000.0), unit="rpm/s", bounds=(1.0, 1e5),
         source=f"{_EST}: inverter speed ramp of electric scroll compressors, a few hundred rpm/s (soft start)"
                "; plausible range: soft-start ramps of 200-1000 rpm/s")
-    a1: float = param(0.59, plausible=(0.49, 0.69), unit="-", source=f"Eq. (23) form; coefficient {_EST}"
-                                             "; plausible range: the level of the isentropic-efficiency map, +-0.1 (peak 0.6-0.8); the shape coefficients a2-a6 are held")
+    a1: float = param(
+        0.59, plausible=(0.49, 0.69), unit="-",
+        source=f"Eq. (23) form; coefficient {_EST}"
+               "; plausible range: the level of the isentropic-efficiency map, +-0.1 (peak 0.6-0.8); the shape "
+               "coefficients a2-a6 are held")
     a2: float = param(-0.03, unit="-", source=f"Eq. (23) form; coefficient {_EST}"
                                               "; held fixed under uncertainty: the map's level is varied through a1")
-    a3: float = param(0.08, unit="1/krpm", source=f"Eq. (23) form; coefficient {_EST}"
-                                                  "; held fixed under uncertainty: the map's level is varied through a1")
-    a4: float = param(0.001, unit="1/krpm", source=f"Eq. (23) form; coefficient {_EST}"
-                                                   "; held fixed under uncertainty: the map's level is varied through a1")
-    a5: float = param(-0.008, unit="1/krpm2", source=f"Eq. (23) form; coefficient {_EST}"
-                                                     "; held fixed under uncertainty: the map's level is varied through a1")
-    a6: float = param(0.0, unit="1/krpm2", source=f"Eq. (23) form; coefficient {_EST}"
-                                                  "; held fixed under uncertainty: the map's level is varied through a1")
-    b1: float = param(0.90, plausible=(0.82, 0.96), unit="-", source=f"Eq. (24) form; coefficient {_EST}"
-                                             "; plausible range: the level of the volumetric-efficiency map (0.8-0.95 at mid speed); the shape coefficients b2-b6 are held")
+    a3: float = param(
+        0.08, unit="1/krpm",
+        source=f"Eq. (23) form; coefficient {_EST}"
+               "; held fixed under uncertainty: the map's level is varied through a1")
+    a4: float = param(
+        0.001, unit="1/krpm",
+        source=f"Eq. (23) form; coefficient {_EST}"
+               "; held fixed under uncertainty: the map's level is varied through a1")
+    a5: float = param(
+        -0.008, unit="1/krpm2",
+        source=f"Eq. (23) form; coefficient {_EST}"
+               "; held fixed under uncertainty: the map's level is varied through a1")
+    a6: float = param(
+        0.0, unit="1/krpm2",
+        source=f"Eq. (23) form; coefficient {_EST}"
+               "; held fixed under uncertainty: the map's level is varied through a1")
+    b1: float = param(
+        0.90, plausible=(0.82, 0.96), unit="-",
+        source=f"Eq. (24) form; coefficient {_EST}"
+               "; plausible range: the level of the volumetric-efficiency map (0.8-0.95 at mid speed); the shape "
+               "coefficients b2-b6 are held")
     b2: float = param(-0.025, unit="-", source=f"Eq. (24) form; coefficient {_EST}"
                                                "; held fixed under uncertainty: the map's level is varied through b1")
-    b3: float = param(0.015, unit="1/krpm", source=f"Eq. (24) form; coefficient {_EST}"
-                                                   "; held fixed under uncertainty: the map's level is varied through b1")
-    b4: float = param(0.001, unit="1/krpm", source=f"Eq. (24) form; coefficient {_EST}"
-                                                   "; held fixed under uncertainty: the map's level is varied through b1")
-    b5: float = param(-0.0012, unit="1/krpm2", source=f"Eq. (24) form; coefficient {_EST}"
-                                                      "; held fixed under uncertainty: the map's level is varied through b1")
-    b6: float = param(0.0, unit="1/krpm2", source=f"Eq. (24) form; coefficient {_EST}"
-                                                  "; held fixed under uncertainty: the map's level is varied through b1")
+    b3: float = param(
+        0.015, unit="1/krpm",
+        source=f"Eq. (24) form; coefficient {_EST}"
+               "; held fixed under uncertainty: the map's level is varied through b1")
+    b4: float = param(
+        0.001, unit="1/krpm",
+        source=f"Eq. (24) form; coefficient {_EST}"
+               "; held fixed under uncertainty: the map's level is varied through b1")
+    b5: float = param(
+        -0.0012, unit="1/krpm2",
+        source=f"Eq. (24) form; coefficient {_EST}"
+               "; held fixed under uncertainty: the map's level is varied through b1")
+    b6: float = param(
+        0.0, unit="1/krpm2",
+        source=f"Eq. (24) form; coefficient {_EST}"
+               "; held fixed under uncertainty: the map's level is varied through b1")
     pressure_ratio_min: float = param(
         1.8, plausible=(1.4, 2.2), unit="-", bounds=(1.0, 5.0),
         source=f"{_EST}: minimum pressure ratio of a scroll compressor (lubrication, axial compliance)"
                "; plausible range: scroll minimum pressure ratio 1.4-2.2")
-    eta_is_min: float = param(0.30, plausible=(0.25, 0.4), unit="-", bounds=(0.05, 1.0), source=f"{_EST}: physical clamp of Eq. (23)"
-                                                                         "; plausible range: floor of the efficiency map")
-    eta_is_max: float = param(0.80, plausible=(0.7, 0.85), unit="-", bounds=(0.05, 1.0), source=f"{_EST}: physical clamp of Eq. (23)"
-                                                                         "; plausible range: best electric scrolls reach 0.7-0.85")
-    eta_vol_min: float = param(0.50, plausible=(0.4, 0.6), unit="-", bounds=(0.05, 1.0), source=f"{_EST}: physical clamp of Eq. (24)"
-                                                                          "; plausible range: floor of the volumetric map")
-    eta_vol_max: float = param(0.98, plausible=(0.93, 1.0), unit="-", bounds=(0.05, 1.0), source=f"{_EST}: physical clamp of Eq. (24)"
-                                                                          "; plausible range: ceiling of the volumetric map")
+    eta_is_min: float = param(
+        0.30, plausible=(0.25, 0.4), unit="-", bounds=(0.05, 1.0),
+        source=f"{_EST}: physical clamp of Eq. (23)"
+               "; plausible range: floor of the efficiency map")
+    eta_is_max: float = param(
+        0.80, plausible=(0.7, 0.85), unit="-", bounds=(0.05, 1.0),
+        source=f"{_EST}: physical clamp of Eq. (23)"
+               "; plausible range: best electric scrolls reach 0.7-0.85")
+    eta_vol_min: float = param(
+        0.50, plausible=(0.4, 0.6), unit="-", bounds=(0.05, 1.0),
+        source=f"{_EST}: physical clamp of Eq. (24)"
+               "; plausible range: floor of the volumetric map")
+    eta_vol_max: float = param(
+        0.98, plausible=(0.93, 1.0), unit="-", bounds=(0.05, 1.0),
+        source=f"{_EST}: physical clamp of Eq. (24)"
+               "; plausible range: ceiling of the volumetric map")
 
     def constants(self) -> "CompressorConstants":
         """Coefficients and limits as a flat tuple for the compiled solver."""
@@ -189,32 +223,47 @@ class HeatPumpParameters(ParameterSet):
     """
 
     ua_cabin_condenser_watts_per_kelvin: float = param(
-        250.0, plausible=(150.0, 400.0), unit="W/K", bounds=(1.0, 5000.0), source=f"{_EST}: inner condenser, ~2 NTU at 0.12 kg/s air"
-                                                        "; plausible range: 1.2-3.3 NTU at 0.12 kg/s air: core size not published")
+        250.0, plausible=(150.0, 400.0), unit="W/K", bounds=(1.0, 5000.0),
+        source=f"{_EST}: inner condenser, ~2 NTU at 0.12 kg/s air"
+               "; plausible range: 1.2-3.3 NTU at 0.12 kg/s air: core size not published")
     ua_cabin_evaporator_watts_per_kelvin: float = param(
-        300.0, plausible=(180.0, 480.0), unit="W/K", bounds=(1.0, 5000.0), source=f"{_EST}: HVAC evaporator core, ~2.5 NTU at 0.12 kg/s air"
-                                                        "; plausible range: 1.5-4 NTU at 0.12 kg/s air: core size not published")
+        300.0, plausible=(180.0, 480.0), unit="W/K", bounds=(1.0, 5000.0),
+        source=f"{_EST}: HVAC evaporator core, ~2.5 NTU at 0.12 kg/s air"
+               "; plausible range: 1.5-4 NTU at 0.12 kg/s air: core size not published")
     ua_outdoor_hx_watts_per_kelvin: float = param(
-        700.0, plausible=(450.0, 1100.0), unit="W/K", bounds=(1.0, 10000.0), source=f"{_EST}: front-end heat exchanger, ~1.2 NTU at design air flow"
-                                                         "; plausible range: 0.8-1.8 NTU at design air flow")
+        700.0, plausible=(450.0, 1100.0), unit="W/K", bounds=(1.0, 10000.0),
+        source=f"{_EST}: front-end heat exchanger, ~1.2 NTU at design air flow"
+               "; plausible range: 0.8-1.8 NTU at design air flow")
     ua_chiller_watts_per_kelvin: float = param(
-        600.0, plausible=(350.0, 1000.0), unit="W/K", bounds=(1.0, 10000.0), source=f"{_EST}: brazed-plate battery chiller"
-                                                         "; plausible range: brazed-plate chillers of 3-6 kW class")
+        600.0, plausible=(350.0, 1000.0), unit="W/K", bounds=(1.0, 10000.0),
+        source=f"{_EST}: brazed-plate battery chiller"
+               "; plausible range: brazed-plate chillers of 3-6 kW class")
     ua_motor_hx_watts_per_kelvin: float = param(
-        400.0, plausible=(250.0, 650.0), unit="W/K", bounds=(1.0, 10000.0), source=f"{_EST}: brazed-plate refrigerant/motor-coolant heat exchanger"
-                                                         "; plausible range: brazed-plate exchangers of 2-4 kW class")
+        400.0, plausible=(250.0, 650.0), unit="W/K", bounds=(1.0, 10000.0),
+        source=f"{_EST}: brazed-plate refrigerant/motor-coolant heat exchanger"
+               "; plausible range: brazed-plate exchangers of 2-4 kW class")
     superheat_kelvin: float = param(5.0, unit="K", bounds=(0.0, 30.0), source="paper, Heat pump system: superheat 5 K")
     subcool_kelvin: float = param(5.0, unit="K", bounds=(0.0, 30.0), source="paper, Heat pump system: subcooling 5 K")
-    temp_evap_min_celsius: float = param(-35.0, plausible=(-38.0, -30.0), unit="degC", bounds=(-40.0, 30.0), source=f"{_EST}: compressor envelope, low suction pressure"
-                                                                                          "; plausible range: suction-pressure limit of the compressor envelope")
-    temp_evap_max_celsius: float = param(25.0, plausible=(20.0, 28.0), unit="degC", bounds=(-40.0, 30.0), source=f"{_EST}: compressor envelope / maximum operating pressure of the EEV"
-                                                                                         "; plausible range: envelope / EEV pressure limit")
-    temp_cond_min_celsius: float = param(5.0, plausible=(2.0, 10.0), unit="degC", bounds=(0.0, 80.0), source=f"{_EST}: minimum head pressure held by the EEV"
-                                                                                      "; plausible range: head pressure the EEV holds")
-    temp_cond_max_celsius: float = param(75.0, plausible=(68.0, 78.0), unit="degC", bounds=(0.0, 80.0), source=f"{_EST}: high-pressure limit (~23.6 bar)"
-                                                                                       "; plausible range: high-pressure cut-out 20-25 bar")
-    temp_lift_min_kelvin: float = param(5.0, plausible=(3.0, 8.0), unit="K", bounds=(1.0, 40.0), source=f"{_EST}: minimum saturation-temperature lift"
-                                                                                  "; plausible range: minimum lift of scroll compressors")
+    temp_evap_min_celsius: float = param(
+        -35.0, plausible=(-38.0, -30.0), unit="degC", bounds=(-40.0, 30.0),
+        source=f"{_EST}: compressor envelope, low suction pressure"
+               "; plausible range: suction-pressure limit of the compressor envelope")
+    temp_evap_max_celsius: float = param(
+        25.0, plausible=(20.0, 28.0), unit="degC", bounds=(-40.0, 30.0),
+        source=f"{_EST}: compressor envelope / maximum operating pressure of the EEV"
+               "; plausible range: envelope / EEV pressure limit")
+    temp_cond_min_celsius: float = param(
+        5.0, plausible=(2.0, 10.0), unit="degC", bounds=(0.0, 80.0),
+        source=f"{_EST}: minimum head pressure held by the EEV"
+               "; plausible range: head pressure the EEV holds")
+    temp_cond_max_celsius: float = param(
+        75.0, plausible=(68.0, 78.0), unit="degC", bounds=(0.0, 80.0),
+        source=f"{_EST}: high-pressure limit (~23.6 bar)"
+               "; plausible range: high-pressure cut-out 20-25 bar")
+    temp_lift_min_kelvin: float = param(
+        5.0, plausible=(3.0, 8.0), unit="K", bounds=(1.0, 40.0),
+        source=f"{_EST}: minimum saturation-temperature lift"
+               "; plausible range: minimum lift of scroll compressors")
     mass_flow_outdoor_air_kilograms_per_second: float = param(
         0.6, plausible=(0.4, 0.9), unit="kg/s", bounds=(0.01, 5.0), source=f"{_EST}: ~1800 m3/h front-end fan flow"
                                                      "; plausible range: front-end fan flow 1200-2700 m3/h")
@@ -229,29 +278,38 @@ class HeatPumpParameters(ParameterSet):
                "would fall under atmospheric (1.0 bar at -26 degC) and the backup heater takes over"
                "; plausible range: low-ambient cut-off of R134a heat pumps")
     area_front_heat_exchanger_square_meters: float = param(
-        0.3, plausible=(0.2, 0.4), unit="m2", bounds=(0.0, 2.0), source=f"{_EST}: face area of a compact-car front-end module (~0.6 m x 0.5 m)"
-                                                  "; plausible range: front-end module face area +-30 %")
+        0.3, plausible=(0.2, 0.4), unit="m2", bounds=(0.0, 2.0),
+        source=f"{_EST}: face area of a compact-car front-end module (~0.6 m x 0.5 m)"
+               "; plausible range: front-end module face area +-30 %")
     ram_air_velocity_ratio: float = param(
         0.25, plausible=(0.15, 0.35), unit="-", bounds=(0.0, 1.0),
         source=f"{_EST}: core face velocity of a front-end module with the fan off, ~20-30 % of vehicle speed"
                "; plausible range: grille and core losses, 15-35 % of vehicle speed")
-    pwr_blower_rated_watts: float = param(350.0, plausible=(200.0, 450.0), unit="W", bounds=(0.0, 2000.0), source=f"{_EST}: 12 V HVAC blower at full speed"
-                                                                                        "; plausible range: 12 V HVAC blowers of 200-450 W")
+    pwr_blower_rated_watts: float = param(
+        350.0, plausible=(200.0, 450.0), unit="W", bounds=(0.0, 2000.0),
+        source=f"{_EST}: 12 V HVAC blower at full speed"
+               "; plausible range: 12 V HVAC blowers of 200-450 W")
     mass_flow_blower_rated_kilograms_per_second: float = param(
         0.16, plausible=(0.12, 0.2), unit="kg/s", bounds=(0.01, 2.0), source=f"{_EST}: ~480 m3/h HVAC blower rated flow"
                                                       "; plausible range: rated flow 360-600 m3/h")
-    pwr_outdoor_fan_rated_watts: float = param(400.0, plausible=(250.0, 600.0), unit="W", bounds=(0.0, 3000.0), source=f"{_EST}: front-end radiator/condenser fan"
-                                                                                             "; plausible range: front-end fans of 250-600 W")
+    pwr_outdoor_fan_rated_watts: float = param(
+        400.0, plausible=(250.0, 600.0), unit="W", bounds=(0.0, 3000.0),
+        source=f"{_EST}: front-end radiator/condenser fan"
+               "; plausible range: front-end fans of 250-600 W")
     mass_flow_outdoor_fan_rated_kilograms_per_second: float = param(
         0.8, plausible=(0.6, 1.1), unit="kg/s", bounds=(0.01, 5.0), source=f"{_EST}: front-end fan rated flow"
                                                      "; plausible range: rated flow 1800-3300 m3/h")
-    pwr_battery_pump_rated_watts: float = param(60.0, plausible=(30.0, 100.0), unit="W", bounds=(0.0, 1000.0), source=f"{_EST}: 12 V electric coolant pump"
-                                                                                             "; plausible range: 12 V coolant pumps of 30-100 W")
+    pwr_battery_pump_rated_watts: float = param(
+        60.0, plausible=(30.0, 100.0), unit="W", bounds=(0.0, 1000.0),
+        source=f"{_EST}: 12 V electric coolant pump"
+               "; plausible range: 12 V coolant pumps of 30-100 W")
     mass_flow_battery_pump_rated_kilograms_per_second: float = param(
         0.25, plausible=(0.18, 0.35), unit="kg/s", bounds=(0.01, 5.0), source=f"{_EST}: ~14 L/min glycol"
                                                       "; plausible range: rated flow 10-20 L/min")
-    pwr_motor_pump_rated_watts: float = param(60.0, plausible=(30.0, 100.0), unit="W", bounds=(0.0, 1000.0), source=f"{_EST}: 12 V electric coolant pump"
-                                                                                           "; plausible range: 12 V coolant pumps of 30-100 W")
+    pwr_motor_pump_rated_watts: float = param(
+        60.0, plausible=(30.0, 100.0), unit="W", bounds=(0.0, 1000.0),
+        source=f"{_EST}: 12 V electric coolant pump"
+               "; plausible range: 12 V coolant pumps of 30-100 W")
     mass_flow_motor_pump_rated_kilograms_per_second: float = param(
         0.25, plausible=(0.18, 0.35), unit="kg/s", bounds=(0.01, 5.0), source=f"{_EST}: ~14 L/min glycol"
                                                       "; plausible range: rated flow 10-20 L/min")

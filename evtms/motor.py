@@ -66,14 +66,16 @@ class MotorParameters(ParameterSet):
         60.0, plausible=(40.0, 90.0), unit="kg", bounds=(1.0, 500.0),
         source="engineering estimate: stator, rotor and housing of the ~200 kW Model 3 rear PMSRM "
                "(complete drive unit with gearbox and inverter ~90 kg)"
-               "; plausible range: thermally coupled share of the drive unit; covers the heat capacity's uncertainty (specific heat held)")
+               "; plausible range: thermally coupled share of the drive unit; covers the heat capacity's uncertainty "
+               "(specific heat held)")
     specific_heat_motor_joules_per_kilogram_kelvin: float = param(
         600.0, unit="J/(kg K)", bounds=(200.0, 2000.0),
         source="mass-weighted mix: electrical steel 460, copper 385, aluminium housing 900 J/(kg K) "
                "(Incropera et al. 2007, Table A.1), ~40% Al")
     conductance_jacket_watts_per_kelvin: float = param(
         250.0, plausible=(125.0, 500.0), unit="W/K", bounds=(1.0, 10000.0),
-        source="engineering estimate: water jacket h ~1500 W/(m2 K) x 0.17 m2 wetted area (h_mot,cool A_mot,cool, Eq. 19)"
+        source="engineering estimate: water jacket h ~1500 W/(m2 K) x 0.17 m2 wetted area (h_mot,cool A_mot,cool, Eq. "
+               "19)"
                "; plausible range: jacket h and wetted area each uncertain by ~40 %")
     conductance_radiator_watts_per_kelvin: float = param(
         600.0, plausible=(400.0, 900.0), unit="W/K", bounds=(1.0, 20000.0),
