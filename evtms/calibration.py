@@ -40,7 +40,8 @@ from evtms.parameters import ParameterError
 from evtms.paths import DATA_DIR
 
 __all__ = ["Target", "TARGETS", "PARAMETER_SETS", "CALIBRATED_FILE", "residuals", "objective", "residual_table",
-           "calibrate", "SUBSETS", "subset_table", "s2_optimum", "parameter_set", "calibrated_mapping", "changed_parameters", "load_calibration", "main"]
+           "calibrate", "calibration_inputs", "SUBSETS", "subset_table", "s2_optimum", "parameter_set",
+           "calibrated_mapping", "changed_parameters", "load_calibration", "main"]
 
 #: Where the paper-calibrated set is stored.
 CALIBRATED_FILE = DATA_DIR / "paper_calibrated.json"

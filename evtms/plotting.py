@@ -17,7 +17,7 @@ from evtms import paper, paths
 from evtms.cosim import TMS_POWER_COMPONENTS
 
 __all__ = ["save", "apply_style", "panel_letter", "number", "plot_powertrain", "plot_range_bars", "PAPER_COLORS",
-           "plot_morris", "plot_sobol", "plot_intervals", "plot_calibration_residuals"]
+           "plot_morris", "plot_sobol", "plot_intervals", "plot_calibration_residuals", "short_input_name"]
 
 PAPER_COLORS = {
     "cabin": "#1f77b4",
@@ -624,13 +624,14 @@ def plot_ga_convergence(generations_by_case: dict, title: str = "GA convergence"
 
 # --------------------------------------------------------------------------- uncertainty (notebook 08)
 
-def _short_input(key: str) -> str:
+def short_input_name(key: str) -> str:
     """``heat_pump.ua_cabin_condenser_watts_per_kelvin`` → ``heat_pump.ua_cabin_condenser`` (unit words dropped)."""
     section, name = key.split(".", 1)
-    for unit in sorted(("_watts_per_square_meter_kelvin", "_watts_per_kelvin", "_joules_per_kelvin", "_kilograms_per_second",
-                 "_kilograms", "_square_meters", "_cubic_meters", "_celsius", "_kelvin", "_watts", "_ohms",
-                 "_rpm_per_second", "_rpm", "_volts_per_kelvin", "_kilograms_per_second_kelvin",
-                 "_kilograms_per_second2_kelvin"), key=len, reverse=True):
+    units = ("_watts_per_square_meter_kelvin", "_watts_per_kelvin", "_joules_per_kelvin", "_kilograms_per_second",
+             "_kilograms", "_square_meters", "_cubic_meters", "_celsius", "_kelvin", "_watts", "_ohms",
+             "_rpm_per_second", "_rpm", "_volts_per_kelvin", "_kilograms_per_second_kelvin",
+             "_kilograms_per_second2_kelvin")
+    for unit in sorted(units, key=len, reverse=True):
         if name.endswith(unit):
             name = name[: -len(unit)]
             break
@@ -653,7 +654,7 @@ def plot_morris(morris, outputs: dict[str, str], top: int = 8, title: str = "Mor
         ax.barh(y, df["mu_star"], 0.6, xerr=df["mu_star_conf"], color="#1f77b4", label="μ* (95 % CI)",
                 error_kw={"elinewidth": 0.8, "capsize": 2})
         ax.plot(df["sigma"], y, "D", color="0.15", ms=4, label="σ")
-        ax.set_yticks(y, [_short_input(i) for i in df["input"]], fontsize=7)
+        ax.set_yticks(y, [short_input_name(i) for i in df["input"]], fontsize=7)
         ax.invert_yaxis()
         unit = label[label.rfind("(") + 1:label.rfind(")")] if "(" in label else "–"
         ax.set_xlabel(f"μ*, σ [{unit}]")
@@ -686,7 +687,7 @@ def plot_sobol(sobol, outputs: dict[str, str], title: str = "Sobol' indices (95 
                 error_kw={"elinewidth": 0.8, "capsize": 1.5})
         ax.barh(y + 0.2, df["ST"], 0.4, xerr=df["ST_conf"], color="#ff7f0e", label="total $S_T$",
                 error_kw={"elinewidth": 0.8, "capsize": 1.5})
-        ax.set_yticks(y, [_short_input(i) for i in order], fontsize=6.5)
+        ax.set_yticks(y, [short_input_name(i) for i in order], fontsize=6.5)
         ax.invert_yaxis()
         ax.set_xlim(-0.05, 1.05)
         ax.axvline(0, color="0.3", lw=0.6)

@@ -105,7 +105,8 @@ def test_outputs_of_the_estimates_match_the_single_runs():
     s = evtms.simulate(evtms.Scenario(season="summer")).summary
     w = evtms.simulate(evtms.Scenario(season="winter")).summary
     assert out["range_reduction_summer_percent"] == pytest.approx(s["range_reduction_percent"])
-    assert out["ptc_share_winter_percent"] == pytest.approx(100 * w["pwr_tms_avg_watts"]["ptc"] / w["pwr_tms_avg_watts"]["total"])
+    pw = w["pwr_tms_avg_watts"]
+    assert out["ptc_share_winter_percent"] == pytest.approx(100 * pw["ptc"] / pw["total"])
     assert out["pwr_heat_pump_s0_watts"] == pytest.approx(w["pwr_heat_pump_avg_watts"])
     hp1 = out["pwr_heat_pump_s1_watts"]
     assert out["savings_s1_percent"] == pytest.approx(100 * (1 - hp1 / w["pwr_heat_pump_avg_watts"]))
