@@ -23,8 +23,8 @@ chunk by chunk, so an interrupted campaign resumes where it stopped).  The
 runs go through :func:`evtms.parallel.Executor` (``serial``, ``processes``
 or ``dask``; ``--scheduler ADDRESS`` for a running Dask cluster)::
 
-    python -m evtms.gsa all --workers 2                 # stored campaigns (data/uncertainty)
-    python -m evtms.gsa sobol --sobol-n 2048 --out /tmp/gsa --backend dask
+    python -m evtms.gsa all --workers 2                 # the stored campaigns (data/uncertainty), ~13-20 min
+    python -m evtms.gsa sobol --sobol-n 2048 --backend dask --scheduler tcp://host:8786   # grow Sobol' on Dask
 """
 from __future__ import annotations
 
@@ -229,7 +229,9 @@ def run_campaign(method: str, out_dir: str | Path, *, size: int, seed: int = DEF
     out_dir : path
         Campaign directory (created).  If it already holds a campaign with
         the same design, seed and inputs, the rows already in ``results.csv``
-        are kept and only the missing points run.
+        are kept and only the missing points run; a Sobol' or Monte Carlo
+        campaign asked for a larger ``size`` grows (its stored sample is the
+        start of the larger one).
     size : int
         Morris: trajectories; Sobol: base sample N (N·(D+2) points); MC: points.
     seed : int
