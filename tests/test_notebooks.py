@@ -18,6 +18,7 @@ EXPECTED = {
     "04": ["04_sensitivity_summer", "04_sensitivity_winter"],
     "05": ["05_whr_energy", "05_whr_range", "05_s2_sweep", "05_best_parameters", "05_ga_convergence"],
     "06": ["06_all_weather", "06_all_weather_comfort", "06_all_weather_breakdown"],
+    "08": ["08_morris", "08_sobol", "08_intervals", "08_calibration_residuals"],
 }
 
 
