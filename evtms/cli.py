@@ -1,4 +1,4 @@
-"""Command line: ``evtms simulate``, ``sweep``, ``optimize`` and ``reproduce``.
+"""Command line: ``evtms simulate``, ``sweep``, ``optimize``, ``map`` and ``reproduce``.
 
 The flags that set :class:`evtms.Scenario`, :class:`evtms.optimize.GAConfig`
 and :class:`evtms.parallel.ParallelConfig` fields, their help, defaults and
@@ -21,7 +21,7 @@ from evtms import __version__, outputs
 from evtms.optimize import OBJECTIVES, STRATEGIES, GAConfig
 from evtms.parallel import ParallelConfig
 from evtms.parameters import ParameterError, ParameterSet, describe_allowed, field_kind, format_number, parse_text
-from evtms.scenario import Scenario
+from evtms.scenario import AUTO, WHR_AUTO_FIELDS, Scenario
 
 __all__ = ["main", "build_parser", "SWEEP_PARAMETERS"]
 
@@ -44,6 +44,11 @@ _EXAMPLES = {
   evtms optimize --whr S1 --t-amb -5                # paper budget: 50 x 40
   evtms optimize --whr S2 --population 8 --generations 5 --seed 1 --history ga.csv
   evtms optimize --whr S1 --backend dask --workers 2 --json""",
+    "map": """examples:
+  evtms map                                         # everything: -5 C verification, campaign, rule (data/)
+  evtms map --part campaign --scheduler tcp://10.0.0.5:8786
+  evtms map --part campaign --population 10 --generations 5 --out-dir /tmp/map
+  evtms map --part rule                             # refit the rule on data/whr_map.csv""",
     "reproduce": """examples:
   evtms reproduce                                   # every notebook, full budgets
   evtms reproduce --quick --only 00 --out /tmp/evtms""",
@@ -69,6 +74,8 @@ def _converter(f: dataclasses.Field):
     """argparse ``type`` of a declared field: parse and validate (argparse names the flag)."""
 
     def convert(text: str):
+        if f.name in WHR_AUTO_FIELDS and text.strip().lower() == AUTO:
+            return AUTO
         try:
             return parse_text(f, text)
         except ParameterError as exc:
@@ -160,6 +167,25 @@ def build_parser() -> argparse.ArgumentParser:
     o.add_argument("--history", metavar="PATH", type=_nonempty("--history"),
                    help="write the per-generation statistics as CSV")
     o.add_argument("--json", action="store_true", help="print the result as JSON")
+
+    m = sub.add_parser("map", help="WHR map: GA vs exhaustive search at -5 C, optima over ambient x cycle x trip, rule",
+                       epilog=_EXAMPLES["map"],
+                       description="Regenerate the WHR map files under data/ (or --out-dir): verify (S1 grid, S2 scan, "
+                                   "GA seeds at -5 C), campaign (GA per cell on Dask, resumable), rule (fit and "
+                                   "leave-one-out evaluation).")
+    m.add_argument("--part", choices=("all", "verify", "campaign", "rule"), default="all",
+                   help="what to (re)compute (default: all)")
+    m.add_argument("--scheduler", metavar="ADDRESS", type=_nonempty("--scheduler", "a scheduler address"),
+                   help="dask.distributed scheduler of an existing cluster (default: a LocalCluster of --workers)")
+    m.add_argument("--workers", metavar="N", type=_positive_int("--workers"), default=2,
+                   help="worker processes of the local pool or LocalCluster (default: 2)")
+    _add_declared(m, GAConfig, ("population", "generations", "seed"))
+    m.add_argument("--seeds", metavar="N", type=_positive_int("--seeds"), default=5,
+                   help="GA seeds compared with the grid at -5 C (default: 5)")
+    m.add_argument("--ambients", metavar="C1,C2,...", default=None,
+                   help="campaign ambients in C (default: -20,-15,-10,-5,0,5,10)")
+    m.add_argument("--out-dir", metavar="DIR", type=_nonempty("--out-dir"), default=None,
+                   help="folder of the map files (default: the repository's data/)")
 
     r = sub.add_parser("reproduce", help="run the numbered notebooks with papermill", epilog=_EXAMPLES["reproduce"],
                        description="Execute notebooks/NN_*.ipynb into OUT/papermill_runs and OUT/figures.")
@@ -266,6 +292,60 @@ def _cmd_optimize(args) -> int:
     return 0
 
 
+def _positive_int(flag: str):
+    """argparse ``type``: a whole number of at least 1."""
+
+    def convert(text: str) -> int:
+        try:
+            x = float(text)
+        except ValueError:
+            x = math.nan
+        if not math.isfinite(x) or x != int(x) or x < 1 or x > 256:
+            raise argparse.ArgumentTypeError(f"expected a whole number in [1, 256], got {text!r}")
+        return int(x)
+
+    convert.__name__ = flag
+    return convert
+
+
+def _cmd_map(args) -> int:
+    from pathlib import Path
+
+    from evtms import whr_map
+    from evtms.paths import DATA_DIR
+
+    ambients = whr_map.MAP_AMBIENTS_CELSIUS
+    if args.ambients is not None:
+        try:
+            ambients = tuple(_sweep_values("temp_amb_celsius", args.ambients))
+        except ParameterError as exc:
+            raise ParameterError(str(exc).replace("--values", "--ambients", 1)) from None
+    config = GAConfig(**_fields(args, GAConfig))
+    out = Path(args.out_dir) if args.out_dir else DATA_DIR
+    outputs.check_output_dir(str(out), "--out-dir")
+    out.mkdir(parents=True, exist_ok=True)
+    tty = sys.stderr.isatty()
+    if args.part in ("all", "verify"):
+        files = whr_map.write_verification(seeds=range(args.seeds), config=config, workers=args.workers,
+                                           progress=tty, data_dir=out)
+        print("verification: " + ", ".join(str(p) for p in files.values()))
+    if args.part in ("all", "campaign"):
+        cells = whr_map.campaign_cells(ambients)
+        df = whr_map.run_campaign(out / whr_map.MAP_FILE.name, cells, config, scheduler_address=args.scheduler,
+                                  workers=args.workers, progress=tty)
+        print(f"campaign: {len(df)} cells in {out / whr_map.MAP_FILE.name} "
+              f"({df.attrs['wall_time_seconds']:.0f} s wall for this run)")
+    if args.part in ("all", "rule"):
+        import pandas as pd
+
+        path = out / whr_map.MAP_FILE.name
+        if not path.is_file():
+            raise ParameterError(f"--part rule: no campaign results in {path} (run --part campaign first)")
+        _, ev = whr_map.write_rule(pd.read_csv(path), workers=args.workers, progress=tty, data_dir=out)
+        print(whr_map.rule_summary(ev).to_string(index=False, float_format=lambda x: f"{x:.3g}"))
+    return 0
+
+
 def _cmd_reproduce(args) -> int:
     from evtms.reproduce import reproduce
 
@@ -290,6 +370,8 @@ def main(argv: list[str] | None = None) -> int:
             return _cmd_sweep(args)
         if args.command == "optimize":
             return _cmd_optimize(args)
+        if args.command == "map":
+            return _cmd_map(args)
         return _cmd_reproduce(args)
     except ParameterError as exc:
         print(f"evtms {args.command}: error: {str(exc).splitlines()[0]}", file=sys.stderr)

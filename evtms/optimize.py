@@ -438,8 +438,10 @@ def _deap_types():
 class _Evaluator:
     """Memoised, penalised fitness of one optimisation run (parent-side state only)."""
 
-    def __init__(self, strategy, temp_amb_celsius, config, objective, executor, cycle, repeats, bar):
+    def __init__(self, strategy, temp_amb_celsius, config, objective, executor, cycle, repeats, bar,
+                 evaluate=summary_of):
         self.strategy = strategy
+        self.evaluate = evaluate
         self.temp_amb = float(temp_amb_celsius)
         self.config = config
         self.objective = OBJECTIVES[objective]
@@ -456,7 +458,7 @@ class _Evaluator:
         new = list(dict.fromkeys(k for k in keys if k not in self.cache))
         if new:
             scenarios = [_scenario(self.strategy, k, self.temp_amb, self.cycle, self.repeats) for k in new]
-            for key, summary in zip(new, self.executor.map(summary_of, scenarios)):
+            for key, summary in zip(new, self.executor.map(self.evaluate, scenarios)):
                 self.cache[key] = summary
         return len(new)
 
@@ -567,6 +569,7 @@ def optimize_whr(
     cycle: str = "wltc3b",
     repeats: int = 2,
     executor: Executor | None = None,
+    evaluate: Callable[[Scenario], dict] = summary_of,
 ) -> WHRResult:
     """Optimise the parameters of a WHR strategy with a genetic algorithm.
 
@@ -594,6 +597,11 @@ def optimize_whr(
         Pool to run the simulations on (kept open afterwards); by default one
         :class:`~evtms.parallel.Executor` of ``backend``/``workers`` is opened
         for the whole optimisation and closed at its end.
+    evaluate : callable, optional
+        Picklable function Scenario → summary dict scored by ``objective``
+        (default :func:`evtms.parallel.summary_of`, the whole drive); e.g.
+        :class:`evtms.whr_map.WarmSummary` scores a drive after a
+        preconditioning part.
 
     Returns
     -------
@@ -631,7 +639,7 @@ def optimize_whr(
     steps = [config.resolution_watts if strategy == "S2" else config.resolution_kelvin] * len(bounds)
     # baseline in this process first: it builds the cached drive trace and refrigerant table,
     # which forked workers then inherit
-    baseline = summary_of(_scenario("S0", (), temp_amb, cycle, repeats))
+    baseline = evaluate(_scenario("S0", (), temp_amb, cycle, repeats))
     individual_type = _deap_types()
 
     bar = None
@@ -639,7 +647,7 @@ def optimize_whr(
         from tqdm.auto import tqdm
 
         bar = tqdm(total=config.generations + 1, desc=f"GA {strategy} at {temp_amb:g} °C", unit="gen")
-    evaluator = _Evaluator(strategy, temp_amb, config, objective, executor, cycle, repeats, bar)
+    evaluator = _Evaluator(strategy, temp_amb, config, objective, executor, cycle, repeats, bar, evaluate)
     rng = random.Random(config.seed)
 
     def repair(ind):

@@ -24,7 +24,7 @@ from evtms.control import BATTERY_POLICIES as _BATTERY_POLICIES
 from evtms.cycles import CYCLES
 from evtms.parameters import ParameterError, ParameterSet, check_range, param
 
-__all__ = ["Scenario", "SEASONS", "WHR_STRATEGIES", "THERMAL_MANAGEMENT", "SEASON_DEFAULTS", "FLAGS", "BOUNDS",
+__all__ = ["Scenario", "AUTO", "WHR_AUTO_FIELDS", "SEASONS", "WHR_STRATEGIES", "THERMAL_MANAGEMENT", "SEASON_DEFAULTS", "FLAGS", "BOUNDS",
            "TEMP_MOTOR_REF_CELSIUS", "HYSTERESIS_MIN_KELVIN"]
 
 SEASONS = ("neutral", "summer", "winter", "off")
@@ -59,6 +59,11 @@ _T_AMB_BOUNDS = (-40.0, 55.0)
 _Q_WHR_BOUNDS = (paper.value("q_whr_min_watts"), paper.value("q_whr_max_watts"))
 
 _SEASON_NOTE = "default: the season's"
+
+#: Value of a WHR parameter that asks for the fitted rule of the WHR map (:func:`evtms.whr_map.rule_parameters`).
+AUTO = "auto"
+#: WHR parameters that accept :data:`AUTO`.
+WHR_AUTO_FIELDS = ("temp_whr_on_celsius", "temp_whr_off_celsius", "q_whr_watts")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -96,6 +101,13 @@ class Scenario(ParameterSet):
         S1 hysteresis thresholds, T_on ∈ [T_amb+3, 75], T_off ∈ [T_amb, T_on−3].
     q_whr_watts : float, optional
         S2 regulated recovery heat, 100–700 W.
+
+        Each of the three WHR parameters may be ``"auto"``: the value is taken
+        from the rule fitted to the WHR map (``data/whr_rule.json``,
+        :func:`evtms.whr_map.rule_parameters`) for the scenario's ambient,
+        cycle and laps (a cold start); the chosen numbers replace ``"auto"`` in
+        the fields, and :meth:`resolved` (hence ``summary["scenario"]``) lists
+        the fields that came from the rule under ``whr_parameters_from_rule``.
 
     Raises
     ------
@@ -157,22 +169,53 @@ class Scenario(ParameterSet):
         None, unit="°C", bounds=(_T_AMB_BOUNDS[0] + HYSTERESIS_MIN_KELVIN, TEMP_MOTOR_REF_CELSIUS), optional=True,
         flag="--t-on", metavar="C",
         help=f"S1 motor temperature that starts recovery, in [T_amb+{HYSTERESIS_MIN_KELVIN:g}, "
-             f"{TEMP_MOTOR_REF_CELSIUS:g}]",
+             f"{TEMP_MOTOR_REF_CELSIUS:g}], or auto (the WHR map's rule)",
         source="paper, 'Constraints': T_amb + 3 K ≤ T_on ≤ 75 °C")
     temp_whr_off_celsius: float | None = param(
         None, unit="°C", bounds=(_T_AMB_BOUNDS[0], TEMP_MOTOR_REF_CELSIUS - HYSTERESIS_MIN_KELVIN), optional=True,
         flag="--t-off", metavar="C",
-        help=f"S1 motor temperature that stops recovery, in [T_amb, T_on-{HYSTERESIS_MIN_KELVIN:g}]",
+        help=f"S1 motor temperature that stops recovery, in [T_amb, T_on-{HYSTERESIS_MIN_KELVIN:g}], or auto",
         source="paper, 'Constraints': T_amb ≤ T_off ≤ T_on − 3 K")
     q_whr_watts: float | None = param(
         None, unit="W", bounds=_Q_WHR_BOUNDS, optional=True, flag="--q-whr", metavar="W",
-        help="S2 regulated recovery heat", source="paper, 'Constraints': 100 W ≤ Q_whr ≤ 700 W")
+        help="S2 regulated recovery heat, or auto (the WHR map's rule)", source="paper, 'Constraints': 100 W ≤ Q_whr ≤ 700 W")
 
     def __post_init__(self) -> None:
+        auto = tuple(n for n in WHR_AUTO_FIELDS
+                     if isinstance(getattr(self, n), str) and getattr(self, n).strip().lower() == AUTO)
+        for name in auto:
+            object.__setattr__(self, name, None)
         super().__post_init__()
         if self.duration_seconds is not None and self.cycle != "parked":
             raise ParameterError("--duration applies to --cycle parked only")
+        if auto:
+            self._resolve_auto(auto)
         self._check_whr()
+
+    def _resolve_auto(self, auto: tuple[str, ...]) -> None:
+        """Replace the ``"auto"`` WHR parameters by the rule's values for this scenario."""
+        needed = {"S1": ("temp_whr_on_celsius", "temp_whr_off_celsius"), "S2": ("q_whr_watts",)}.get(self.whr, ())
+        if any(n not in needed for n in auto):
+            raise ParameterError("--q-whr applies to --whr S2 only" if "q_whr_watts" in auto
+                                 else "--t-on/--t-off apply to --whr S1 only")
+        if not self.thermal_management_on:
+            raise ParameterError(f"--whr {self.whr}: waste heat recovery needs thermal management on")
+        from evtms.whr_map import rule_parameters
+
+        chosen = rule_parameters(self.whr, self.temp_amb, self.cycle, self.repeats)
+        for name in auto:
+            object.__setattr__(self, name, float(chosen[name]))
+        if self.whr == "S1" and len(auto) == 1:  # the given threshold stays; the other keeps the hysteresis
+            given = next(n for n in needed if n not in auto)
+            t_on = self.temp_whr_on_celsius
+            t_off = self.temp_whr_off_celsius
+            if t_on - t_off < HYSTERESIS_MIN_KELVIN:
+                if given == "temp_whr_on_celsius":
+                    object.__setattr__(self, "temp_whr_off_celsius", max(self.temp_amb, t_on - HYSTERESIS_MIN_KELVIN))
+                else:
+                    object.__setattr__(self, "temp_whr_on_celsius",
+                                       min(TEMP_MOTOR_REF_CELSIUS, t_off + HYSTERESIS_MIN_KELVIN))
+        object.__setattr__(self, "_whr_from_rule", auto)
 
     def _check_whr(self) -> None:
         has_s1 = self.temp_whr_on_celsius is not None or self.temp_whr_off_celsius is not None
@@ -230,6 +273,9 @@ class Scenario(ParameterSet):
         d["temp_amb_celsius"] = self.temp_amb
         d["solar_direct_watts_per_square_meter"] = self.solar_direct
         d["solar_diffuse_watts_per_square_meter"] = self.solar_diffuse
+        auto = getattr(self, "_whr_from_rule", ())
+        if auto:
+            d["whr_parameters_from_rule"] = list(auto)
         return d
 
 
