@@ -114,7 +114,7 @@ class Executor:
                 self._client = Client(self.dask_address)
             else:
                 self._cluster = LocalCluster(n_workers=self.config.worker_count, threads_per_worker=1,
-                                             processes=True, dashboard_address=None)
+                                             processes=True, dashboard_address=":0")
                 self._client = Client(self._cluster)
         return self._client
 

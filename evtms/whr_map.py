@@ -542,9 +542,9 @@ def predict(rule: dict[str, Any], strategy: str, temp_amb_celsius: float, speed_
     return dict(zip(GENE_NAMES[strategy], project(strategy, raw, temp_amb_celsius)))
 
 
-def load_rule(path: str | os.PathLike = RULE_FILE) -> dict[str, Any]:
-    """The stored rule (``data/whr_rule.json``), or :class:`ParameterError` naming the command that makes it."""
-    path = Path(path)
+def load_rule(path: str | os.PathLike | None = None) -> dict[str, Any]:
+    """The stored rule (default :data:`RULE_FILE`), or :class:`ParameterError` naming the command that makes it."""
+    path = Path(RULE_FILE if path is None else path)
     try:
         return json.loads(path.read_text(encoding="utf-8"))
     except (OSError, ValueError):
