@@ -619,3 +619,163 @@ def plot_ga_convergence(generations_by_case: dict, title: str = "GA convergence"
     axes[0].set_ylabel("penalised mean heat-pump power $\\hat J$ [W]")
     fig.suptitle(title)
     return _finish(fig), axes
+
+
+# WHR map (notebook 07) ---------------------------------------------------------------
+TRIP_LABELS = {"cold1": "cold start, 1 lap", "cold2": "cold start, 2 laps", "cold4": "cold start, 4 laps",
+               "warm": "warm (after preconditioning)"}
+CYCLE_LABELS = {"wltc3b": "WLTC 3b", "udds": "UDDS", "hwfet": "HWFET"}
+_TRIP_STYLE = {"cold1": ("o", ":"), "cold2": ("s", "-"), "cold4": ("^", "--"), "warm": ("D", "-.")}
+
+
+def plot_s1_landscape(grid, ga_path=None, ga_best=None, paper_point=None, tolerance_percent: float = 0.5,
+                      ax=None, title: str = "S1: heat-pump saving on the feasible grid"):
+    """Heat map of the S1 saving over (T_on, T_off) with the GA's simulated genes, optima and the paper's point.
+
+    Parameters
+    ----------
+    grid : pandas.DataFrame
+        :func:`evtms.whr_map.s1_grid` (``temp_whr_on_celsius``, ``temp_whr_off_celsius``,
+        ``pwr_heat_pump_avg_watts``, ``savings_heat_pump_percent``).
+    ga_path : pandas.DataFrame, optional
+        Simulated genes of one GA run (``generation``, the genes), drawn as dots shaded by generation.
+    ga_best : sequence of (T_on, T_off), optional
+        The GA's best point per seed (stars).
+    paper_point : (T_on, T_off), optional
+        The paper's optimum (63.2 / 11.4 °C at −5 °C).
+    tolerance_percent : float
+        The contour encloses the points within this share of the grid's best J.
+    """
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(7.4, 5.6))
+    else:
+        fig = ax.figure
+    on = np.sort(grid["temp_whr_on_celsius"].unique())
+    off = np.sort(grid["temp_whr_off_celsius"].unique())
+    z = grid.pivot(index="temp_whr_off_celsius", columns="temp_whr_on_celsius",
+                   values="savings_heat_pump_percent").reindex(index=off, columns=on).to_numpy()
+    j = grid.pivot(index="temp_whr_off_celsius", columns="temp_whr_on_celsius",
+                   values="pwr_heat_pump_avg_watts").reindex(index=off, columns=on).to_numpy()
+    mesh = ax.pcolormesh(on, off, z, shading="nearest", cmap="viridis", rasterized=True)
+    fig.colorbar(mesh, ax=ax, label="heat-pump saving versus S0 [%]")
+    best = np.nanmin(j)
+    near = np.where(np.isfinite(j), (j <= best * (1 + tolerance_percent / 100.0)).astype(float), np.nan)
+    ax.contour(on, off, near, levels=[0.5], colors="w", linewidths=1.4)
+    ax.plot([], [], color="w", lw=1.4, label=f"within {tolerance_percent:g} % of the best J")
+    if ga_path is not None and len(ga_path):
+        ax.scatter(ga_path["temp_whr_on_celsius"], ga_path["temp_whr_off_celsius"], c=ga_path["generation"],
+                   cmap="Greys", vmin=-0.3 * ga_path["generation"].max(), s=5, lw=0, alpha=0.8,
+                   label="GA simulated genes, seed 0 (darker: later generation)", rasterized=True)
+    i = int(np.nanargmin(grid["pwr_heat_pump_avg_watts"].to_numpy()))
+    g = grid.iloc[i]
+    ax.scatter([g["temp_whr_on_celsius"]], [g["temp_whr_off_celsius"]], marker="X", s=110, color="#ff7f0e",
+               edgecolor="k", zorder=6, label="grid optimum", clip_on=False)
+    if ga_best is not None:
+        pts = np.asarray(list(ga_best), dtype=float)
+        ax.scatter(pts[:, 0], pts[:, 1], marker="*", s=170, facecolor="none", edgecolor="#d62728", lw=1.4,
+                   zorder=7, label="GA optimum, each seed", clip_on=False)
+    if paper_point is not None:
+        ax.scatter([paper_point[0]], [paper_point[1]], marker="P", s=120, color="#e377c2", edgecolor="k",
+                   zorder=7, label=f"paper optimum {paper_point[0]:g} / {paper_point[1]:g} °C")
+    ax.set_xlabel("$T_{on}$ [°C]")
+    ax.set_ylabel("$T_{off}$ [°C]")
+    ax.set_title(title)
+    leg = ax.legend(loc="upper left", fontsize="small", facecolor="0.78", framealpha=1.0)
+    leg.get_frame().set_edgecolor("0.5")
+    return _finish(fig), ax
+
+
+def plot_whr_map(map_df, title: str = "Optimal WHR parameters over ambient, cycle and trip"):
+    """Optima versus ambient: rows T_on, T_off (S1), Q_whr (S2) and the S1 saving; one column per cycle; one line per trip."""
+    cycles = [c for c in CYCLE_LABELS if c in set(map_df["cycle"])]
+    rows = (("S1", "temp_whr_on_celsius", "S1 $T_{on}$ [°C]"), ("S1", "temp_whr_off_celsius", "S1 $T_{off}$ [°C]"),
+            ("S2", "q_whr_watts", "S2 $Q_{whr}$ [W]"), ("S1", "savings_heat_pump_percent", "S1 saving [%]"),
+            ("S2", "savings_heat_pump_percent", "S2 saving [%]"))
+    fig, axes = plt.subplots(len(rows), len(cycles), figsize=(4.3 * len(cycles), 2.5 * len(rows)), sharex=True,
+                             sharey="row", squeeze=False)
+    for j, cyc in enumerate(cycles):
+        for i, (strategy, col, label) in enumerate(rows):
+            ax = axes[i, j]
+            for k, (trip, (marker, ls)) in enumerate(_TRIP_STYLE.items()):
+                d = map_df[(map_df.cycle == cyc) & (map_df.strategy == strategy) & (map_df.trip == trip)]
+                d = d.sort_values("temp_amb_celsius")
+                if len(d):
+                    ax.plot(d["temp_amb_celsius"], d[col], marker=marker, ls=ls, ms=4, color=f"C{k}",
+                            label=TRIP_LABELS[trip], clip_on=False)
+            if col == "temp_whr_off_celsius":
+                amb = np.sort(map_df["temp_amb_celsius"].unique())
+                ax.plot(amb, amb, color="0.6", lw=0.8, ls="--", label="$T_{amb}$ (lower bound)")
+            if col == "q_whr_watts":
+                qlo, qhi = paper.value("q_whr_min_watts"), paper.value("q_whr_max_watts")
+                ax.axhline(qhi, color="0.6", lw=0.8, ls="-.", label="bounds of $Q_{whr}$")
+                ax.axhline(qlo, color="0.6", lw=0.8, ls="-.")
+                _pad_limits(ax, qlo, qhi)
+            if i == 0:
+                ax.set_title(CYCLE_LABELS[cyc])
+            if j == 0:
+                ax.set_ylabel(label)
+            if i == len(rows) - 1:
+                ax.set_xlabel("ambient temperature [°C]")
+    handles, labels = axes[1, 0].get_legend_handles_labels()
+    extra_h, extra_l = axes[2, 0].get_legend_handles_labels()
+    for h, l in zip(extra_h, extra_l):
+        if l not in labels:
+            handles.append(h)
+            labels.append(l)
+    fig.legend(handles, labels, loc="lower center", ncol=3, bbox_to_anchor=(0.5, -0.005), fontsize="small")
+    fig.suptitle(title)
+    fig.tight_layout(rect=(0, 0.05, 1, 1))
+    return fig, axes
+
+
+RULE_LABELS = {"rule_loo": "fitted rule,\nleave-one-out", "rule": "fitted rule,\nall cells",
+               "fixed_minus5": "fixed −5 °C\noptimum", "always_on": "always on", "paper": "paper's −5 °C\noptimum"}
+
+
+def plot_rule_penalty(evaluation, title: str = "Energy lost by a deployable rule instead of each cell's optimum"):
+    """Penalty in heat-pump power (% of the cell optimum) per rule: mean bar, worst cell as a marker; S1 and S2 panels."""
+    strategies = [s for s in ("S1", "S2") if s in set(evaluation["strategy"])]
+    fig, axes = plt.subplots(1, len(strategies), figsize=(6.2 * len(strategies), 4.2), squeeze=False)
+    for ax, s in zip(axes[0], strategies):
+        d = evaluation[evaluation.strategy == s]
+        names = [r for r in RULE_LABELS if r in set(d["rule"])]
+        mean = [d[d.rule == r]["penalty_heat_pump_percent"].mean() for r in names]
+        worst = [d[d.rule == r]["penalty_heat_pump_percent"].max() for r in names]
+        x = np.arange(len(names))
+        ax.bar(x, mean, color=[f"C{i}" for i in range(len(names))], alpha=0.85, label="mean over cells")
+        ax.scatter(x, worst, marker="v", color="k", zorder=5, label="worst cell")
+        for xi, m in zip(x, mean):
+            ax.annotate(f"{m:.2f}", (xi, m), textcoords="offset points", xytext=(0, 3), ha="center",
+                        fontsize="small")
+        ax.set_xticks(x, [RULE_LABELS[r] for r in names], fontsize="small")
+        ax.set_yscale("symlog", linthresh=0.1)
+        ax.set_ylabel("heat-pump power above the cell optimum [%]")
+        ax.set_title(f"{s} ({d[['temp_amb_celsius', 'cycle', 'trip']].drop_duplicates().shape[0]} cold-start cells)")
+        ax.legend(loc="upper left", fontsize="small")
+    fig.suptitle(title)
+    return _finish(fig), axes[0]
+
+
+def plot_steady_state(map_df, title: str = "WHR saving: cold start versus warm (steady) driving"):
+    """Heat-pump saving (A, B) and range gain (C, D) at each cell's optimum versus ambient, S1 and S2, one line per trip."""
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7.4), sharex=True)
+    for j, s in enumerate(("S1", "S2")):
+        for i, (col, label) in enumerate((("savings_heat_pump_percent", "heat-pump saving [%]"),
+                                          ("range_gain_percent", "range gain [%]"))):
+            ax = axes[i, j]
+            for k, (trip, (marker, ls)) in enumerate(_TRIP_STYLE.items()):
+                d = map_df[(map_df.strategy == s) & (map_df.trip == trip)]
+                if not len(d):
+                    continue
+                g = d.groupby("temp_amb_celsius")[col]
+                ax.plot(g.mean().index, g.mean().to_numpy(), marker=marker, ls=ls, color=f"C{k}",
+                        label=TRIP_LABELS[trip])
+                ax.fill_between(g.min().index, g.min().to_numpy(), g.max().to_numpy(), color=f"C{k}", alpha=0.12,
+                                lw=0)
+            ax.set_ylabel(f"{s} {label}")
+            if i == 1:
+                ax.set_xlabel("ambient temperature [°C]")
+            panel_letter(ax, "ABCD"[2 * i + j])
+    axes[0, 0].legend(loc="best", fontsize="small", title="line: mean of 3 cycles; band: range", title_fontsize="small")
+    fig.suptitle(title)
+    return _finish(fig), axes

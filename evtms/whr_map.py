@@ -270,7 +270,8 @@ def ga_seeds(strategy: str, seeds: Sequence[int], temp_amb_celsius: float = pape
                                progress=False, cycle=cycle, repeats=repeats)
             row = res.row()
             row.pop("wall_time_seconds")
-            rows.append({"seed": int(seed), **row})
+            rows.append({"seed": int(seed), "population": config.population, "generations": config.generations,
+                         **row})
             ev = res.evaluations
             cols = [f"{n}_simulated" for n in GENE_NAMES[strategy]]
             p = ev[["generation", *cols, "objective_watts"]].rename(columns=dict(zip(cols, GENE_NAMES[strategy])))

@@ -17,6 +17,7 @@ EXPECTED = {
     "03": ["03_cabin_loads", "03_tms_power", "03_range"],
     "04": ["04_sensitivity_summer", "04_sensitivity_winter"],
     "05": ["05_whr_energy", "05_whr_range", "05_s2_sweep", "05_best_parameters", "05_ga_convergence"],
+    "07": ["07_s1_landscape", "07_s2_scan", "07_whr_map", "07_steady_state", "07_rule_penalty"],
 }
 
 
