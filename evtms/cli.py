@@ -22,6 +22,7 @@ from evtms.optimize import OBJECTIVES, STRATEGIES, GAConfig
 from evtms.parallel import ParallelConfig
 from evtms.parameters import ParameterError, ParameterSet, describe_allowed, field_kind, format_number, parse_text
 from evtms.scenario import AUTO, WHR_AUTO_FIELDS, Scenario
+from evtms.whr_map import MAP_OBJECTIVE
 
 __all__ = ["main", "build_parser", "SWEEP_PARAMETERS"]
 
@@ -180,6 +181,9 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--workers", metavar="N", type=_positive_int("--workers"), default=2,
                    help="worker processes of the local pool or LocalCluster (default: 2)")
     _add_declared(m, GAConfig, ("population", "generations", "seed"))
+    m.add_argument("--objective", choices=tuple(OBJECTIVES), default=MAP_OBJECTIVE,
+                   help=f"GA objective of the campaign (default: {MAP_OBJECTIVE}, heat-pump power plus "
+                        "the unmet-comfort penalty)")
     m.add_argument("--seeds", metavar="N", type=_positive_int("--seeds"), default=5,
                    help="GA seeds compared with the grid at -5 C (default: 5)")
     m.add_argument("--ambients", metavar="C1,C2,...", default=None,
@@ -331,8 +335,8 @@ def _cmd_map(args) -> int:
         print("verification: " + ", ".join(str(p) for p in files.values()))
     if args.part in ("all", "campaign"):
         cells = whr_map.campaign_cells(ambients)
-        df = whr_map.run_campaign(out / whr_map.MAP_FILE.name, cells, config, scheduler_address=args.scheduler,
-                                  workers=args.workers, progress=tty)
+        df = whr_map.run_campaign(out / whr_map.MAP_FILE.name, cells, config, objective=args.objective,
+                                  scheduler_address=args.scheduler, workers=args.workers, progress=tty)
         print(f"campaign: {len(df)} cells in {out / whr_map.MAP_FILE.name} "
               f"({df.attrs['wall_time_seconds']:.0f} s wall for this run)")
     if args.part in ("all", "rule"):

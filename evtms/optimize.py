@@ -11,7 +11,12 @@ Objective: the mean power J(θ) of one simulated drive (2 × WLTC Class 3b,
 its WHR comparison; ``objective="pwr_tms_avg_watts.total"`` optimises the total TMS
 power instead. The battery PTC does not depend on the WHR strategy, so both
 objectives differ by (nearly) a constant and rank candidates the same way;
-both are reported.
+both are reported. ``objective="pwr_heat_pump_comfort_watts"`` adds
+λ_c × ``unmet_cabin_kelvin_hours`` (:data:`COMFORT_PENALTY_WATTS_PER_KELVIN_HOUR`)
+to the heat-pump power, which turns the paper's "cabin at set point" hard
+constraint into a penalty: below about −10 °C the heat pump runs at its
+capacity, and a pure-WHR S1 phase with a cold motor loop under-heats the cabin
+while it lowers the heat-pump power (evtms.whr_map).
 
 Constraints (paper, "Constraints"), with the limits read from
 :mod:`evtms.scenario`:
@@ -52,6 +57,7 @@ from evtms.report import flat_summary
 from evtms.scenario import HYSTERESIS_MIN_KELVIN, TEMP_MOTOR_REF_CELSIUS, Scenario
 
 __all__ = [
+    "COMFORT_PENALTY_WATTS_PER_KELVIN_HOUR",
     "GAConfig",
     "WHRResult",
     "GENE_NAMES",
@@ -76,10 +82,22 @@ GENE_NAMES = {
     "S2": ("q_whr_watts",),
 }
 
+#: λ_c of the objective ``pwr_heat_pump_comfort_watts`` (W of mean power per K h of unmet cabin comfort):
+#: large enough that a strategy which saves heat-pump power by under-heating the cabin never wins
+#: (0.01 K h more than the best comfortable point costs 100 W, more than any WHR saving per 0.01 K h).
+COMFORT_PENALTY_WATTS_PER_KELVIN_HOUR = 1.0e4
+
+
+def _comfort_objective(s: dict) -> float:
+    return float(s["pwr_heat_pump_avg_watts"]) + COMFORT_PENALTY_WATTS_PER_KELVIN_HOUR * float(
+        s.get("unmet_cabin_kelvin_hours") or 0.0)
+
+
 #: Objective name → function of a simulation summary returning watts.
 OBJECTIVES: dict[str, Callable[[dict], float]] = {
     "pwr_heat_pump_avg_watts": lambda s: float(s["pwr_heat_pump_avg_watts"]),
     "pwr_tms_avg_watts.total": lambda s: float(s["pwr_tms_avg_watts"]["total"]),
+    "pwr_heat_pump_comfort_watts": _comfort_objective,
 }
 
 

@@ -728,30 +728,45 @@ def plot_whr_map(map_df, title: str = "Optimal WHR parameters over ambient, cycl
     return fig, axes
 
 
-RULE_LABELS = {"rule_loo": "fitted rule,\nleave-one-out", "rule": "fitted rule,\nall cells",
+RULE_LABELS = {"rule_loo": "shipped rule,\nleave-one-out", "rule": "shipped rule,\nall cells",
+               "rule_linear_loo": "linear rule,\nleave-one-out", "rule_quadratic_loo": "quadratic rule,\nleave-one-out",
                "fixed_minus5": "fixed −5 °C\noptimum", "always_on": "always on", "paper": "paper's −5 °C\noptimum"}
 
 
-def plot_rule_penalty(evaluation, title: str = "Energy lost by a deployable rule instead of each cell's optimum"):
-    """Penalty in heat-pump power (% of the cell optimum) per rule: mean bar, worst cell as a marker; S1 and S2 panels."""
+def plot_rule_penalty(evaluation, form: str | None = None,
+                      title: str = "Energy lost by a deployable rule instead of each cell's optimum"):
+    """Penalty in heat-pump power (% of the cell optimum) per rule: mean bar, worst cell as a marker; S1 and S2 panels.
+
+    ``form`` names the shipped rule's form in the labels (e.g. ``"quadratic"``).
+    """
+    labels = dict(RULE_LABELS)
+    if form:
+        labels["rule_loo"] = f"shipped ({form}),\nleave-one-out"
+        labels["rule"] = f"shipped ({form}),\nall cells"
     strategies = [s for s in ("S1", "S2") if s in set(evaluation["strategy"])]
-    fig, axes = plt.subplots(1, len(strategies), figsize=(6.2 * len(strategies), 4.2), squeeze=False)
+    fig, axes = plt.subplots(1, len(strategies), figsize=(7.2 * len(strategies), 4.4), squeeze=False)
     for ax, s in zip(axes[0], strategies):
         d = evaluation[evaluation.strategy == s]
-        names = [r for r in RULE_LABELS if r in set(d["rule"])]
+        names = [r for r in labels if r in set(d["rule"])]
         mean = [d[d.rule == r]["penalty_heat_pump_percent"].mean() for r in names]
         worst = [d[d.rule == r]["penalty_heat_pump_percent"].max() for r in names]
         x = np.arange(len(names))
-        ax.bar(x, mean, color=[f"C{i}" for i in range(len(names))], alpha=0.85, label="mean over cells")
-        ax.scatter(x, worst, marker="v", color="k", zorder=5, label="worst cell")
+        ax.bar(x, mean, color=[f"C{i}" for i in range(len(names))], alpha=0.85)
+        ax.scatter(x, worst, marker="v", color="k", zorder=5)
         for xi, m in zip(x, mean):
-            ax.annotate(f"{m:.2f}", (xi, m), textcoords="offset points", xytext=(0, 3), ha="center",
-                        fontsize="small")
-        ax.set_xticks(x, [RULE_LABELS[r] for r in names], fontsize="small")
-        ax.set_yscale("symlog", linthresh=0.1)
+            ax.annotate(f"{m:.2f}".replace("-0.00", "0.00"), (xi, max(m, 0.0)), textcoords="offset points",
+                        xytext=(0, 3), ha="center", fontsize="small")
+        ax.set_xticks(x, [labels[r] for r in names], fontsize="x-small")
+        top = max(max(worst), max(mean), 0.1)
+        ax.set_ylim(min(0.0, min(mean)) - 0.03 * top, 1.15 * top)
+        ax.axhline(0.0, color="0.3", lw=0.8)
         ax.set_ylabel("heat-pump power above the cell optimum [%]")
         ax.set_title(f"{s} ({d[['temp_amb_celsius', 'cycle', 'trip']].drop_duplicates().shape[0]} cold-start cells)")
-        ax.legend(loc="upper left", fontsize="small")
+        from matplotlib.patches import Patch
+        from matplotlib.lines import Line2D
+
+        ax.legend([Patch(color="0.6"), Line2D([], [], marker="v", color="k", ls="")],
+                  ["mean over cells", "worst cell"], loc="upper left", fontsize="small")
     fig.suptitle(title)
     return _finish(fig), axes[0]
 
@@ -776,6 +791,17 @@ def plot_steady_state(map_df, title: str = "WHR saving: cold start versus warm (
             if i == 1:
                 ax.set_xlabel("ambient temperature [°C]")
             panel_letter(ax, "ABCD"[2 * i + j])
-    axes[0, 0].legend(loc="best", fontsize="small", title="line: mean of 3 cycles; band: range", title_fontsize="small")
+    handles, labels = axes[0, 0].get_legend_handles_labels()
     fig.suptitle(title)
-    return _finish(fig), axes
+    fig.tight_layout(rect=(0, 0.06, 1, 1))
+    fig.legend(handles, labels, loc="lower center", ncol=4, fontsize="small", bbox_to_anchor=(0.5, 0.0),
+               title="line: mean over the three cycles; band: their range", title_fontsize="small")
+    return fig, axes
+
+
+def relabel_panel(ax, letter: str) -> None:
+    """Replace the bold panel letter a plotting function drew on ``ax`` by ``letter``."""
+    for t in list(ax.texts):
+        if t.get_fontweight() == "bold" and len(t.get_text()) <= 2:
+            t.remove()
+    panel_letter(ax, letter)

@@ -43,14 +43,15 @@ import pandas as pd
 
 from evtms import paper
 from evtms.cosim import TMS_POWER_COMPONENTS
-from evtms.optimize import GENE_NAMES, STRATEGIES, GAConfig, gene_bounds, optimize_whr, project
+from evtms.optimize import OBJECTIVES, GENE_NAMES, STRATEGIES, GAConfig, gene_bounds, optimize_whr, project
 from evtms.parallel import Executor, map_parallel, summary_of
 from evtms.parameters import ParameterError
 from evtms.paths import DATA_DIR
 from evtms.scenario import HYSTERESIS_MIN_KELVIN, TEMP_MOTOR_REF_CELSIUS, Scenario
 
 __all__ = [
-    "MAP_AMBIENTS_CELSIUS", "MAP_CYCLES", "MAP_TRIPS", "PRECONDITIONING_SECONDS", "RULE_FEATURES",
+    "MAP_AMBIENTS_CELSIUS", "MAP_CYCLES", "MAP_TRIPS", "MAP_OBJECTIVE", "PRECONDITIONING_SECONDS", "RULE_FEATURES",
+    "RULE_FORMS", "RULE_FORM",
     "GRID_S1_FILE", "GRID_S2_FILE", "GA_SEEDS_FILE", "GA_PATH_FILE", "MAP_FILE", "RULE_FILE", "RULE_EVALUATION_FILE",
     "WarmSummary", "grid_row", "cycle_features", "trip_scenario", "s1_grid", "s2_scan", "ga_seeds",
     "near_optimal_band", "verification_table", "campaign_cells", "run_campaign", "fit_rule", "predict",
@@ -66,6 +67,9 @@ MAP_TRIPS = ("cold1", "cold2", "cold4", "warm")
 #: A warm trip drives whole laps for at least this long before and again while it is scored (s):
 #: one WLTC (1800 s), two UDDS, three HWFET.
 PRECONDITIONING_SECONDS = 1800.0
+#: Objective of the campaign: heat-pump power plus the comfort penalty (the paper's "cabin at set point" as a
+#: penalty; at −5 °C no grid point leaves the comfort band, so there it equals the paper's objective).
+MAP_OBJECTIVE = "pwr_heat_pump_comfort_watts"
 #: Features of the rule, in order (besides the intercept).
 RULE_FEATURES = ("temp_amb_celsius", "speed_mean_meters_per_second", "log_trip_duration_seconds")
 
@@ -398,19 +402,20 @@ def _comfort(summary: dict, prefix: str) -> dict[str, float]:
             f"energy_backup_heater_{prefix}_joules": float(summary.get("energy_backup_heater_joules") or 0.0)}
 
 
-def campaign_cell(cell: tuple, config: GAConfig = GAConfig()) -> dict[str, Any]:
+def campaign_cell(cell: tuple, config: GAConfig = GAConfig(), objective: str = MAP_OBJECTIVE) -> dict[str, Any]:
     """Optimise one cell serially (a Dask task): its row of the map."""
     strategy, t_amb, cycle, trip = cell
     repeats, evaluate, scored = trip_scenario(trip, cycle)
     feats = cycle_features(cycle)
     t0 = time.perf_counter()
-    res = optimize_whr(strategy, t_amb, config, backend="serial", progress=False, cycle=cycle, repeats=repeats,
-                       evaluate=evaluate or summary_of)
+    res = optimize_whr(strategy, t_amb, config, objective=objective, backend="serial", progress=False, cycle=cycle,
+                       repeats=repeats, evaluate=evaluate or summary_of)
     row = dict(zip(_CELL_KEYS, cell))
     row.update(repeats=repeats, trip_duration_seconds=scored, start="warm" if trip == "warm" else "cold",
                speed_mean_meters_per_second=feats["speed_mean_meters_per_second"],
                lap_duration_seconds=feats["lap_duration_seconds"], seed=config.seed,
-               population=config.population, generations=config.generations)
+               population=config.population, generations=config.generations, objective=objective,
+               objective_s0_watts=res.baseline_objective_watts, objective_best_watts=res.best_objective_watts)
     r = res.row()
     r.pop("strategy")
     r.pop("temp_amb_celsius")
@@ -425,15 +430,22 @@ def campaign_cell(cell: tuple, config: GAConfig = GAConfig()) -> dict[str, Any]:
     return row
 
 
-def _done_cells(path: Path) -> set[tuple]:
+def _done_cells(path: Path, objective: str | None = None, config: GAConfig | None = None) -> set[tuple]:
     if not path.is_file() or path.stat().st_size == 0:
         return set()
     df = pd.read_csv(path)
+    if objective is not None and "objective" in df and set(df["objective"]) != {objective}:
+        raise ParameterError(f"{path}: holds a campaign with objective {', '.join(sorted(set(df['objective'])))}, "
+                             f"not {objective}; use another --out-dir")
+    if config is not None and {"population", "generations"} <= set(df) and \
+            (set(df["population"]) != {config.population} or set(df["generations"]) != {config.generations}):
+        raise ParameterError(f"{path}: holds a campaign with another GA budget; use another --out-dir")
     return {(r.strategy, float(r.temp_amb_celsius), r.cycle, r.trip) for r in df.itertuples()}
 
 
 def run_campaign(path: str | os.PathLike = MAP_FILE, cells: Sequence[tuple] | None = None,
-                 config: GAConfig = GAConfig(), *, scheduler_address: str | None = None, workers: int | None = 2,
+                 config: GAConfig = GAConfig(), *, objective: str = MAP_OBJECTIVE,
+                 scheduler_address: str | None = None, workers: int | None = 2,
                  progress: bool = True) -> pd.DataFrame:
     """Run the GA in every cell not yet in ``path``, one Dask task per cell, appending rows as cells finish.
 
@@ -446,6 +458,8 @@ def run_campaign(path: str | os.PathLike = MAP_FILE, cells: Sequence[tuple] | No
         Default :func:`campaign_cells` (2 × 7 × 3 × 4 = 168 GAs).
     config : GAConfig
         Budget (default: the paper's 50 × 40).
+    objective : str
+        GA objective (:data:`evtms.optimize.OBJECTIVES`); default :data:`MAP_OBJECTIVE`.
     scheduler_address : str, optional
         A running ``dask.distributed`` scheduler; ``None`` starts a ``LocalCluster`` of ``workers``.
     progress : bool
@@ -460,7 +474,7 @@ def run_campaign(path: str | os.PathLike = MAP_FILE, cells: Sequence[tuple] | No
 
     path = Path(path)
     cells = campaign_cells() if cells is None else [tuple(c) for c in cells]
-    done = _done_cells(path)
+    done = _done_cells(path, objective, config)
     todo = [c for c in cells if (c[0], float(c[1]), c[2], c[3]) not in done]
     t0 = time.perf_counter()
     if todo:
@@ -473,7 +487,7 @@ def run_campaign(path: str | os.PathLike = MAP_FILE, cells: Sequence[tuple] | No
             bar = tqdm(total=len(cells), initial=len(cells) - len(todo), desc="WHR map", unit="cell")
         try:
             client = ex._dask_client()
-            futures = [client.submit(campaign_cell, c, config, pure=False) for c in todo]
+            futures = [client.submit(campaign_cell, c, config, objective, pure=False) for c in todo]
             header = not (path.is_file() and path.stat().st_size > 0)
             for fut in as_completed(futures):
                 row = fut.result()
@@ -498,22 +512,37 @@ def run_campaign(path: str | os.PathLike = MAP_FILE, cells: Sequence[tuple] | No
 
 
 # 3. The rule ---------------------------------------------------------------------------
-def _design(temp_amb, speed, trip_seconds) -> np.ndarray:
+#: Rule forms: name → feature names after the intercept (``temp_amb_celsius_squared`` = T_amb², ``…_times_…`` products).
+RULE_FORMS = {
+    "linear": RULE_FEATURES,
+    "quadratic": (*RULE_FEATURES, "temp_amb_celsius_squared", "temp_amb_celsius_times_log_trip_duration_seconds"),
+}
+
+
+def _design(temp_amb, speed, trip_seconds, form: str = "linear") -> np.ndarray:
     t = np.atleast_1d(np.asarray(temp_amb, dtype=float))
     v = np.broadcast_to(np.asarray(speed, dtype=float), t.shape)
-    d = np.broadcast_to(np.asarray(trip_seconds, dtype=float), t.shape)
-    return np.column_stack([np.ones_like(t), t, v, np.log(d)])
+    d = np.log(np.broadcast_to(np.asarray(trip_seconds, dtype=float), t.shape))
+    cols = [np.ones_like(t), t, v, d]
+    if form == "quadratic":
+        cols += [t ** 2, t * d]
+    elif form != "linear":
+        raise ParameterError(f"rule form: unknown {form!r}; allowed: {', '.join(RULE_FORMS)}")
+    return np.column_stack(cols)
 
 
-def fit_rule(map_df: pd.DataFrame) -> dict[str, Any]:
-    """Least-squares rule θ = c0 + c1 T_amb + c2 v_mean + c3 ln(t_trip) per gene, from the cold-start cells.
+def fit_rule(map_df: pd.DataFrame, form: str = "linear") -> dict[str, Any]:
+    """Least-squares rule per gene from the cold-start cells of the map.
+
+    ``linear``: θ = c0 + c1 T_amb + c2 v_mean + c3 ln(t_trip); ``quadratic`` adds
+    c4 T_amb² + c5 T_amb ln(t_trip) (:data:`RULE_FORMS`).
 
     Returns
     -------
     dict
-        ``coefficients``: gene → [c0, c1, c2, c3] (features :data:`RULE_FEATURES`);
+        ``form``, ``features`` (after the intercept), ``coefficients``: gene → list;
         ``cycles``: cycle → lap duration (s) and mean speed (m/s);
-        ``cells``: number of cells fitted per strategy; the features' fitted range.
+        ``cells``: number of cells fitted per strategy; the fitted ambient range.
     """
     cold = map_df[map_df["start"] == "cold"]
     coef: dict[str, list[float]] = {}
@@ -522,23 +551,23 @@ def fit_rule(map_df: pd.DataFrame) -> dict[str, Any]:
         sub = cold[cold["strategy"] == strategy]
         if sub.empty:
             continue
-        X = _design(sub["temp_amb_celsius"], sub["speed_mean_meters_per_second"], sub["trip_duration_seconds"])
+        X = _design(sub["temp_amb_celsius"], sub["speed_mean_meters_per_second"], sub["trip_duration_seconds"], form)
         for g in GENE_NAMES[strategy]:
             c, *_ = np.linalg.lstsq(X, sub[g].to_numpy(dtype=float), rcond=None)
             coef[g] = [float(x) for x in c]
         cells[strategy] = int(len(sub))
     cyc = (cold.groupby("cycle")[["lap_duration_seconds", "speed_mean_meters_per_second"]].first()
            .to_dict(orient="index"))
-    return {"features": list(RULE_FEATURES), "coefficients": coef, "cells": cells,
+    return {"form": form, "features": list(RULE_FORMS[form]), "coefficients": coef, "cells": cells,
             "cycles": {k: {kk: float(vv) for kk, vv in v.items()} for k, v in cyc.items()},
             "temp_amb_range_celsius": [float(cold["temp_amb_celsius"].min()), float(cold["temp_amb_celsius"].max())],
-            "objective": "pwr_heat_pump_avg_watts"}
+            "objective": str(cold["objective"].iloc[0]) if "objective" in cold else "pwr_heat_pump_avg_watts"}
 
 
 def predict(rule: dict[str, Any], strategy: str, temp_amb_celsius: float, speed_mean_meters_per_second: float,
             trip_duration_seconds: float) -> dict[str, float]:
     """The rule's genes for a condition, projected onto the feasible set (:func:`evtms.optimize.project`)."""
-    X = _design(temp_amb_celsius, speed_mean_meters_per_second, trip_duration_seconds)[0]
+    X = _design(temp_amb_celsius, speed_mean_meters_per_second, trip_duration_seconds, rule.get("form", "linear"))[0]
     raw = [float(X @ np.asarray(rule["coefficients"][g])) for g in GENE_NAMES[strategy]]
     return dict(zip(GENE_NAMES[strategy], project(strategy, raw, temp_amb_celsius)))
 
@@ -586,13 +615,13 @@ def _simple_rules(row, fixed: dict[str, dict[str, float]]) -> dict[str, dict[str
     return {k: dict(zip(GENE_NAMES[s], project(s, [v[g] for g in GENE_NAMES[s]], t))) for k, v in out.items()}
 
 
-def evaluate_rules(map_df: pd.DataFrame, *, backend: str = "processes", workers: int | None = 2,
-                   progress: bool = False) -> pd.DataFrame:
+def evaluate_rules(map_df: pd.DataFrame, form: str = "linear", *, backend: str = "processes",
+                   workers: int | None = 2, progress: bool = False) -> pd.DataFrame:
     """Energy penalty of deployable rules in every cold-start cell of the map.
 
-    Rules: ``rule_loo`` (:func:`fit_rule` refitted without the cell's condition
-    — ambient × cycle × trip — and applied to it), ``rule`` (fitted on all
-    cells), ``fixed_minus5`` (the cell optimum at −5 °C, WLTC, 2 laps, for every
+    Rules: ``rule_loo`` (:func:`fit_rule` of ``form`` refitted without the cell's
+    condition — ambient × cycle × trip — and applied to it), ``rule`` (fitted on all
+    cells), ``rule_<other form>_loo`` (the other forms, left out the same way), ``fixed_minus5`` (the cell optimum at −5 °C, WLTC, 2 laps, for every
     cell), ``always_on`` (S1: T_on = T_amb + ΔT_min, T_off = T_amb, recovery from
     the first heat; S2: the largest Q_whr) and ``paper`` (63.2 / 11.4 °C, 402.6 W).
 
@@ -605,7 +634,7 @@ def evaluate_rules(map_df: pd.DataFrame, *, backend: str = "processes", workers:
         over the trip and ``savings_heat_pump_percent`` versus S0.
     """
     cold = map_df[map_df["start"] == "cold"].reset_index(drop=True)
-    full = fit_rule(cold)
+    full = fit_rule(cold, form)
     t_ref = paper.value("temp_amb_winter_celsius")
     fixed = {}
     for s in STRATEGIES:
@@ -615,10 +644,13 @@ def evaluate_rules(map_df: pd.DataFrame, *, backend: str = "processes", workers:
     cases = []
     for row in cold.itertuples():
         cond = (cold.temp_amb_celsius == row.temp_amb_celsius) & (cold.cycle == row.cycle) & (cold.trip == row.trip)
-        loo = fit_rule(cold[~cond])
         feats = (row.temp_amb_celsius, row.speed_mean_meters_per_second, row.trip_duration_seconds)
-        rules = {"rule_loo": predict(loo, row.strategy, *feats), "rule": predict(full, row.strategy, *feats),
-                 **_simple_rules(row, fixed)}
+        rules = {"rule_loo": predict(fit_rule(cold[~cond], form), row.strategy, *feats),
+                 "rule": predict(full, row.strategy, *feats)}
+        for other in RULE_FORMS:
+            if other != form:
+                rules[f"rule_{other}_loo"] = predict(fit_rule(cold[~cond], other), row.strategy, *feats)
+        rules.update(_simple_rules(row, fixed))
         for name, genes in rules.items():
             cases.append((row, name, genes))
     items = [(_scenario(r.strategy, [g[n] for n in GENE_NAMES[r.strategy]], r.temp_amb_celsius, r.cycle, r.repeats),
@@ -626,9 +658,12 @@ def evaluate_rules(map_df: pd.DataFrame, *, backend: str = "processes", workers:
     results = map_parallel(grid_row, items, backend=backend, workers=workers, progress=progress,
                            description="rules")
     rows = []
+    objective = OBJECTIVES[str(cold["objective"].iloc[0]) if "objective" in cold else "pwr_heat_pump_avg_watts"]
     for (r, name, genes), res in zip(cases, results):
         j = res["pwr_heat_pump_avg_watts"]
         pen = j - r.pwr_heat_pump_best_watts
+        j_obj = objective({**res, "pwr_tms_avg_watts": {"total": res["pwr_tms_avg_watts.total"]}})
+        j_obj_best = getattr(r, "objective_best_watts", r.pwr_heat_pump_best_watts)
         rows.append({"strategy": r.strategy, "temp_amb_celsius": r.temp_amb_celsius, "cycle": r.cycle,
                      "trip": r.trip, "rule": name,
                      **{g: genes.get(g, np.nan) for g in ("temp_whr_on_celsius", "temp_whr_off_celsius",
@@ -639,6 +674,11 @@ def evaluate_rules(map_df: pd.DataFrame, *, backend: str = "processes", workers:
                      "penalty_heat_pump_watt_hours": pen * r.trip_duration_seconds / 3600.0,
                      "savings_heat_pump_percent": 100.0 * (1.0 - j / r.pwr_heat_pump_s0_watts),
                      "savings_best_heat_pump_percent": r.savings_heat_pump_percent,
+                     "penalty_objective_watts": j_obj - j_obj_best,
+                     "penalty_objective_percent": 100.0 * (j_obj - j_obj_best) / j_obj_best,
+                     "unmet_cabin_kelvin_hours": res["unmet_cabin_kelvin_hours"],
+                     "unmet_cabin_extra_kelvin_hours": res["unmet_cabin_kelvin_hours"]
+                     - getattr(r, "unmet_cabin_best_kelvin_hours", 0.0),
                      "time_cabin_outside_band_seconds": res["time_cabin_outside_band_seconds"]})
     return pd.DataFrame(rows)
 
@@ -654,19 +694,26 @@ def rule_summary(evaluation: pd.DataFrame) -> pd.DataFrame:
         "penalty_total_watt_hours": g["penalty_heat_pump_watt_hours"].sum(),
         "savings_mean_heat_pump_percent": g["savings_heat_pump_percent"].mean(),
         "savings_best_mean_heat_pump_percent": g["savings_best_heat_pump_percent"].mean(),
+        "penalty_objective_mean_percent": g["penalty_objective_percent"].mean(),
+        "unmet_cabin_extra_max_kelvin_hours": g["unmet_cabin_extra_kelvin_hours"].max(),
     })
     return out.reset_index()
 
 
-def write_rule(map_df: pd.DataFrame, *, backend: str = "processes", workers: int | None = 2, progress: bool = False,
-               data_dir: Path = DATA_DIR) -> tuple[dict, pd.DataFrame]:
-    """Fit the rule on the map's cold-start cells, evaluate it and the simple rules, store both."""
-    rule = fit_rule(map_df)
+#: Form of the shipped rule: on the stored map the linear form loses less heat-pump energy left out
+#: (summed over the cells, and in the worst cell) than the quadratic one, whose mean percentage is lower (notebook 07).
+RULE_FORM = "linear"
+
+
+def write_rule(map_df: pd.DataFrame, form: str = RULE_FORM, *, backend: str = "processes", workers: int | None = 2,
+               progress: bool = False, data_dir: Path = DATA_DIR) -> tuple[dict, pd.DataFrame]:
+    """Fit the rule of ``form`` on the map's cold-start cells, evaluate it, the other forms and the simple rules, store."""
+    rule = fit_rule(map_df, form)
     rule["campaign"] = {"population": int(map_df["population"].iloc[0]),
                         "generations": int(map_df["generations"].iloc[0])}
     data_dir = Path(data_dir)
     (data_dir / RULE_FILE.name).write_text(json.dumps(rule, indent=2, sort_keys=True) + "\n", encoding="utf-8")
-    ev = evaluate_rules(map_df, backend=backend, workers=workers, progress=progress)
+    ev = evaluate_rules(map_df, form, backend=backend, workers=workers, progress=progress)
     ev.to_csv(data_dir / RULE_EVALUATION_FILE.name, index=False, float_format="%.6g")
     return rule, ev
 

@@ -207,3 +207,31 @@ class _nullcontext:
 
     def __exit__(self, *exc):
         return False
+
+
+def test_comfort_objective_adds_the_unmet_cabin_penalty():
+    from evtms.optimize import COMFORT_PENALTY_WATTS_PER_KELVIN_HOUR, OBJECTIVES
+
+    f = OBJECTIVES[whr_map.MAP_OBJECTIVE]
+    assert f({"pwr_heat_pump_avg_watts": 800.0, "unmet_cabin_kelvin_hours": None}) == 800.0
+    assert f({"pwr_heat_pump_avg_watts": 800.0, "unmet_cabin_kelvin_hours": 0.01}) == pytest.approx(
+        800.0 + 0.01 * COMFORT_PENALTY_WATTS_PER_KELVIN_HOUR)
+
+
+def test_stored_map_is_complete_and_the_shipped_rule_is_its_fit():
+    df = pd.read_csv(whr_map.MAP_FILE)
+    got = {(r.strategy, float(r.temp_amb_celsius), r.cycle, r.trip) for r in df.itertuples()}
+    assert got == set(whr_map.campaign_cells())
+    assert set(df["objective"]) == {whr_map.MAP_OBJECTIVE}
+    assert set(df["population"]) == {paper.value("ga_population")}
+    assert set(df["generations"]) == {paper.value("ga_generations")}
+    feasible = df[df.strategy == "S1"]
+    assert (feasible.temp_whr_off_celsius >= feasible.temp_amb_celsius - 1e-9).all()
+    assert (feasible.temp_whr_on_celsius - feasible.temp_whr_off_celsius >= HYSTERESIS_MIN_KELVIN - 1e-9).all()
+    shipped = whr_map.load_rule()
+    fitted = whr_map.fit_rule(df)
+    for gene, c in fitted["coefficients"].items():
+        np.testing.assert_allclose(shipped["coefficients"][gene], c, rtol=1e-9, atol=1e-9)
+    # with the comfort penalty no optimum under-heats the cabin noticeably more than S0
+    extra = df.unmet_cabin_best_kelvin_hours - df.unmet_cabin_s0_kelvin_hours
+    assert extra.max() < 0.01
