@@ -174,8 +174,8 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Regenerate the WHR map files under data/ (or --out-dir): verify (S1 grid, S2 scan, "
                                    "GA seeds at -5 C), campaign (GA per cell on Dask, resumable), rule (fit and "
                                    "leave-one-out evaluation).")
-    m.add_argument("--part", choices=("all", "verify", "campaign", "rule"), default="all",
-                   help="what to (re)compute (default: all)")
+    m.add_argument("--part", choices=("all", "verify", "campaign", "long", "rule"), default="all",
+                   help="what to (re)compute (default: all; long = 8 x WLTC cold-start drives)")
     m.add_argument("--scheduler", metavar="ADDRESS", type=_nonempty("--scheduler", "a scheduler address"),
                    help="dask.distributed scheduler of an existing cluster (default: a LocalCluster of --workers)")
     m.add_argument("--workers", metavar="N", type=_positive_int("--workers"), default=2,
@@ -338,6 +338,12 @@ def _cmd_map(args) -> int:
         df = whr_map.run_campaign(out / whr_map.MAP_FILE.name, cells, config, objective=args.objective,
                                   scheduler_address=args.scheduler, workers=args.workers, progress=tty)
         print(f"campaign: {len(df)} cells in {out / whr_map.MAP_FILE.name} "
+              f"({df.attrs['wall_time_seconds']:.0f} s wall for this run)")
+    if args.part in ("all", "long"):
+        df = whr_map.run_campaign(out / whr_map.LONG_DRIVES_FILE.name, whr_map.LONG_DRIVE_CELLS, config,
+                                  objective=args.objective, scheduler_address=args.scheduler, workers=args.workers,
+                                  progress=tty)
+        print(f"long drives: {len(df)} cells in {out / whr_map.LONG_DRIVES_FILE.name} "
               f"({df.attrs['wall_time_seconds']:.0f} s wall for this run)")
     if args.part in ("all", "rule"):
         import pandas as pd

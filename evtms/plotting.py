@@ -623,9 +623,10 @@ def plot_ga_convergence(generations_by_case: dict, title: str = "GA convergence"
 
 # WHR map (notebook 07) ---------------------------------------------------------------
 TRIP_LABELS = {"cold1": "cold start, 1 lap", "cold2": "cold start, 2 laps", "cold4": "cold start, 4 laps",
-               "warm": "warm (after preconditioning)"}
+               "cold8": "cold start, 8 laps", "warm": "warm (after preconditioning)"}
 CYCLE_LABELS = {"wltc3b": "WLTC 3b", "udds": "UDDS", "hwfet": "HWFET"}
-_TRIP_STYLE = {"cold1": ("o", ":"), "cold2": ("s", "-"), "cold4": ("^", "--"), "warm": ("D", "-.")}
+_TRIP_STYLE = {"cold1": ("o", ":"), "cold2": ("s", "-"), "cold4": ("^", "--"), "cold8": ("v", (0, (5, 1))),
+               "warm": ("D", "-.")}
 
 
 def plot_s1_landscape(grid, ga_path=None, ga_best=None, paper_point=None, tolerance_percent: float = 0.5,
@@ -771,8 +772,12 @@ def plot_rule_penalty(evaluation, form: str | None = None,
     return _finish(fig), axes[0]
 
 
-def plot_steady_state(map_df, title: str = "WHR saving: cold start versus warm (steady) driving"):
-    """Heat-pump saving (A, B) and range gain (C, D) at each cell's optimum versus ambient, S1 and S2, one line per trip."""
+def plot_steady_state(map_df, title: str = "WHR saving: cold start versus warm (steady) driving",
+                      legend_title: str | None = "line: mean over the three cycles; band: their range"):
+    """Heat-pump saving (A, B) and range gain (C, D) at each cell's optimum versus ambient, S1 and S2, one line per trip.
+
+    With several cycles in ``map_df`` the line is their mean and the band their range.
+    """
     fig, axes = plt.subplots(2, 2, figsize=(11, 7.4), sharex=True)
     for j, s in enumerate(("S1", "S2")):
         for i, (col, label) in enumerate((("savings_heat_pump_percent", "heat-pump saving [%]"),
@@ -794,8 +799,8 @@ def plot_steady_state(map_df, title: str = "WHR saving: cold start versus warm (
     handles, labels = axes[0, 0].get_legend_handles_labels()
     fig.suptitle(title)
     fig.tight_layout(rect=(0, 0.06, 1, 1))
-    fig.legend(handles, labels, loc="lower center", ncol=4, fontsize="small", bbox_to_anchor=(0.5, 0.0),
-               title="line: mean over the three cycles; band: their range", title_fontsize="small")
+    fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 5), fontsize="small",
+               bbox_to_anchor=(0.5, 0.0), title=legend_title, title_fontsize="small")
     return fig, axes
 
 

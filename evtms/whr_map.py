@@ -52,7 +52,7 @@ from evtms.scenario import HYSTERESIS_MIN_KELVIN, TEMP_MOTOR_REF_CELSIUS, Scenar
 __all__ = [
     "MAP_AMBIENTS_CELSIUS", "MAP_CYCLES", "MAP_TRIPS", "MAP_OBJECTIVE", "PRECONDITIONING_SECONDS", "RULE_FEATURES",
     "RULE_FORMS", "RULE_FORM",
-    "GRID_S1_FILE", "GRID_S2_FILE", "GA_SEEDS_FILE", "GA_PATH_FILE", "MAP_FILE", "RULE_FILE", "RULE_EVALUATION_FILE",
+    "GRID_S1_FILE", "GRID_S2_FILE", "LONG_DRIVES_FILE", "LONG_DRIVE_CELLS", "GA_SEEDS_FILE", "GA_PATH_FILE", "MAP_FILE", "RULE_FILE", "RULE_EVALUATION_FILE",
     "WarmSummary", "grid_row", "cycle_features", "trip_scenario", "s1_grid", "s2_scan", "ga_seeds",
     "near_optimal_band", "verification_table", "campaign_cells", "run_campaign", "fit_rule", "predict",
     "rule_parameters", "load_rule", "evaluate_rules", "steady_state_table",
@@ -77,6 +77,10 @@ GRID_S1_FILE = DATA_DIR / "whr_grid_s1.csv.gz"
 GRID_S2_FILE = DATA_DIR / "whr_grid_s2.csv"
 GA_SEEDS_FILE = DATA_DIR / "whr_ga_seeds.csv"
 GA_PATH_FILE = DATA_DIR / "whr_ga_path.csv"
+#: Long drives (issue 12's steady-state check): 8 × WLTC from a cold start, every map ambient, S1 and S2.
+LONG_DRIVES_FILE = DATA_DIR / "whr_long_drives.csv"
+#: Cells of the long-drive campaign.
+LONG_DRIVE_CELLS = tuple((s, t, "wltc3b", "cold8") for t in MAP_AMBIENTS_CELSIUS for s in STRATEGIES)
 MAP_FILE = DATA_DIR / "whr_map.csv"
 RULE_FILE = DATA_DIR / "whr_rule.json"
 RULE_EVALUATION_FILE = DATA_DIR / "whr_rule_evaluation.csv"
@@ -176,8 +180,9 @@ def _laps_for(seconds: float, lap_seconds: float) -> int:
 
 def trip_scenario(trip: str, cycle: str) -> tuple[int, Any, float]:
     """Laps to simulate, the evaluation function and the scored duration (s) of a map trip."""
-    if trip not in MAP_TRIPS:
-        raise ParameterError(f"trip: unknown trip {trip!r}; allowed: {', '.join(MAP_TRIPS)}")
+    if trip not in MAP_TRIPS and not (trip.startswith("cold") and trip[len("cold"):].isdigit()
+                                      and int(trip[len("cold"):]) >= 1):
+        raise ParameterError(f"trip: unknown trip {trip!r}; allowed: {', '.join(MAP_TRIPS)} or cold<N>")
     lap = cycle_features(cycle)["lap_duration_seconds"]
     if trip == "warm":
         n = _laps_for(PRECONDITIONING_SECONDS, lap)

@@ -235,3 +235,13 @@ def test_stored_map_is_complete_and_the_shipped_rule_is_its_fit():
     # with the comfort penalty no optimum under-heats the cabin noticeably more than S0
     extra = df.unmet_cabin_best_kelvin_hours - df.unmet_cabin_s0_kelvin_hours
     assert extra.max() < 0.01
+
+
+def test_stored_long_drives_and_trip_parsing():
+    df = pd.read_csv(whr_map.LONG_DRIVES_FILE)
+    got = {(r.strategy, float(r.temp_amb_celsius), r.cycle, r.trip) for r in df.itertuples()}
+    assert got == set(whr_map.LONG_DRIVE_CELLS)
+    assert set(df["repeats"]) == {8}
+    assert whr_map.trip_scenario("cold8", "wltc3b")[0] == 8
+    with pytest.raises(evtms.ParameterError):
+        whr_map.trip_scenario("cold0", "wltc3b")
