@@ -233,6 +233,8 @@ def _cmd_simulate(args) -> int:
         print(json.dumps(result.summary, indent=2))
     else:
         _print_summary(result.summary)
+        for name in result.summary["scenario"].get("whr_parameters_from_rule", ()):
+            print(f"{name:32s} {result.summary['scenario'][name]:.6g} (from the WHR map's rule)")
     return 0
 
 

@@ -179,6 +179,9 @@ def test_cli_auto_prints_the_chosen_values(toy_rule, capsys):
     want = whr_map.rule_parameters("S2", T_AMB, "hwfet", 1, toy_rule)["q_whr_watts"]
     assert summary["scenario"]["q_whr_watts"] == want
     assert summary["scenario"]["whr_parameters_from_rule"] == ["q_whr_watts"]
+    assert cli.main(["simulate", "--season", "winter", "--whr", "S2", "--q-whr", "auto", "--cycle", "hwfet",
+                     "--repeats", "1"]) == 0
+    assert "q_whr_watts" in capsys.readouterr().out.split("from the WHR map's rule")[0].splitlines()[-1]
 
 
 @pytest.mark.parametrize("argv, message", [
