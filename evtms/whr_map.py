@@ -448,6 +448,78 @@ def _done_cells(path: Path, objective: str | None = None, config: GAConfig | Non
     return {(r.strategy, float(r.temp_amb_celsius), r.cycle, r.trip) for r in df.itertuples()}
 
 
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # pragma: no cover - another user's process
+        return True
+    return True
+
+
+class _CampaignLock:
+    """``<map>.lock`` holding the writer's PID: two campaigns never append to one file (a stale lock is taken over)."""
+
+    def __init__(self, path: Path):
+        self.file = path.with_name(path.name + ".lock")
+        self.held = False
+
+    def __enter__(self):
+        for _ in range(2):
+            try:
+                fd = os.open(self.file, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+            except FileExistsError:
+                try:
+                    pid = int(self.file.read_text().strip() or 0)
+                except (OSError, ValueError):
+                    pid = 0
+                if pid and pid != os.getpid() and _pid_alive(pid):
+                    raise ParameterError(f"{self.file.with_suffix('')}: another campaign (pid {pid}) is writing it; "
+                                         f"wait for it or remove {self.file}") from None
+                self.file.unlink(missing_ok=True)
+                continue
+            with os.fdopen(fd, "w") as f:
+                f.write(str(os.getpid()))
+            self.held = True
+            return self
+        raise ParameterError(f"{self.file}: cannot take the campaign lock")  # pragma: no cover
+
+    def __exit__(self, *exc):
+        if self.held:
+            self.file.unlink(missing_ok=True)
+            self.held = False
+
+
+def _run_cells(path: Path, todo: list, n_cells: int, config: GAConfig, objective: str,
+               scheduler_address: str | None, workers: int | None, progress: bool) -> None:
+    from distributed import as_completed
+
+    ex = Executor("dask", workers, scheduler_address)
+
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=n_cells, initial=n_cells - len(todo), desc="WHR map", unit="cell")
+    try:
+        client = ex._dask_client()
+        futures = [client.submit(campaign_cell, c, config, objective, pure=False) for c in todo]
+        header = not (path.is_file() and path.stat().st_size > 0)
+        for fut in as_completed(futures):
+            row = fut.result()
+            with open(path, "a", encoding="utf-8") as f:
+                pd.DataFrame([row]).to_csv(f, index=False, header=header, float_format="%.6g")
+            header = False
+            if bar is not None:
+                bar.set_postfix_str(f"{row['strategy']} {row['temp_amb_celsius']:g} C {row['cycle']} {row['trip']}")
+                bar.update(1)
+    finally:
+        if bar is not None:
+            bar.close()
+        ex.close()
+
+
 def run_campaign(path: str | os.PathLike = MAP_FILE, cells: Sequence[tuple] | None = None,
                  config: GAConfig = GAConfig(), *, objective: str = MAP_OBJECTIVE,
                  scheduler_address: str | None = None, workers: int | None = 2,
@@ -474,9 +546,13 @@ def run_campaign(path: str | os.PathLike = MAP_FILE, cells: Sequence[tuple] | No
     -------
     pandas.DataFrame
         The whole map (old and new rows), ``attrs["wall_time_seconds"]`` of this call.
-    """
-    from distributed import as_completed
 
+    Raises
+    ------
+    evtms.ParameterError
+        Another live campaign holds ``<path>.lock``, or ``path`` holds a campaign
+        with another objective or GA budget.
+    """
     path = Path(path)
     cells = campaign_cells() if cells is None else [tuple(c) for c in cells]
     done = _done_cells(path, objective, config)
@@ -484,28 +560,8 @@ def run_campaign(path: str | os.PathLike = MAP_FILE, cells: Sequence[tuple] | No
     t0 = time.perf_counter()
     if todo:
         path.parent.mkdir(parents=True, exist_ok=True)
-        ex = Executor("dask", workers, scheduler_address)
-        bar = None
-        if progress:
-            from tqdm.auto import tqdm
-
-            bar = tqdm(total=len(cells), initial=len(cells) - len(todo), desc="WHR map", unit="cell")
-        try:
-            client = ex._dask_client()
-            futures = [client.submit(campaign_cell, c, config, objective, pure=False) for c in todo]
-            header = not (path.is_file() and path.stat().st_size > 0)
-            for fut in as_completed(futures):
-                row = fut.result()
-                with open(path, "a", encoding="utf-8") as f:
-                    pd.DataFrame([row]).to_csv(f, index=False, header=header, float_format="%.6g")
-                header = False
-                if bar is not None:
-                    bar.set_postfix_str(f"{row['strategy']} {row['temp_amb_celsius']:g} C {row['cycle']} {row['trip']}")
-                    bar.update(1)
-        finally:
-            if bar is not None:
-                bar.close()
-            ex.close()
+        with _CampaignLock(path):
+            _run_cells(path, todo, len(cells), config, objective, scheduler_address, workers, progress)
     df = pd.read_csv(path)
     order = {c: i for i, c in enumerate(campaign_cells(sorted(set(df.temp_amb_celsius)), MAP_CYCLES, MAP_TRIPS))}
     df["_order"] = [order.get((r.strategy, float(r.temp_amb_celsius), r.cycle, r.trip), 10**9)

@@ -248,3 +248,21 @@ def test_stored_long_drives_and_trip_parsing():
     assert whr_map.trip_scenario("cold8", "wltc3b")[0] == 8
     with pytest.raises(evtms.ParameterError):
         whr_map.trip_scenario("cold0", "wltc3b")
+
+
+def test_campaign_lock_refuses_a_second_writer_and_takes_over_a_stale_one(tmp_path):
+    import os
+    import subprocess
+
+    path = tmp_path / "map.csv"
+    lock = tmp_path / "map.csv.lock"
+    lock.write_text(str(os.getppid()))  # a live process holds the file
+    with pytest.raises(evtms.ParameterError, match="another campaign"):
+        whr_map.run_campaign(path, [("S2", -5.0, "hwfet", "cold1")], GAConfig(population=2, generations=0),
+                             progress=False)
+    dead = subprocess.Popen(["true"])
+    dead.wait()
+    lock.write_text(str(dead.pid))  # its writer is gone: the lock is stale
+    with whr_map._CampaignLock(path) as held:
+        assert lock.read_text() == str(os.getpid()) and held.held
+    assert not lock.exists()
