@@ -13,20 +13,26 @@ Three parts, each stored under ``data/`` with the command that regenerates it
    cycle × trip, one GA per Dask task, rows appended to a CSV as cells finish so
    an interrupted campaign resumes (:func:`run_campaign`).  Trips: cold start
    with 1, 2 or 4 laps, and ``warm``: the laps after a preconditioning drive
-   (:class:`WarmSummary`).
-3. **The rule**: a linear regression of the optimal parameters of the cold-start
-   cells in ambient, lap mean speed and ln(trip duration) (:func:`fit_rule`),
+   (:class:`WarmSummary`); and 8 × WLTC cold-start drives (:data:`LONG_DRIVE_CELLS`).
+3. **The rule**: a low-order regression (:data:`RULE_FORMS`; linear shipped) of
+   the optimal parameters of the cold-start cells in ambient, lap mean speed and
+   ln(trip duration) (:func:`fit_rule`),
    used by ``Scenario(..., temp_whr_on_celsius="auto")``
    (:func:`rule_parameters`), with its leave-one-condition-out energy penalty and
    that of simple calibration rules (:func:`evaluate_rules`).
 
 Objective: the paper's J(θ), the mean heat-pump power without the battery PTC
 (``pwr_heat_pump_avg_watts``: compressor + fans + pumps) over the drive (or the
-evaluated part of a warm drive).  Comfort is not in J: the cabin PI controller
-holds the set point in every run and the motor limit T_ref bounds T_on, so the
-paper's "hard constraints" are met by construction, and the comfort outcome
-(``time_cabin_outside_band_seconds``, ``unmet_cabin_kelvin_hours``) is stored
-next to J for every grid point and cell so that it can be checked.
+scored part of a warm drive), for the −5 °C verification; the campaign adds the
+comfort penalty λ_c × ``unmet_cabin_kelvin_hours`` (:data:`MAP_OBJECTIVE`,
+:data:`evtms.optimize.COMFORT_PENALTY_WATTS_PER_KELVIN_HOUR`).  The paper's
+"hard constraints" are the motor limit (the bound T_on ≤ T_ref) and the cabin at
+its set point, which J alone does not enforce: at −10 °C and below the heat pump
+runs at its capacity and S1 optima of J alone under-heat the cabin
+(``data/whr_map_heat_pump_objective.csv``).  At −5 °C no grid point leaves the
+comfort band, so both objectives agree there.  Every grid point and cell stores
+its comfort outcome (``time_cabin_outside_band_seconds``,
+``unmet_cabin_kelvin_hours``) next to J.
 """
 from __future__ import annotations
 
@@ -47,7 +53,7 @@ from evtms.optimize import OBJECTIVES, GENE_NAMES, STRATEGIES, GAConfig, gene_bo
 from evtms.parallel import Executor, map_parallel, summary_of
 from evtms.parameters import ParameterError
 from evtms.paths import DATA_DIR
-from evtms.scenario import HYSTERESIS_MIN_KELVIN, TEMP_MOTOR_REF_CELSIUS, Scenario
+from evtms.scenario import HYSTERESIS_MIN_KELVIN, Scenario
 
 __all__ = [
     "MAP_AMBIENTS_CELSIUS", "MAP_CYCLES", "MAP_TRIPS", "MAP_OBJECTIVE", "PRECONDITIONING_SECONDS", "RULE_FEATURES",
@@ -130,14 +136,12 @@ class WarmSummary:
         pwr["total"] = sum(pwr.values())
         e_trac = float(np.sum(np.asarray(c["pwr_battery_traction_watts"])[w] * dt[w]))
         e_tms = pwr["total"] * span
-        s = r.summary
-        ctl_band = None
-        cab = np.asarray(c["temp_cabin_celsius"])
         from evtms.control import ControlParameters
 
-        ctl_band = ControlParameters()
-        excess = np.maximum(np.abs(cab - ctl_band.temp_cabin_setpoint_celsius)
-                            - ctl_band.temp_cabin_comfort_band_kelvin, 0.0)
+        s = r.summary
+        ctl = ControlParameters()
+        cab = np.asarray(c["temp_cabin_celsius"])
+        excess = np.maximum(np.abs(cab - ctl.temp_cabin_setpoint_celsius) - ctl.temp_cabin_comfort_band_kelvin, 0.0)
         start = int(np.argmax(w))
         return {
             "pwr_tms_avg_watts": pwr,
