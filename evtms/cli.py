@@ -258,6 +258,10 @@ def _cmd_sweep(args) -> int:
 
     field = SWEEP_PARAMETERS[args.parameter]
     values = _sweep_values(field, args.values)
+    auto = [Scenario.field(n).metadata["flag"] for n in WHR_AUTO_FIELDS if getattr(args, n, None) == AUTO]
+    if auto:
+        raise ParameterError(f"{'/'.join(auto)} auto: not available in sweep (the rule's values depend on the swept "
+                             f"conditions); run evtms simulate per case")
     base = Scenario(**_fields(args, Scenario))
     run = ParallelConfig(**_fields(args, ParallelConfig))
     outputs.check_output_path(args.csv, "--csv")

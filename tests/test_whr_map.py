@@ -266,3 +266,9 @@ def test_campaign_lock_refuses_a_second_writer_and_takes_over_a_stale_one(tmp_pa
     with whr_map._CampaignLock(path) as held:
         assert lock.read_text() == str(os.getpid()) and held.held
     assert not lock.exists()
+
+
+def test_sweep_refuses_auto_in_one_line(capsys):
+    code = cli.main(["sweep", "t-amb", "--values", "-10,-5", "--season", "winter", "--whr", "S2", "--q-whr", "auto"])
+    err = capsys.readouterr().err
+    assert code == 2 and "not available in sweep" in err and err.count("\n") == 1
