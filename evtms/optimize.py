@@ -11,7 +11,12 @@ Objective: the mean power J(θ) of one simulated drive (2 × WLTC Class 3b,
 its WHR comparison; ``objective="pwr_tms_avg_watts.total"`` optimises the total TMS
 power instead. The battery PTC does not depend on the WHR strategy, so both
 objectives differ by (nearly) a constant and rank candidates the same way;
-both are reported.
+both are reported. ``objective="pwr_heat_pump_comfort_watts"`` adds
+λ_c × ``unmet_cabin_kelvin_hours`` (:data:`COMFORT_PENALTY_WATTS_PER_KELVIN_HOUR`)
+to the heat-pump power, which turns the paper's "cabin at set point" hard
+constraint into a penalty: below about −10 °C the heat pump runs at its
+capacity, and a pure-WHR S1 phase with a cold motor loop under-heats the cabin
+while it lowers the heat-pump power (evtms.whr_map).
 
 Constraints (paper, "Constraints"), with the limits read from
 :mod:`evtms.scenario`:
@@ -52,6 +57,7 @@ from evtms.report import flat_summary
 from evtms.scenario import HYSTERESIS_MIN_KELVIN, TEMP_MOTOR_REF_CELSIUS, Scenario
 
 __all__ = [
+    "COMFORT_PENALTY_WATTS_PER_KELVIN_HOUR",
     "GAConfig",
     "WHRResult",
     "GENE_NAMES",
@@ -76,10 +82,22 @@ GENE_NAMES = {
     "S2": ("q_whr_watts",),
 }
 
+#: λ_c of the objective ``pwr_heat_pump_comfort_watts`` (W of mean power per K h of unmet cabin comfort):
+#: large enough that a strategy which saves heat-pump power by under-heating the cabin never wins
+#: (0.01 K h more than the best comfortable point costs 100 W, more than any WHR saving per 0.01 K h).
+COMFORT_PENALTY_WATTS_PER_KELVIN_HOUR = 1.0e4
+
+
+def _comfort_objective(s: dict) -> float:
+    return float(s["pwr_heat_pump_avg_watts"]) + COMFORT_PENALTY_WATTS_PER_KELVIN_HOUR * float(
+        s.get("unmet_cabin_kelvin_hours") or 0.0)
+
+
 #: Objective name → function of a simulation summary returning watts.
 OBJECTIVES: dict[str, Callable[[dict], float]] = {
     "pwr_heat_pump_avg_watts": lambda s: float(s["pwr_heat_pump_avg_watts"]),
     "pwr_tms_avg_watts.total": lambda s: float(s["pwr_tms_avg_watts"]["total"]),
+    "pwr_heat_pump_comfort_watts": _comfort_objective,
 }
 
 
@@ -438,8 +456,10 @@ def _deap_types():
 class _Evaluator:
     """Memoised, penalised fitness of one optimisation run (parent-side state only)."""
 
-    def __init__(self, strategy, temp_amb_celsius, config, objective, executor, cycle, repeats, bar):
+    def __init__(self, strategy, temp_amb_celsius, config, objective, executor, cycle, repeats, bar,
+                 evaluate=summary_of):
         self.strategy = strategy
+        self.evaluate = evaluate
         self.temp_amb = float(temp_amb_celsius)
         self.config = config
         self.objective = OBJECTIVES[objective]
@@ -456,7 +476,7 @@ class _Evaluator:
         new = list(dict.fromkeys(k for k in keys if k not in self.cache))
         if new:
             scenarios = [_scenario(self.strategy, k, self.temp_amb, self.cycle, self.repeats) for k in new]
-            for key, summary in zip(new, self.executor.map(summary_of, scenarios)):
+            for key, summary in zip(new, self.executor.map(self.evaluate, scenarios)):
                 self.cache[key] = summary
         return len(new)
 
@@ -567,6 +587,7 @@ def optimize_whr(
     cycle: str = "wltc3b",
     repeats: int = 2,
     executor: Executor | None = None,
+    evaluate: Callable[[Scenario], dict] = summary_of,
 ) -> WHRResult:
     """Optimise the parameters of a WHR strategy with a genetic algorithm.
 
@@ -594,6 +615,11 @@ def optimize_whr(
         Pool to run the simulations on (kept open afterwards); by default one
         :class:`~evtms.parallel.Executor` of ``backend``/``workers`` is opened
         for the whole optimisation and closed at its end.
+    evaluate : callable, optional
+        Picklable function Scenario → summary dict scored by ``objective``
+        (default :func:`evtms.parallel.summary_of`, the whole drive); e.g.
+        :class:`evtms.whr_map.WarmSummary` scores a drive after a
+        preconditioning part.
 
     Returns
     -------
@@ -631,7 +657,7 @@ def optimize_whr(
     steps = [config.resolution_watts if strategy == "S2" else config.resolution_kelvin] * len(bounds)
     # baseline in this process first: it builds the cached drive trace and refrigerant table,
     # which forked workers then inherit
-    baseline = summary_of(_scenario("S0", (), temp_amb, cycle, repeats))
+    baseline = evaluate(_scenario("S0", (), temp_amb, cycle, repeats))
     individual_type = _deap_types()
 
     bar = None
@@ -639,7 +665,7 @@ def optimize_whr(
         from tqdm.auto import tqdm
 
         bar = tqdm(total=config.generations + 1, desc=f"GA {strategy} at {temp_amb:g} °C", unit="gen")
-    evaluator = _Evaluator(strategy, temp_amb, config, objective, executor, cycle, repeats, bar)
+    evaluator = _Evaluator(strategy, temp_amb, config, objective, executor, cycle, repeats, bar, evaluate)
     rng = random.Random(config.seed)
 
     def repair(ind):
