@@ -27,9 +27,10 @@ scored part of a warm drive), for the −5 °C verification; the campaign adds t
 comfort penalty λ_c × ``unmet_cabin_kelvin_hours`` (:data:`MAP_OBJECTIVE`,
 :data:`evtms.optimize.COMFORT_PENALTY_WATTS_PER_KELVIN_HOUR`).  The paper's
 "hard constraints" are the motor limit (the bound T_on ≤ T_ref) and the cabin at
-its set point, which J alone does not enforce: at −10 °C and below the heat pump
-runs at its capacity and S1 optima of J alone under-heat the cabin
-(``data/whr_map_heat_pump_objective.csv``).  At −5 °C no grid point leaves the
+its set point, which J alone does not enforce; the penalty makes sure an optimum
+never buys power with comfort (with the shipped controller, J alone leaves no
+S1 optimum more than 15 s longer outside the comfort band than S0,
+``data/whr_map_heat_pump_objective.csv``).  At −5 °C no grid point leaves the
 comfort band, so both objectives agree there.  Every grid point and cell stores
 its comfort outcome (``time_cabin_outside_band_seconds``,
 ``unmet_cabin_kelvin_hours``) next to J.
