@@ -1164,6 +1164,7 @@ def plot_whr_map(map_df, title: str = "Optimal WHR parameters over ambient, cycl
                 ax.set_ylabel(label)
             if i == len(rows) - 1:
                 ax.set_xlabel("ambient temperature [°C]")
+            panel_letter(ax, chr(ord("A") + i * len(cycles) + j), y=1.0)
     handles, labels = axes[1, 0].get_legend_handles_labels()
     extra_h, extra_l = axes[2, 0].get_legend_handles_labels()
     for h, l in zip(extra_h, extra_l):
