@@ -144,6 +144,17 @@ class AllWeather:
     fastsim: pd.DataFrame
 
 
+def _checked_grid(ambients, suns) -> list[float]:
+    """The ambients as floats; a one-line error for an empty grid or an unknown sun case."""
+    ambients = [float(t) for t in ambients]
+    if not ambients:
+        raise ParameterError("all-weather: no ambients given")
+    for s in suns:
+        if s not in SUN_CASES:
+            raise ParameterError(f"all-weather: unknown sun case {s!r}; allowed: {', '.join(SUN_CASES)}")
+    return ambients
+
+
 def solar_load_equivalent_watts(solar_direct_watts_per_square_meter: float,
                                 solar_diffuse_watts_per_square_meter: float = 0.0,
                                 transmittance: float | None = None,
@@ -186,12 +197,7 @@ def all_weather_scenarios(ambients: Iterable[float] = AMBIENTS_CELSIUS,
         An unknown sun case or policy, no ambients, or an ambient outside the Scenario bounds.
     """
     base = Scenario(season="neutral") if base is None else base
-    ambients = [float(t) for t in ambients]
-    if not ambients:
-        raise ParameterError("all-weather: no ambients given")
-    for s in suns:
-        if s not in SUN_CASES:
-            raise ParameterError(f"all-weather: unknown sun case {s!r}; allowed: {', '.join(SUN_CASES)}")
+    ambients = _checked_grid(ambients, suns)
     out = []
     for t in ambients:
         for pol in policies:
@@ -339,12 +345,7 @@ def run_fastsim(ambients: Iterable[float] = AMBIENTS_CELSIUS, *,
         (``status`` ``"ok"`` or ``"missing"``, ``reason``, then the values of
         :func:`evtms.fastsim_thermal.fastsim_thermal_summary`, NaN when missing).
     """
-    ambients = [float(t) for t in ambients]
-    if not ambients:
-        raise ParameterError("all-weather: no ambients given")
-    for s in suns:
-        if s not in SUN_CASES:
-            raise ParameterError(f"all-weather: unknown sun case {s!r}; allowed: {', '.join(SUN_CASES)}")
+    ambients = _checked_grid(ambients, suns)
     loads = {s: solar_load_equivalent_watts(**SUN_CASES[s]) for s in suns}
     cases = [(t, name, s) for t in ambients for name in variants for s in suns]
     tasks = [(t, variants[name], loads[s]) for t, name, s in cases]

@@ -500,7 +500,7 @@ def cabin_climate_command(direction_prev, mode_prev, mode_last_conditioning, dem
     d_out = direction * (temp_amb_k - temp_cabin_k)  # > 0: outside air acts in the wanted direction
     if d_out >= ctl.temp_economizer_margin_kelvin:
         m = q / (cp * d_out)
-        m_allowed = m_max if mode_prev == MODE_VENTILATION else 0.8 * m_max
+        m_allowed = m_max if mode_prev == MODE_VENTILATION else ctl.economizer_entry_flow_fraction * m_max
         if m <= m_allowed:
             return ClimateCommand(MODE_VENTILATION, direction, m, temp_amb_k, direction * q, False)
     target = MODE_HEATING if direction > 0 else MODE_COOLING

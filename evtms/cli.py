@@ -13,7 +13,6 @@ import argparse
 import dataclasses
 import json
 import math
-import os
 import re
 import sys
 

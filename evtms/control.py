@@ -279,6 +279,11 @@ class ControlParameters(ParameterSet):
         source="engineering estimate: outside air replaces the heat pump when it is at least 2 K cooler "
                "(cooling) or warmer (heating) than the cabin"
                "; plausible range: economizer margin 1-4 K")
+    economizer_entry_flow_fraction: float = param(
+        0.8, unit="-", bounds=(0.1, 1.0),
+        source="engineering estimate: outside air takes over only if it needs at most 80 % of the blower's maximum "
+               "flow, and keeps the cabin up to 100 % (hysteresis against switching back and forth); held fixed "
+               "under uncertainty: a controller setting, not a physical estimate")
     temp_supply_cooling_celsius: float = param(12.0, plausible=(10.0, 14.0), unit="°C", bounds=(0.0, 20.0),
                                                source="engineering estimate: lowest evaporator discharge air 10–13 °C"
                                                       "; plausible range: evaporator discharge air 10-14 C")
@@ -369,6 +374,7 @@ class ControlParameters(ParameterSet):
             pwr_cabin_mode_on_watts=self.pwr_cabin_mode_on_watts,
             temp_cabin_dead_band_kelvin=self.temp_cabin_dead_band_kelvin,
             temp_economizer_margin_kelvin=self.temp_economizer_margin_kelvin,
+            economizer_entry_flow_fraction=self.economizer_entry_flow_fraction,
             temp_supply_cooling_kelvin=self.temp_supply_cooling_celsius + k,
             temp_supply_heating_kelvin=self.temp_supply_heating_celsius + k,
             mass_flow_supply_min_kilograms_per_second=self.mass_flow_supply_min_kilograms_per_second,
@@ -399,6 +405,7 @@ class ControlConstants(NamedTuple):
     pwr_cabin_mode_on_watts: float
     temp_cabin_dead_band_kelvin: float
     temp_economizer_margin_kelvin: float
+    economizer_entry_flow_fraction: float
     temp_supply_cooling_kelvin: float
     temp_supply_heating_kelvin: float
     mass_flow_supply_min_kilograms_per_second: float

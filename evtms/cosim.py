@@ -4,19 +4,22 @@ One explicit 1 s loop couples the components (paper, "Model description");
 each step is a sequence of component calls, every one of which owns its
 equations and its control:
 
-1. cabin (:mod:`evtms.cabin`): the cabin PID (:mod:`evtms.control`) sets
-   the supply-air mass flow at a fixed supply-air temperature (Eq. 10); the
-   heat the supply air must carry is the heat-pump demand;
-2. battery (:mod:`evtms.battery`): in summer the battery PID sets the
-   coolant flow through the chiller (Eq. 16); in winter the PTC heater in
-   the coolant loop preheats the pack to 20 °C (hysteresis restart);
+1. cabin (:mod:`evtms.cabin`, :mod:`evtms.control`): a PI controller on the
+   cabin air gives the heat demand; :func:`evtms.cabin.cabin_climate_command`
+   turns it into a mode (heating, cooling, ventilation, idle), a supply-air
+   flow and the heat the supply air should carry (Eq. 10), at any ambient;
+2. battery (:func:`evtms.battery.battery_coolant_command`): the coolant PTC
+   under the scenario's battery policy, the chiller with its PID on the
+   coolant flow (Eq. 16), or the pump overrun, all on the pack's coolant loop;
 3. motor (:mod:`evtms.motor`): the radiator ramp near the 75 °C set point
-   (Eqs. 17-20) and, in winter, the WHR branch (S1 hysteresis on
-   T_on/T_off, S2 regulated Q_whr) with the coolant temperature the WHR
-   exchanger sees;
-4. heat pump (:mod:`evtms.heat_pump`, Eqs. 21-26) solved for that step's
-   duties; the *delivered* heats are applied to the nodes;
-5. node updates (cabin, battery, motor);
+   (Eqs. 17-20) and the WHR branch (S1 hysteresis on T_on/T_off, S2
+   regulated Q_whr) while the heat pump heats;
+4. heat pump (:func:`evtms.heat_pump.thermal_system_step`, Eqs. 21-26) with
+   its speed ramp, the chiller and the cabin backup heater, fed with ram air
+   and fans (:func:`evtms.heat_pump.front_end_air_flows`); the *delivered*
+   heats are applied to the nodes;
+5. node updates: cabin-side exchanger mass, cabin (supply temperature that
+   carries the exchanger's heat), pack and its coolant loop, motor;
 6. fans and pumps (:func:`evtms.heat_pump.fan_and_pump_power_watts`, the one
    place they are computed) and the TMS electrical power, which the next
    step adds to the battery power (Eqs. 13-14); the orchestrator uses it
@@ -246,7 +249,7 @@ def _loop(time_s, speed, p_bat_trac, q_mot_gen, t_amb_c, i_dir, i_dif, occupants
             if wcmd.recovering:
                 source = SOURCE_MOTOR if whr == 1 else SOURCE_DUAL
         # 4. heat pump (speed ramp), chiller and backup heater; front-end air from ram air and fans
-        m_outdoor, m_outdoor_fan, m_rad_air, m_rad_fan = front_end_air_flows(speed[i], True, m_rad_cmd, hpc)
+        m_outdoor, m_outdoor_fan, m_rad_air, m_rad_fan = front_end_air_flows(speed[i], m_rad_cmd, hpc)
         ts_ = thermal_system_step(mode, q_req, t_cab - KELVIN, m_sup, q_chiller_req, t_chiller_return - KELVIN, m_bat,
                                   p_ptc, t_amb_c, source, t_cool_whr - KELVIN, m_mot, q_whr_set, m_outdoor, hs, dt,
                                   ctl.pwr_backup_heater_rated_watts, tab, exact, hpc, comp)

@@ -75,6 +75,9 @@ __all__ = [
 SOURCES = ("air", "motor", "dual")
 
 _EST = "engineering estimate"
+#: Source of the shape coefficients of the efficiency maps (Eqs. 23-24), held fixed under uncertainty.
+_SHAPE_23 = f"Eq. (23) form; coefficient {_EST}; held fixed under uncertainty: the map's level is varied through a1"
+_SHAPE_24 = f"Eq. (24) form; coefficient {_EST}; held fixed under uncertainty: the map's level is varied through b1"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -126,47 +129,21 @@ class CompressorParameters(ParameterSet):
         source=f"Eq. (23) form; coefficient {_EST}"
                "; plausible range: the level of the isentropic-efficiency map, +-0.1 (peak 0.6-0.8); the shape "
                "coefficients a2-a6 are held")
-    a2: float = param(-0.03, unit="-", source=f"Eq. (23) form; coefficient {_EST}"
-                                              "; held fixed under uncertainty: the map's level is varied through a1")
-    a3: float = param(
-        0.08, unit="1/krpm",
-        source=f"Eq. (23) form; coefficient {_EST}"
-               "; held fixed under uncertainty: the map's level is varied through a1")
-    a4: float = param(
-        0.001, unit="1/krpm",
-        source=f"Eq. (23) form; coefficient {_EST}"
-               "; held fixed under uncertainty: the map's level is varied through a1")
-    a5: float = param(
-        -0.008, unit="1/krpm2",
-        source=f"Eq. (23) form; coefficient {_EST}"
-               "; held fixed under uncertainty: the map's level is varied through a1")
-    a6: float = param(
-        0.0, unit="1/krpm2",
-        source=f"Eq. (23) form; coefficient {_EST}"
-               "; held fixed under uncertainty: the map's level is varied through a1")
+    a2: float = param(-0.03, unit="-", source=_SHAPE_23)
+    a3: float = param(0.08, unit="1/krpm", source=_SHAPE_23)
+    a4: float = param(0.001, unit="1/krpm", source=_SHAPE_23)
+    a5: float = param(-0.008, unit="1/krpm2", source=_SHAPE_23)
+    a6: float = param(0.0, unit="1/krpm2", source=_SHAPE_23)
     b1: float = param(
         0.90, plausible=(0.82, 0.96), unit="-",
         source=f"Eq. (24) form; coefficient {_EST}"
                "; plausible range: the level of the volumetric-efficiency map (0.8-0.95 at mid speed); the shape "
                "coefficients b2-b6 are held")
-    b2: float = param(-0.025, unit="-", source=f"Eq. (24) form; coefficient {_EST}"
-                                               "; held fixed under uncertainty: the map's level is varied through b1")
-    b3: float = param(
-        0.015, unit="1/krpm",
-        source=f"Eq. (24) form; coefficient {_EST}"
-               "; held fixed under uncertainty: the map's level is varied through b1")
-    b4: float = param(
-        0.001, unit="1/krpm",
-        source=f"Eq. (24) form; coefficient {_EST}"
-               "; held fixed under uncertainty: the map's level is varied through b1")
-    b5: float = param(
-        -0.0012, unit="1/krpm2",
-        source=f"Eq. (24) form; coefficient {_EST}"
-               "; held fixed under uncertainty: the map's level is varied through b1")
-    b6: float = param(
-        0.0, unit="1/krpm2",
-        source=f"Eq. (24) form; coefficient {_EST}"
-               "; held fixed under uncertainty: the map's level is varied through b1")
+    b2: float = param(-0.025, unit="-", source=_SHAPE_24)
+    b3: float = param(0.015, unit="1/krpm", source=_SHAPE_24)
+    b4: float = param(0.001, unit="1/krpm", source=_SHAPE_24)
+    b5: float = param(-0.0012, unit="1/krpm2", source=_SHAPE_24)
+    b6: float = param(0.0, unit="1/krpm2", source=_SHAPE_24)
     pressure_ratio_min: float = param(
         1.8, plausible=(1.4, 2.2), unit="-", bounds=(1.0, 5.0),
         source=f"{_EST}: minimum pressure ratio of a scroll compressor (lubrication, axial compliance)"
@@ -1278,7 +1255,7 @@ def thermal_system_step(mode, q_cabin_request_watts, temp_cabin_c, mass_flow_sup
 
 
 @njit
-def front_end_air_flows(speed_meters_per_second, outdoor_exchanger_in_use, mass_flow_radiator_air_kgps, hpc):
+def front_end_air_flows(speed_meters_per_second, mass_flow_radiator_air_kgps, hpc):
     """Air through the front-end module: ram air from vehicle speed, fans for the rest.
 
     Returns
@@ -1286,11 +1263,11 @@ def front_end_air_flows(speed_meters_per_second, outdoor_exchanger_in_use, mass_
     tuple of float
         ``(mass_flow_outdoor_air, mass_flow_outdoor_fan, mass_flow_radiator_air, mass_flow_radiator_fan)``, kg/s:
         the outdoor exchanger sees at least its rated fan flow and the ram air; its fan supplies only the part
-        ram air does not, and only while the exchanger is in use; the radiator sees the ramp's flow or the ram
+        ram air does not (the caller switches it off while the exchanger is idle); the radiator sees the ramp's flow or the ram
         air, whichever is larger, while its ramp is on (shutters closed otherwise), its fan the remainder.
     """
     m_ram = hpc.mass_flow_ram_air_per_speed * abs(speed_meters_per_second)
     m_rated = hpc.mass_flow_outdoor_air_kilograms_per_second
-    m_outdoor_fan = max(m_rated - m_ram, 0.0) if outdoor_exchanger_in_use else 0.0
+    m_outdoor_fan = max(m_rated - m_ram, 0.0)
     m_rad_air = max(mass_flow_radiator_air_kgps, m_ram) if mass_flow_radiator_air_kgps > 0.0 else 0.0
     return max(m_rated, m_ram), m_outdoor_fan, m_rad_air, max(mass_flow_radiator_air_kgps - m_ram, 0.0)

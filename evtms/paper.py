@@ -60,10 +60,6 @@ NUMBERS: dict[str, PaperValue] = {
     "compressor_share_summer_min": PaperValue(0.60, "-", ">", f"{_RANGE}: compressor more than 60 %"),
     "ptc_share_winter_min": PaperValue(0.65, "-", ">", f"{_RANGE}: PTC more than 65 % of winter TMS"),
     "shell_share_winter_min": PaperValue(0.80, "-", ">", "Cabin thermal load (Fig. 4): shell exceeds 80 % in winter"),
-    # --- model validation, Fig. 2 ---
-    "temp_parked_start_celsius": PaperValue(25.5, "°C", "=", "Model validation (Fig. 2B): parked car, cabin air at 9:45"),
-    "temp_parked_end_celsius": PaperValue(50.0, "°C", "≈", "Model validation (Fig. 2B): about 50 °C at 13:15"),
-    "heat_pump_validation_points": PaperValue(89, "-", "=", "Model validation (Fig. 2C–H): 89 laboratory points"),
     # --- thermal dynamics, Fig. 3 ---
     "time_to_setpoint_seconds": PaperValue(120.0, "s", "≈", "Thermal dynamics (Fig. 3): set point about 2 minutes after the start"),
     "temp_cabin_min_summer_celsius": PaperValue(23.0, "°C", "≈", "Thermal dynamics (Fig. 3): dips to about 23 °C"),
