@@ -6,7 +6,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: install test reproduce reproduce-quick bench lab clean-venv
+.PHONY: install test test-fast reproduce reproduce-quick bench lab clean-venv
 
 $(PY):
 	@$(PYTHON) -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))' 2>/dev/null || { echo "error: need Python 3.11 (found '$(PYTHON)'); run make PYTHON=/path/to/python3.11"; exit 2; }
@@ -30,6 +30,9 @@ install: $(STAMP)
 test: $(STAMP)
 	@echo "[test] pytest, including every notebook in quick mode (about 4 minutes on two cores)"
 	$(PY) -m pytest -q
+
+test-fast: $(STAMP)
+	$(PY) -m pytest -q -m "not slow"
 
 reproduce: $(STAMP)
 	@echo "[reproduce] every numbered notebook at the paper's budgets (about 6 minutes on two cores)"

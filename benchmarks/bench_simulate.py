@@ -26,7 +26,7 @@ import sys
 import time
 
 import evtms
-from evtms.fastsim_thermal import fastsim_thermal_inputs
+from evtms.model.fastsim_thermal import fastsim_thermal_inputs
 
 CASES = {
     "winter S0": evtms.Scenario(season="winter"),

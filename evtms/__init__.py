@@ -6,9 +6,9 @@ Quick start::
     result = evtms.simulate(evtms.Scenario(season="off"))
     result.summary["range_miles"]
 """
-from evtms.parameters import ParameterError
-from evtms.scenario import Scenario
-from evtms.simulation import SimulationResult, simulate
+from evtms.core.parameters import ParameterError
+from evtms.core.version import __version__
+from evtms.model.scenario import Scenario
+from evtms.model.simulation import SimulationResult, simulate
 
 __all__ = ["ParameterError", "Scenario", "SimulationResult", "simulate", "__version__"]
-__version__ = "0.1.0"

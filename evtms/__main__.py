@@ -1,5 +1,5 @@
 import sys
 
-from evtms.cli import main
+from evtms.app.cli import main
 
 sys.exit(main())

@@ -1,0 +1,407 @@
+"""Command line: ``evtms simulate``, ``sweep``, ``optimize``, ``map`` and ``reproduce``.
+
+The flags that set :class:`evtms.Scenario`, :class:`evtms.studies.optimize.GAConfig`
+and :class:`evtms.model.parallel.ParallelConfig` fields, their help, defaults and
+error messages are read from the field declarations
+(:func:`evtms.core.parameters.param`). Bad input exits with status 2 and one line
+naming the flag and its allowed range, before any simulation runs; no
+traceback, and no partial output file is left behind.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import re
+import sys
+
+from evtms.app import outputs
+from evtms.core.version import __version__
+from evtms.model.parameter_sets import PARAMETER_SETS
+from evtms.model.whr import STRATEGIES
+from evtms.studies.optimize import OBJECTIVES, GAConfig
+from evtms.model.parallel import ParallelConfig
+from evtms.core.parameters import ParameterError, ParameterSet, describe_allowed, field_kind, format_number, parse_text
+from evtms.model.scenario import AUTO, WHR_AUTO_FIELDS, Scenario
+from evtms.studies.whr_map import MAP_OBJECTIVE
+from evtms.app.reproduce import reproduce
+from evtms.core.paths import DATA_DIR
+from evtms.model.powertrain import check_repeats
+from evtms.model.simulation import COMFORT_WARNING_SECONDS
+from evtms.model.simulation import shortfall_message
+from evtms.model.simulation import simulate
+from evtms.studies import whr_map
+from evtms.studies.optimize import optimize_whr
+from evtms.studies.sensitivity import sweep
+
+__all__ = ["main", "build_parser", "SWEEP_PARAMETERS"]
+
+#: Boundary conditions ``evtms sweep`` varies: flag without "--" → Scenario field.
+SWEEP_PARAMETERS = {Scenario.field(name).metadata["flag"][2:]: name for name in (
+    "temp_amb_celsius", "solar_direct_watts_per_square_meter", "solar_diffuse_watts_per_square_meter",
+    "occupants", "absorptivity", "transmittance")}
+
+_EXAMPLES = {
+    "simulate": """examples:
+  evtms simulate --season summer --json
+  evtms simulate --season winter --t-amb -10 --occupants 3
+  evtms simulate --season winter --whr S1 --t-on 63.2 --t-off 11.4 --timeseries s1.csv
+  evtms simulate --season summer --parameters paper-calibrated
+  evtms simulate --cycle parked --duration 7200 --solar-direct 800""",
+    "sweep": """examples:
+  evtms sweep t-amb --values 25,30,35,40,45 --season summer
+  evtms sweep t-amb --values -15,-10,-5,0 --season winter --csv winter.csv
+  evtms sweep transmittance --values 0.2,0.5,0.8 --season summer --backend serial --json""",
+    "optimize": """examples:
+  evtms optimize --whr S1 --t-amb -5                # paper budget: 50 x 40
+  evtms optimize --whr S2 --population 8 --generations 5 --seed 1 --history ga.csv
+  evtms optimize --whr S1 --backend dask --workers 2 --json""",
+    "map": """examples:
+  evtms map                                         # everything: -5 C verification, campaign, rule (data/)
+  evtms map --part campaign --scheduler tcp://10.0.0.5:8786
+  evtms map --part campaign --population 10 --generations 5 --out-dir /tmp/map
+  evtms map --part rule                             # refit the rule on data/whr_map.csv""",
+    "reproduce": """examples:
+  evtms reproduce                                   # every notebook, full budgets
+  evtms reproduce --quick --only 00 --out /tmp/evtms""",
+}
+
+
+class _Parser(argparse.ArgumentParser):
+    """ArgumentParser whose errors are a single line and exit status 2.
+
+    Tokens such as ``-15,-10`` or ``-1e3`` are values, never options.
+    """
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("formatter_class", argparse.RawDescriptionHelpFormatter)
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = re.compile(r"^-\.?\d")
+
+    def error(self, message: str):  # noqa: D401 - argparse API
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _converter(f: dataclasses.Field):
+    """argparse ``type`` of a declared field: parse and validate (argparse names the flag)."""
+
+    def convert(text: str):
+        if f.name in WHR_AUTO_FIELDS and text.strip().lower() == AUTO:
+            return AUTO
+        try:
+            return parse_text(f, text)
+        except ParameterError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+
+    convert.__name__ = f.metadata["flag"]
+    return convert
+
+
+def _help(f: dataclasses.Field, default, text: str | None = None) -> str:
+    meta = f.metadata
+    text = text or meta.get("help") or ""
+    if field_kind(f) in ("number", "integer") and meta.get("bounds") is not None:
+        text += f"; {describe_allowed(f).split(' in ', 1)[1]}"
+    if default is not None and "default" not in text:
+        shown = format_number(default) if isinstance(default, (int, float)) else default
+        text += f" (default: {shown})"
+    return text.replace("%", "%%")
+
+
+def _add_declared(parser: argparse.ArgumentParser, cls: type[ParameterSet], names=None, *, required=(),
+                  choices=None, helps=None, **defaults) -> None:
+    """Add the flags of the declared fields of ``cls`` (all, or ``names``).
+
+    ``required`` names fields whose flag must be given, ``choices`` narrows
+    the choices of a field, ``helps`` replaces help texts and ``defaults``
+    overrides declared defaults.
+    """
+    for f in dataclasses.fields(cls):
+        flag = f.metadata.get("flag")
+        if not flag or (names is not None and f.name not in names):
+            continue
+        default = None if f.name in required else defaults.get(f.name, f.default)
+        kwargs = dict(dest=f.name, default=default, help=_help(f, default, (helps or {}).get(f.name)),
+                      required=f.name in required)
+        if field_kind(f) == "choice":
+            kwargs["choices"] = (choices or {}).get(f.name, f.metadata["choices"])
+        else:
+            kwargs.update(type=_converter(f), metavar=f.metadata.get("metavar"))
+        parser.add_argument(flag, **kwargs)
+
+
+def _nonempty(flag: str, what: str = "a path"):
+    """argparse ``type`` that rejects an empty value."""
+
+    def convert(text: str) -> str:
+        if not text.strip():
+            raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}")
+        return text
+
+    convert.__name__ = flag
+    return convert
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``evtms`` argument parser."""
+    p = _Parser(prog="evtms", description="EV vehicle/thermal-management co-simulation (Zhao, Mohebi & Wang 2025).",
+                epilog="run 'evtms COMMAND --help' for the flags of a command")
+    p.add_argument("--version", action="version", version=f"evtms {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+
+    s = sub.add_parser("simulate", help="run one scenario and print its summary", epilog=_EXAMPLES["simulate"],
+                       description="Run one coupled vehicle/thermal simulation.")
+    _add_declared(s, Scenario)
+    s.add_argument("--parameters", choices=PARAMETER_SETS, default="estimates",
+                   help="thermal parameter set: the estimates (default) or the fit to the paper's numbers "
+                        "(data/paper_calibrated.json)")
+    s.add_argument("--json", action="store_true", help="print the summary as JSON")
+    s.add_argument("--timeseries", metavar="PATH", type=_nonempty("--timeseries"), help="write the time series as CSV")
+
+    w = sub.add_parser("sweep", help="single-factor sensitivity sweep of one scenario flag",
+                       epilog=_EXAMPLES["sweep"], description="Vary one scenario flag, keep the others.")
+    w.add_argument("parameter", choices=list(SWEEP_PARAMETERS), metavar="PARAM",
+                   help=f"flag to vary, without the leading --: {', '.join(SWEEP_PARAMETERS)}")
+    w.add_argument("--values", required=True, metavar="V1,V2,...",
+                   help="comma-separated values of PARAM, e.g. 25,30,35 or -15,-10")
+    _add_declared(w, Scenario)
+    _add_declared(w, ParallelConfig)
+    w.add_argument("--csv", metavar="PATH", type=_nonempty("--csv"), help="write the sweep table as CSV")
+    w.add_argument("--json", action="store_true", help="print the sweep table as JSON records")
+
+    o = sub.add_parser("optimize", help="genetic-algorithm tuning of a winter WHR strategy (DEAP eaSimple)",
+                       epilog=_EXAMPLES["optimize"],
+                       description="Tune S1 [T_on, T_off] or S2 [Q_whr] in winter with the paper's GA.")
+    _add_declared(o, Scenario, ("whr", "temp_amb_celsius"), required=("whr",), choices={"whr": STRATEGIES},
+                  helps={"whr": "strategy to tune: S1 genes [T_on, T_off], S2 gene [Q_whr]",
+                         "temp_amb_celsius": "winter ambient temperature"}, temp_amb_celsius=-5.0)
+    o.add_argument("--objective", choices=tuple(OBJECTIVES), default="pwr_heat_pump_avg_watts",
+                   help="mean power to minimise (default: pwr_heat_pump_avg_watts, the heat pump without PTC)")
+    _add_declared(o, GAConfig)
+    _add_declared(o, ParallelConfig)
+    o.add_argument("--history", metavar="PATH", type=_nonempty("--history"),
+                   help="write the per-generation statistics as CSV")
+    o.add_argument("--json", action="store_true", help="print the result as JSON")
+
+    m = sub.add_parser("map", help="WHR map: GA vs exhaustive search at -5 C, optima over ambient x cycle x trip, rule",
+                       epilog=_EXAMPLES["map"],
+                       description="Regenerate the WHR map files under data/ (or --out-dir): verify (S1 grid, S2 scan, "
+                                   "GA seeds at -5 C), campaign (GA per cell on Dask, resumable), rule (fit and "
+                                   "leave-one-out evaluation).")
+    m.add_argument("--part", choices=("all", "verify", "campaign", "long", "rule"), default="all",
+                   help="what to (re)compute (default: all; long = 8 x WLTC cold-start drives)")
+    m.add_argument("--scheduler", metavar="ADDRESS", type=_nonempty("--scheduler", "a scheduler address"),
+                   help="dask.distributed scheduler of an existing cluster (default: a LocalCluster of --workers)")
+    m.add_argument("--workers", metavar="N", type=_positive_int("--workers"), default=2,
+                   help="worker processes of the local pool or LocalCluster (default: 2)")
+    _add_declared(m, GAConfig, ("population", "generations", "seed"))
+    m.add_argument("--objective", choices=tuple(OBJECTIVES), default=MAP_OBJECTIVE,
+                   help=f"GA objective of the campaign (default: {MAP_OBJECTIVE}, heat-pump power plus "
+                        "the unmet-comfort penalty)")
+    m.add_argument("--seeds", metavar="N", type=_positive_int("--seeds"), default=5,
+                   help="GA seeds compared with the grid at -5 C (default: 5)")
+    m.add_argument("--ambients", metavar="C1,C2,...", default=None,
+                   help="campaign ambients in C (default: -20,-15,-10,-5,0,5,10)")
+    m.add_argument("--out-dir", metavar="DIR", type=_nonempty("--out-dir"), default=None,
+                   help="folder of the map files (default: the repository's data/)")
+
+    r = sub.add_parser("reproduce", help="run the numbered notebooks with papermill", epilog=_EXAMPLES["reproduce"],
+                       description="Execute notebooks/NN_*.ipynb into OUT/papermill_runs and OUT/figures.")
+    r.add_argument("--quick", action="store_true", help="small budgets (CI)")
+    r.add_argument("--only", metavar="NN", action="append", type=_nonempty("--only", "a notebook number such as 00"),
+                   help="only notebook NN (repeatable)")
+    r.add_argument("--out", metavar="DIR", type=_nonempty("--out"), help="output root (default: the repository)")
+    return p
+
+
+def _print_summary(summary: dict) -> None:
+    for key, value in summary.items():
+        if key == "scenario":
+            continue
+        if isinstance(value, dict):
+            inner = ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in value.items())
+            print(f"{key:32s} {inner}")
+        elif isinstance(value, float):
+            print(f"{key:32s} {value:.6g}")
+        else:
+            print(f"{key:32s} {value}")
+
+
+def _fields(args, cls: type[ParameterSet]) -> dict:
+    names = {f.name for f in dataclasses.fields(cls)}
+    return {k: v for k, v in vars(args).items() if k in names}
+
+
+def _cmd_simulate(args) -> int:
+    scenario = Scenario(**_fields(args, Scenario))
+    outputs.check_output_path(args.timeseries, "--timeseries")
+    result = simulate(scenario, thermal=args.parameters)
+    message = shortfall_message(result.summary)
+    if message:
+        print(f"evtms simulate: warning: {message}", file=sys.stderr)
+    if args.timeseries:
+        outputs.write_output(args.timeseries, lambda f: result.timeseries.to_csv(f, index=False))
+    if args.json:
+        print(json.dumps(result.summary, indent=2))
+    else:
+        _print_summary(result.summary)
+        for name in result.summary["scenario"].get("whr_parameters_from_rule", ()):
+            print(f"{name:32s} {result.summary['scenario'][name]:.6g} (from the WHR map's rule)")
+    return 0
+
+
+def _sweep_values(field: str, text: str) -> list:
+    f = Scenario.field(field)
+    values = []
+    for item in (v for v in text.split(",") if v.strip()):
+        try:
+            values.append(parse_text(f, item.strip()))
+        except ParameterError as exc:
+            raise ParameterError(f"--values: {exc}") from None
+    if not values:
+        raise ParameterError(f"--values: expected comma-separated values, {describe_allowed(f)} each")
+    return values
+
+
+def _cmd_sweep(args) -> int:
+    field = SWEEP_PARAMETERS[args.parameter]
+    values = _sweep_values(field, args.values)
+    auto = [Scenario.field(n).metadata["flag"] for n in WHR_AUTO_FIELDS if getattr(args, n, None) == AUTO]
+    if auto:
+        raise ParameterError(f"{'/'.join(auto)} auto: not available in sweep (the rule's values depend on the swept "
+                             f"conditions); run evtms simulate per case")
+    base = Scenario(**_fields(args, Scenario))
+    run = ParallelConfig(**_fields(args, ParallelConfig))
+    outputs.check_output_path(args.csv, "--csv")
+    check_repeats(base.vehicle, base.cycle, base.repeats)
+    df = sweep(field, values, base, backend=run.backend, workers=run.workers, progress=sys.stderr.isatty())
+    short = df[(df["time_cabin_outside_band_seconds"].fillna(0.0) > COMFORT_WARNING_SECONDS) | df["depleted"]]
+    if len(short):
+        print(f"evtms sweep: warning: conditioning fell short or the battery ran empty at {args.parameter} = "
+              f"{', '.join(format_number(v) for v in short[field])} (see time_cabin_outside_band_seconds, "
+              f"unmet_cabin_kelvin_hours, depleted)", file=sys.stderr)
+    if args.csv:
+        outputs.write_output(args.csv, lambda f: df.to_csv(f, index=False))
+    if args.json:
+        print(df.to_json(orient="records", indent=2))
+    elif not args.csv:
+        cols = [field, "range_miles", "range_reduction_percent", "pwr_tms_avg_watts.total",
+                "load_cabin_avg_watts.total"]
+        print(df[[c for c in cols if c in df]].to_string(index=False))
+    return 0
+
+
+def _cmd_optimize(args) -> int:
+    config = GAConfig(**_fields(args, GAConfig))
+    run = ParallelConfig(**_fields(args, ParallelConfig))
+    outputs.check_output_path(args.history, "--history")
+    result = optimize_whr(args.whr, args.temp_amb_celsius, config, objective=args.objective,
+                          backend=run.backend, workers=run.workers, progress=sys.stderr.isatty())
+    if args.history:
+        outputs.write_output(args.history, lambda f: result.generations.to_csv(f, index=True))
+    row = {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in result.row().items()}
+    if args.json:
+        print(json.dumps(row, indent=2, default=float))
+    else:
+        for k, v in row.items():
+            print(f"{k:32s} {v:.6g}" if isinstance(v, float) else f"{k:32s} {v}")
+    return 0
+
+
+def _positive_int(flag: str):
+    """argparse ``type``: a whole number of at least 1."""
+
+    def convert(text: str) -> int:
+        try:
+            x = float(text)
+        except ValueError:
+            x = math.nan
+        if not math.isfinite(x) or x != int(x) or x < 1 or x > 256:
+            raise argparse.ArgumentTypeError(f"expected a whole number in [1, 256], got {text!r}")
+        return int(x)
+
+    convert.__name__ = flag
+    return convert
+
+
+def _cmd_map(args) -> int:
+    from pathlib import Path
+
+    ambients = whr_map.MAP_AMBIENTS_CELSIUS
+    if args.ambients is not None:
+        try:
+            ambients = tuple(_sweep_values("temp_amb_celsius", args.ambients))
+        except ParameterError as exc:
+            raise ParameterError(str(exc).replace("--values", "--ambients", 1)) from None
+    config = GAConfig(**_fields(args, GAConfig))
+    out = Path(args.out_dir) if args.out_dir else DATA_DIR
+    outputs.check_output_dir(str(out), "--out-dir")
+    out.mkdir(parents=True, exist_ok=True)
+    tty = sys.stderr.isatty()
+    if args.part in ("all", "verify"):
+        files = whr_map.write_verification(seeds=range(args.seeds), config=config, workers=args.workers,
+                                           progress=tty, data_dir=out)
+        print("verification: " + ", ".join(str(p) for p in files.values()))
+    if args.part in ("all", "campaign"):
+        cells = whr_map.campaign_cells(ambients)
+        df = whr_map.run_campaign(out / whr_map.MAP_FILE.name, cells, config, objective=args.objective,
+                                  scheduler_address=args.scheduler, workers=args.workers, progress=tty)
+        print(f"campaign: {len(df)} cells in {out / whr_map.MAP_FILE.name} "
+              f"({df.attrs['wall_time_seconds']:.0f} s wall for this run)")
+    if args.part in ("all", "long"):
+        df = whr_map.run_campaign(out / whr_map.LONG_DRIVES_FILE.name, whr_map.LONG_DRIVE_CELLS, config,
+                                  objective=args.objective, scheduler_address=args.scheduler, workers=args.workers,
+                                  progress=tty)
+        print(f"long drives: {len(df)} cells in {out / whr_map.LONG_DRIVES_FILE.name} "
+              f"({df.attrs['wall_time_seconds']:.0f} s wall for this run)")
+    if args.part in ("all", "rule"):
+        import pandas as pd
+
+        path = out / whr_map.MAP_FILE.name
+        if not path.is_file():
+            raise ParameterError(f"--part rule: no campaign results in {path} (run --part campaign first)")
+        _, ev = whr_map.write_rule(pd.read_csv(path), workers=args.workers, progress=tty, data_dir=out)
+        print(whr_map.rule_summary(ev).to_string(index=False, float_format=lambda x: f"{x:.3g}"))
+    return 0
+
+
+def _cmd_reproduce(args) -> int:
+    outputs.check_output_dir(args.out, "--out")
+    reproduce(quick=args.quick, only=args.only, out=args.out)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``evtms`` console script."""
+    outputs.install_signal_handlers()
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 0
+    outputs.reserve_stdout(args)  # an output file on standard output sends the summary to standard error
+    try:
+        if args.command == "simulate":
+            return _cmd_simulate(args)
+        if args.command == "sweep":
+            return _cmd_sweep(args)
+        if args.command == "optimize":
+            return _cmd_optimize(args)
+        if args.command == "map":
+            return _cmd_map(args)
+        return _cmd_reproduce(args)
+    except ParameterError as exc:
+        print(f"evtms {args.command}: error: {str(exc).splitlines()[0]}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:  # e.g. `evtms simulate --json | head`
+        sys.stderr.close()
+        return 0
+    except (KeyboardInterrupt, outputs.Terminated) as exc:  # temporary files are already removed
+        return outputs.interrupted(args.command, exc)
+    finally:
+        outputs.release_stdout()
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,199 @@
+"""Run the numbered notebooks with papermill (``evtms reproduce``).
+
+Each notebook is executed in a temporary folder; its executed copy and its figures are moved
+into ``<out>/papermill_runs`` and ``<out>/figures`` only when every cell has run, so a failure
+leaves nothing half-written there.  The executed copy is normalised before it is written, so
+that re-running an unchanged checkout reproduces the committed files byte for byte:
+
+* the injected parameters cell gets the fixed id ``injected-parameters``;
+* papermill's and nbclient's per-cell timing metadata (start/end times, durations) and the
+  notebook-level start/end time, duration and input/output paths are removed;
+* cell durations go to ``<out>/papermill_runs/<name>.timing.txt`` (ignored by git) instead.
+
+Long cells send their progress bars to the terminal of ``evtms reproduce``, not into the
+executed notebook (:func:`progress_to_terminal`).
+"""
+from __future__ import annotations
+
+import contextlib
+import os
+import re
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+from evtms.core.parameters import ParameterError
+from evtms.core.paths import NOTEBOOK_DIR, REPO_ROOT, STAGING_ENV
+
+__all__ = ["REPO_ROOT", "NOTEBOOK_DIR", "NotebookError", "numbered_notebooks", "normalize_executed",
+           "run_notebook", "reproduce", "progress_to_terminal"]
+
+_NUMBERED = re.compile(r"^(\d\d)_.+\.ipynb$")
+_ANSI = re.compile(r"\x1b\[[0-9;]*[A-Za-z]")
+_PROGRESS_ENV = "EVTMS_PROGRESS_TO_TERMINAL"
+#: notebook-level papermill metadata kept in executed copies (the rest is run-specific)
+_PAPERMILL_KEEP = ("default_parameters", "parameters", "version")
+INJECTED_CELL_ID = "injected-parameters"
+
+
+class NotebookError(ParameterError):
+    """A notebook failed under ``evtms reproduce``.
+
+    The message is one line naming the notebook, the cell and the exception, and the path of the
+    log file with the full traceback.  It derives from :class:`~evtms.core.parameters.ParameterError`
+    so that the command line prints it as that one line.
+    """
+
+
+def numbered_notebooks() -> dict[str, Path]:
+    """``{"00": path, ...}`` for every ``notebooks/NN_*.ipynb``."""
+    out = {}
+    for p in sorted(NOTEBOOK_DIR.glob("*.ipynb")):
+        m = _NUMBERED.match(p.name)
+        if m:
+            out[m.group(1)] = p
+    return out
+
+
+@contextlib.contextmanager
+def progress_to_terminal():
+    """Inside ``evtms reproduce``, send stderr (tqdm progress bars) to the terminal, not the notebook.
+
+    In an interactive session this does nothing, so the bars show in the notebook as usual.
+    """
+    if os.environ.get(_PROGRESS_ENV) and sys.__stderr__ is not None:
+        with contextlib.redirect_stderr(sys.__stderr__):
+            yield
+    else:
+        yield
+
+
+def normalize_executed(nb) -> list[tuple[int, float, str]]:
+    """Strip run-specific metadata and progress-bar output from an executed notebook (in place); return the cell timings.
+
+    Returns ``(cell index, seconds, first source line)`` per code cell.
+    """
+    meta = nb.metadata.get("papermill", {})
+    nb.metadata["papermill"] = {k: meta[k] for k in _PAPERMILL_KEEP if k in meta}
+    timings = []
+    for i, cell in enumerate(nb.cells):
+        md = cell.get("metadata", {})
+        pm = md.pop("papermill", {})
+        md.pop("execution", None)
+        tags = md.get("tags")
+        if tags == []:
+            del md["tags"]
+        if tags and "injected-parameters" in tags:
+            cell["id"] = INJECTED_CELL_ID
+        if cell.get("cell_type") == "code":
+            # progress bars (carriage-return stderr streams) carry rates and times: not part of the result
+            cell["outputs"] = [o for o in cell.get("outputs", [])
+                               if not (o.get("output_type") == "stream" and o.get("name") == "stderr"
+                                       and "\r" in "".join(o.get("text", "")))]
+        if cell.get("cell_type") == "code" and pm.get("duration") is not None:
+            first = next((line for line in cell.source.splitlines() if line.strip()), "")
+            timings.append((i, float(pm["duration"]), first[:60]))
+    return timings
+
+
+@contextlib.contextmanager
+def _environment(**values):
+    old = {k: os.environ.get(k) for k in values}
+    os.environ.update(values)
+    try:
+        yield
+    finally:
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+def _install(src: Path, dst: Path) -> None:
+    """Copy ``src`` next to ``dst`` and rename it into place (``dst`` is never half-written)."""
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    tmp = dst.with_name(f".{dst.name}.tmp")
+    shutil.copyfile(src, tmp)
+    os.replace(tmp, dst)
+
+
+def _figures_parameter(figs: Path) -> str:
+    """``"figures"`` for the repository's own folder (no machine path in the executed copy)."""
+    figs = figs.resolve()
+    try:
+        return str(figs.relative_to(REPO_ROOT))
+    except ValueError:
+        return str(figs)
+
+
+def run_notebook(path: Path, out: Path, quick: bool = False, progress: bool = True) -> Path:
+    """Execute one notebook; on success its copy is ``out/papermill_runs/<name>``, figures in ``out/figures``.
+
+    The notebook receives the parameters ``quick`` and ``figures_dir``.  Raises
+    :class:`NotebookError` (one line; traceback in a log file) if a cell fails; then nothing
+    is written below ``out``.
+    """
+    import nbformat
+    import papermill as pm
+    from traitlets.config import Config
+
+    path = Path(path)
+    out = Path(out)
+    runs, figs = out / "papermill_runs", out / "figures"
+    work = Path(tempfile.mkdtemp(prefix=f"evtms-{path.stem}-"))
+    staged_nb, staged_figs = work / path.name, work / "figures"
+    staged_figs.mkdir()
+    # IPC transport: the kernel and papermill talk over local sockets, not unencrypted TCP
+    # (which is what makes ipykernel warn once per notebook)
+    config = Config({"KernelManager": {"transport": "ipc"}})
+    try:
+        with _environment(**{STAGING_ENV: str(staged_figs), _PROGRESS_ENV: "1"}):
+            pm.execute_notebook(
+                str(path), str(staged_nb),
+                parameters={"quick": bool(quick), "figures_dir": _figures_parameter(figs)},
+                kernel_name="python3", cwd=str(path.parent), progress_bar=progress, config=config,
+            )
+    except pm.PapermillExecutionError as exc:
+        log = work / f"{path.stem}.log"
+        log.write_text(f"{path.name}: cell {exc.cell_index} (In [{exc.exec_count}])\n\n{exc.source}\n\n"
+                       + _ANSI.sub("", "\n".join(exc.traceback)) + "\n")
+        evalue = str(exc.evalue).splitlines()[0] if str(exc.evalue) else ""
+        raise NotebookError(f"{path.name} failed in cell {exc.cell_index} (In [{exc.exec_count}]): "
+                            f"{exc.ename}: {evalue}; traceback in {log}") from None
+    nb = nbformat.read(staged_nb, as_version=4)
+    timings = normalize_executed(nb)
+    nbformat.write(nb, staged_nb)
+    timing = work / f"{path.stem}.timing.txt"
+    timing.write_text(f"# {path.name} ({'quick' if quick else 'full'}): seconds per code cell\n"
+                      + "".join(f"{sec:9.1f}  cell {i:2d}  {src}\n" for i, sec, src in timings)
+                      + f"{sum(t[1] for t in timings):9.1f}  total\n")
+    for fig in sorted(staged_figs.iterdir()):
+        _install(fig, figs / fig.name)
+    _install(timing, runs / timing.name)
+    target = runs / path.name
+    _install(staged_nb, target)
+    shutil.rmtree(work, ignore_errors=True)
+    return target
+
+
+def reproduce(quick: bool = False, only: list[str] | None = None, out: str | Path | None = None) -> list[Path]:
+    """Run the numbered notebooks (all, or ``only``) and return the executed copies."""
+    if out is not None and not str(out).strip():
+        raise ParameterError("--out: empty folder name; give a folder or leave --out out (default: the repository)")
+    books = numbered_notebooks()
+    if only is not None:
+        if any(not str(o).strip() for o in only):
+            raise ParameterError(f"--only: empty notebook number; available: {', '.join(books)}")
+        wanted = [str(o).strip().zfill(2) for o in only]
+        missing = [o for o in wanted if o not in books]
+        if missing:
+            raise ParameterError(f"--only: no notebook {', '.join(missing)}; available: {', '.join(books)}")
+        books = {k: books[k] for k in wanted}
+    out = Path(out) if out is not None else REPO_ROOT
+    done = []
+    for path in books.values():
+        print(f"[evtms reproduce] {path.name} ({'quick' if quick else 'full'})", flush=True)
+        done.append(run_notebook(path, out, quick=quick))
+    return done

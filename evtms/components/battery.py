@@ -1,0 +1,398 @@
+"""Lumped battery-pack thermal model, Eqs. (12)-(16).
+
+Tesla Model 3 Standard Range pack: 2976 cylindrical 2170 cells (21 mm x
+70 mm), 96 bricks in series of 31 cells in parallel, 3.7 V nominal per cell.
+
+* heat generation after Bernardi et al. (1985), Eqs. (13)-(14),
+  ``Q = N (I^2 R - I T dU/dT)`` with the cell current
+  ``I = |P_bat| / (N V_cell)`` (the paper takes P_bat as the absolute value
+  of the charge/discharge power, so the reversible term keeps one sign);
+* natural convection from the pack bottom area to the ambient air, Eq. (15);
+* a 50 % ethylene-glycol coolant loop touching 1/6 of every cell's side area
+  (``A = N pi d h / 6``), Eq. (16).  For an isothermal pack the LMTD
+  relation of Eq. (16) is exactly the epsilon-NTU form
+  ``eps = 1 - exp(-hA / (m_dot c))``,
+  ``Q_cool = eps m_dot c (T_in - T_bat)`` (heat into the pack).
+
+The coolant loop has its own thermal mass (:func:`coolant_loop_step`): the
+PTC heater and the chiller heat or cool the loop, and the pack exchanges
+heat with the loop coolant (Eq. 16 with the loop temperature as inlet).  All step functions are compiled
+(:mod:`evtms.core.jit`) and take plain floats; read the parameters once with
+:meth:`BatteryParameters.constants`.
+
+Control of the pack temperature also lives here: :func:`chiller_request`
+(a PID sets the coolant flow through the chiller when the pack is warm,
+Eq. 16) and :func:`ptc_heater_command` (the PTC in the coolant loop heats
+the pack to a target with a restart hysteresis; the paper's policy preheats
+to 20 °C, paper "Operating mode definition").
+
+The electrical layout (cell count, series/parallel, nominal voltage, energy) is
+:class:`PackParameters`, shared with the powertrain; :class:`BatteryParameters`
+holds the thermal properties only.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import NamedTuple
+
+from evtms.core.jit import njit
+from evtms.components.control import hysteresis, pid_update
+from evtms.components.fluids import FluidParameters, effectiveness
+from evtms.core.parameters import ParameterError, ParameterSet, param
+
+__all__ = [
+    "PackParameters",
+    "BatteryParameters",
+    "BatteryConstants",
+    "BatteryStep",
+    "chiller_request",
+    "ptc_heater_command",
+    "battery_heat_generation_watts",
+    "battery_step",
+    "coolant_loop_step",
+    "CoolantCommand",
+    "battery_coolant_command",
+    "coolant_effectiveness",
+]
+
+
+@dataclasses.dataclass(frozen=True)
+class PackParameters(ParameterSet):
+    """Traction battery pack of the Tesla Model 3 Standard Range (paper, "Battery package")."""
+
+    cells_total: int = param(2976, unit="-", source="paper: 2976 cells of type 2170", bounds=(1, 20000))
+    cells_per_brick: int = param(31, unit="-", source="paper: 31 cells in parallel per brick", bounds=(1, 200))
+    bricks_in_series: int = param(96, unit="-", source="paper: 2×25 + 2×23 bricks in series", bounds=(1, 400))
+    voltage_cell_nominal_volts: float = param(3.7, unit="V", source="paper: nominal cell voltage", bounds=(2.0, 5.0))
+    energy_capacity_joules: float = param(
+        60e3 * 3600.0, unit="J", source="paper: 60 kWh Model 3 Standard Range", bounds=(1e6, 1e9)
+    )
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.cells_per_brick * self.bricks_in_series != self.cells_total:
+            raise ParameterError(
+                f"PackParameters: cells_per_brick × bricks_in_series = "
+                f"{self.cells_per_brick * self.bricks_in_series} must equal cells_total = {self.cells_total}"
+            )
+
+    @property
+    def voltage_pack_nominal_volts(self) -> float:
+        """Nominal pack voltage, 96 × 3.7 V = 355.2 V."""
+        return self.bricks_in_series * self.voltage_cell_nominal_volts
+
+    @property
+    def capacity_cell_amp_hours(self) -> float:
+        """Cell capacity implied by the pack energy (≈ 5.45 Ah)."""
+        return self.energy_capacity_joules / 3600.0 / (self.cells_total * self.voltage_cell_nominal_volts)
+
+
+@dataclasses.dataclass(frozen=True)
+class BatteryParameters(ParameterSet):
+    """Parameters of the battery-pack thermal model (Eqs. 12-16)."""
+
+    diameter_cell_meters: float = param(
+        0.021, unit="m", bounds=(0.005, 0.1), source="2170 format, 21 mm (Zhao et al. 2025)")
+    height_cell_meters: float = param(
+        0.070, unit="m", bounds=(0.01, 0.3), source="2170 format, 70 mm (Zhao et al. 2025)")
+    mass_cell_kilograms: float = param(
+        0.068, unit="kg", bounds=(0.01, 1.0),
+        source="typical 2170 (21700) NCA/NMC cell mass 66-70 g (e.g. LG INR21700-M50 datasheet, max. 69.25 g)")
+    specific_heat_cell_joules_per_kilogram_kelvin: float = param(
+        830.0, unit="J/(kg K)", bounds=(500.0, 2000.0),
+        source="NCA cylindrical cell, ~830 J/(kg K) at 30-40 C and 50% SoC "
+               "(literature summary, batterydesign.net 'Specific heat capacity of lithium ion cells')")
+    resistance_cell_ohms: float = param(
+        0.025, plausible=(0.015, 0.04), unit="ohm", bounds=(1e-4, 1.0),
+        source="engineering estimate: DC resistance of 2170/21700 NCA/NMC cells is typically "
+               "20-30 mOhm at 25 C and mid SoC (manufacturer datasheets, pulse tests); pack 96s31p -> 77 mOhm"
+               "; plausible range: datasheet 20-30 mOhm at 25 C; lower for recent cells, higher below 20 C and at low "
+               "SoC")
+    entropy_coefficient_volts_per_kelvin: float = param(
+        -1.0e-4, plausible=(-0.0003, 0.0001), unit="V/K", bounds=(-2e-3, 2e-3),
+        source="engineering estimate: mid-SoC dU_OC/dT of NCA/graphite cylindrical cells is of order "
+               "-0.1 mV/K, sign and size vary with SoC (entropy profiles of Panasonic NCR18650, e.g. Serik et al. 2024)"
+               "; plausible range: sign and size vary with SoC over the drive")
+    h_air_watts_per_square_meter_kelvin: float = param(
+        5.0, plausible=(2.0, 10.0), unit="W/(m2 K)", bounds=(0.0, 50.0),
+        source="natural convection under the floor, 2-10 W/(m2 K) for gases (Incropera et al. 2007); Eq. (15)"
+               "; plausible range: natural convection of gases 2-10 W/(m2 K), more with underbody air flow")
+    area_bottom_square_meters: float = param(
+        3.0, plausible=(2.5, 3.3), unit="m2", bounds=(0.0, 20.0),
+        source="engineering estimate: Model 3 pack footprint ~2.1 m x 1.45 m (Eq. 15)"
+               "; plausible range: pack footprint +-15 %")
+    h_coolant_watts_per_square_meter_kelvin: float = param(
+        300.0, plausible=(150.0, 600.0), unit="W/(m2 K)", bounds=(1.0, 10000.0),
+        source="engineering estimate: laminar 50% EG flow in the cooling ribbon (~1000 W/(m2 K)) "
+               "in series with the thermal-interface layer, effective 300 W/(m2 K); Eq. (16)"
+               "; plausible range: thermal-interface resistance uncertain by a factor of 2 either way")
+    contact_fraction_side_area: float = param(
+        1.0 / 6.0, unit="-", bounds=(0.0, 1.0), source="Zhao et al. 2025: 1/6 of each cell side area")
+    capacitance_coolant_loop_joules_per_kelvin: float = param(
+        17000.0, plausible=(10000.0, 30000.0), unit="J/K", bounds=(100.0, 200000.0),
+        source="engineering estimate: ~4 L of 50 % glycol in the pack loop (4.3 kg x 3300 J/(kg K) = 14 kJ/K) plus "
+               "~3 kg of aluminium in cooling ribbons, chiller and PTC core (2.7 kJ/K); the heat of the PTC and "
+               "the chiller passes through this mass on its way to or from the pack"
+               "; plausible range: 3-7 L of coolant and 2-5 kg of aluminium in the loop")
+
+    def constants(self, pack: PackParameters | None = None, fluids: FluidParameters | None = None) -> "BatteryConstants":
+        """Derived constants for the step functions, computed once.
+
+        Parameters
+        ----------
+        pack : PackParameters, optional
+            Electrical layout (cell count and nominal cell voltage, Eq. 14);
+            default: the paper's Model 3 Standard Range.
+        fluids : FluidParameters, optional
+            Coolant properties (default :class:`evtms.components.fluids.FluidParameters`).
+        """
+        pack = pack or PackParameters()
+        n = float(pack.cells_total)
+        area_cool = n * math.pi * self.diameter_cell_meters * self.height_cell_meters * self.contact_fraction_side_area
+        return BatteryConstants(
+            capacitance=n * self.mass_cell_kilograms * self.specific_heat_cell_joules_per_kilogram_kelvin,
+            number_cells=n,
+            resistance_cell=self.resistance_cell_ohms,
+            entropy_coefficient=self.entropy_coefficient_volts_per_kelvin,
+            inv_cell_power=1.0 / (n * pack.voltage_cell_nominal_volts),
+            conductance_air=self.h_air_watts_per_square_meter_kelvin * self.area_bottom_square_meters,
+            conductance_coolant=self.h_coolant_watts_per_square_meter_kelvin * area_cool,
+            specific_heat_coolant=(fluids or FluidParameters()).specific_heat_coolant_joules_per_kilogram_kelvin,
+            capacitance_coolant_loop=self.capacitance_coolant_loop_joules_per_kelvin,
+        )
+
+
+class BatteryConstants(NamedTuple):
+    """Derived battery constants (SI)."""
+
+    capacitance: float  # m_bat c_bat, J/K
+    number_cells: float
+    resistance_cell: float  # ohm
+    entropy_coefficient: float  # dU_OC/dT, V/K
+    inv_cell_power: float  # 1 / (N_cell V_cell), 1/V  (Eq. 14)
+    conductance_air: float  # h_bat,air A_bat,air, W/K (Eq. 15)
+    conductance_coolant: float  # h_bat,cool A_bat,cool, W/K (Eq. 16)
+    specific_heat_coolant: float  # J/(kg K)
+    capacitance_coolant_loop: float  # coolant, plates, chiller and PTC core of the pack loop, J/K
+
+
+class BatteryStep(NamedTuple):
+    """Result of :func:`battery_step` (K and W; heat flows positive into the pack)."""
+
+    temp_battery_kelvin: float
+    q_generation_watts: float  # Eqs. (13)-(14)
+    q_air_watts: float  # Eq. (15)
+    q_coolant_watts: float  # Eq. (16)
+    temp_coolant_out_kelvin: float
+
+
+@njit
+def coolant_effectiveness(mass_flow_kgps, conductance_w_per_k, specific_heat):
+    """Effectiveness of an isothermal wall heating/cooling a fluid stream.
+
+    ``eps = 1 - exp(-hA / (m_dot c))`` (:func:`evtms.components.fluids.effectiveness`);
+    equivalent to the LMTD relation of Eqs. (16) and (19).  Returns 0 for
+    zero flow.
+    """
+    if mass_flow_kgps <= 0.0:
+        return 0.0
+    return effectiveness(conductance_w_per_k, mass_flow_kgps * specific_heat)
+
+
+@njit
+def battery_heat_generation_watts(pwr_battery_watts, temp_battery_k, const):
+    """Bernardi heat generation of the pack, Eqs. (13)-(14).
+
+    Parameters
+    ----------
+    pwr_battery_watts : float
+        Battery power, W (sign ignored: the paper uses |P_bat|).
+    temp_battery_k : float
+        Pack temperature, K.
+    const : BatteryConstants
+
+    Returns
+    -------
+    float
+        ``N (I^2 R - I T dU/dT)`` with ``I = |P| / (N V_cell)``, W.
+    """
+    i = abs(pwr_battery_watts) * const.inv_cell_power
+    return const.number_cells * i * (i * const.resistance_cell - temp_battery_k * const.entropy_coefficient)
+
+
+@njit
+def battery_step(temp_battery_k, pwr_battery_watts, temp_amb_k, mass_flow_coolant_kgps,
+                 temp_coolant_in_k, dt_s, const):
+    """Advance the pack temperature by one step, Eq. (12) (forward Euler).
+
+    Parameters
+    ----------
+    temp_battery_k : float
+        Pack temperature at the start of the step, K.
+    pwr_battery_watts : float
+        Battery power, W (|P| used, Eq. 14).
+    temp_amb_k : float
+        Air temperature under the vehicle floor, K (Eq. 15).
+    mass_flow_coolant_kgps : float
+        Coolant mass flow, kg/s (0 = pump off).
+    temp_coolant_in_k : float
+        Coolant inlet temperature, K.
+    dt_s : float
+        Time step, s (stable for dt << C / (m_dot c + hA_air); ~170 s at
+        0.3 kg/s with the defaults).
+    const : BatteryConstants
+
+    Returns
+    -------
+    BatteryStep
+        New temperature and the heat flows of the step;
+        ``C (T_new - T) = (q_gen + q_air + q_cool) dt``.
+    """
+    q_gen = battery_heat_generation_watts(pwr_battery_watts, temp_battery_k, const)
+    q_air = const.conductance_air * (temp_amb_k - temp_battery_k)
+    if mass_flow_coolant_kgps > 0.0:
+        c_dot = mass_flow_coolant_kgps * const.specific_heat_coolant
+        q_cool = effectiveness(const.conductance_coolant, c_dot) * c_dot * (temp_coolant_in_k - temp_battery_k)
+        t_out = temp_coolant_in_k - q_cool / c_dot
+    else:
+        q_cool = 0.0
+        t_out = temp_battery_k
+    t_new = temp_battery_k + (q_gen + q_air + q_cool) * dt_s / const.capacitance
+    return BatteryStep(t_new, q_gen, q_air, q_cool, t_out)
+
+
+@njit
+def coolant_loop_step(temp_loop_k, q_into_loop_watts, q_to_pack_watts, dt_s, const):
+    """Advance the pack's coolant loop (coolant, plates, chiller and PTC core) by one step.
+
+    ``C_loop (T_new - T) = (q_in - q_pack) dt``: the PTC heat (positive) or
+    the chiller duty (negative) goes into the loop, and the pack takes
+    ``q_pack`` from it (:func:`battery_step` with the loop temperature as the
+    coolant inlet, Eq. 16).
+
+    Parameters
+    ----------
+    temp_loop_k : float
+        Loop temperature at the start of the step, K.
+    q_into_loop_watts : float
+        PTC heat minus chiller duty, W.
+    q_to_pack_watts : float
+        Heat from the coolant into the pack, W (``BatteryStep.q_coolant_watts``).
+    dt_s : float
+        Time step, s.
+    const : BatteryConstants
+
+    Returns
+    -------
+    float
+        Loop temperature at the end of the step, K.
+    """
+    return temp_loop_k + (q_into_loop_watts - q_to_pack_watts) * dt_s / const.capacitance_coolant_loop
+
+
+@njit
+def chiller_request(mass_flow_coolant_kgps, temp_loop_k, temp_chiller_supply_k, const):
+    """Coolant flow and heat the chiller must remove to cool the pack loop (Eq. 16).
+
+    The loop coolant (at ``temp_loop_k``, :func:`coolant_loop_step`) passes
+    the chiller and should leave it at the chiller supply temperature:
+    ``q = m_dot c (T_loop - T_supply)``.
+
+    Parameters
+    ----------
+    mass_flow_coolant_kgps : float
+        Coolant flow commanded by the battery PID, kg/s.
+    temp_loop_k, temp_chiller_supply_k : float
+        Loop and chiller coolant-supply temperatures, K.
+    const : BatteryConstants
+
+    Returns
+    -------
+    tuple of float
+        ``(mass_flow_kgps, q_chiller_watts, temp_coolant_return_kelvin)``:
+        the coolant returns to the chiller at the loop temperature.
+        ``(0, 0, T_loop)`` when the flow is negligible (< 1e-4 kg/s) or the
+        loop is not warmer than the supply.
+    """
+    if mass_flow_coolant_kgps > 1e-4 and temp_loop_k > temp_chiller_supply_k:
+        q = mass_flow_coolant_kgps * const.specific_heat_coolant * (temp_loop_k - temp_chiller_supply_k)
+        return mass_flow_coolant_kgps, q, temp_loop_k
+    return 0.0, 0.0, temp_loop_k
+
+
+@njit
+def ptc_heater_command(heater_on, temp_battery_k, temp_target_k, temp_restart_k,
+                       pwr_rated_watts, mass_flow_coolant_kgps):
+    """PTC heater in the battery coolant loop (paper policy: preheat the pack to 20 °C).
+
+    The heater runs at its rated power with the battery pump at full flow
+    until the pack reaches ``temp_target_k``, and restarts when the pack has
+    cooled below ``temp_restart_k`` (:func:`evtms.components.control.hysteresis`).
+
+    Returns
+    -------
+    tuple
+        ``(heater_on, pwr_ptc_watts, mass_flow_coolant_kgps)``.
+    """
+    on = hysteresis(heater_on, temp_battery_k, temp_restart_k, temp_target_k, False)
+    if on:
+        return on, pwr_rated_watts, mass_flow_coolant_kgps
+    return on, 0.0, 0.0
+
+
+class CoolantCommand(NamedTuple):
+    """Result of :func:`battery_coolant_command`."""
+
+    ptc_on: bool
+    chiller_on: bool
+    pwr_ptc_watts: float
+    mass_flow_coolant_kgps: float
+    q_chiller_request_watts: float  # heat the chiller should take from the loop
+    temp_coolant_return_k: float  # coolant entering the chiller
+
+
+@njit
+def battery_coolant_command(ptc_on, chiller_on, cabin_heating, temp_battery_k, temp_loop_k, pid_state, dt_s, ctl,
+                            const):
+    """The pack's thermal control for one step: PTC heater, chiller or pump overrun.
+
+    The PTC follows the battery policy's hysteresis (:func:`ptc_heater_command`);
+    the chiller runs, with its PID on the coolant flow (:func:`chiller_request`),
+    from ``temp_battery_chiller_on`` down to the set point while neither the
+    PTC nor cabin heating is on; otherwise the pump runs on at full flow until
+    the loop is within ``temp_pump_overrun_kelvin`` of the pack.
+
+    Parameters
+    ----------
+    ptc_on, chiller_on : bool
+        The previous step's switch states.
+    cabin_heating : bool
+        The heat pump heats the cabin this step (the chiller then stays off).
+    temp_battery_k, temp_loop_k : float
+        Pack and coolant-loop temperatures, K.
+    pid_state : numpy.ndarray
+        State of the battery PID (:func:`evtms.components.control.pid_state`), updated in place.
+    dt_s : float
+        Time step, s.
+    ctl : evtms.components.control.ControlConstants
+    const : BatteryConstants
+
+    Returns
+    -------
+    CoolantCommand
+    """
+    m_max = ctl.mass_flow_battery_coolant_max_kilograms_per_second
+    ptc_on, p_ptc, m = ptc_heater_command(ptc_on, temp_battery_k, ctl.temp_ptc_target_kelvin,
+                                          ctl.temp_ptc_restart_kelvin, ctl.pwr_ptc_rated_watts, m_max)
+    chiller_on = (not ptc_on and not cabin_heating
+                  and hysteresis(chiller_on, temp_battery_k, ctl.temp_battery_setpoint_kelvin,
+                                 ctl.temp_battery_chiller_on_kelvin, True))
+    q_req = 0.0
+    t_ret = temp_loop_k
+    if chiller_on:
+        m_cmd = pid_update(ctl.pid_battery, pid_state, ctl.temp_battery_setpoint_kelvin, temp_battery_k, dt_s)
+        m, q_req, t_ret = chiller_request(m_cmd, temp_loop_k, ctl.temp_chiller_supply_kelvin, const)
+    elif not ptc_on and abs(temp_loop_k - temp_battery_k) > ctl.temp_pump_overrun_kelvin:
+        m = m_max  # pump overrun: hand the loop's heat (or cold) on to the pack
+    return CoolantCommand(ptc_on, chiller_on, p_ptc, m, q_req, t_ret)

@@ -1,0 +1,545 @@
+"""Three-node cabin thermal model: shell, interior mass and cabin air.
+
+Implements Eqs. (1)-(11) of Zhao, Mohebi & Wang (2025):
+
+* cabin shell, Eqs. (1)-(5): solar gain on the sunlit opaque area, exterior
+  convection with the speed-dependent coefficient of Eq. (6), long-wave
+  radiation exchange with the interior mass and free convection with the
+  cabin air;
+* interior mass (seats, dashboard, trim), Eqs. (7)-(9): solar gain through
+  the glazing, convection with the cabin air and radiation with the shell;
+* cabin air, Eqs. (10)-(11): convection with shell and interior mass,
+  occupants, electronics, fresh-air ventilation and the HVAC supply air.
+
+Sign convention: every heat flow returned by :func:`cabin_step` is positive
+when it heats the node that receives it.  Eq. (9) is written in the paper as
+the heat leaving the interior mass, ``h A (T_m - T_cab)``; here the same
+exchange appears twice, once as ``load_interior_mass`` (into the air) and
+once as ``q_interior_convection`` (into the interior mass, the negative).
+
+Numerical scheme (time step ``dt``):
+
+1. the air node is integrated implicitly (backward Euler).  It is linear in
+   the new air temperature once shell and interior temperatures are frozen,
+   so the update is a closed-form division; it is unconditionally stable for
+   any supply-air flow;
+2. shell and interior mass are then integrated explicitly (forward Euler),
+   using the *new* air temperature for their convective exchange with the air
+   and the old temperatures for radiation and exterior convection.
+
+With this ordering the convective flow leaving the air equals the flow
+entering the shell (and interior) exactly, and ``C (T_new - T_old)`` equals
+the sum of the returned flows times ``dt`` for each node to round-off.
+
+The step functions are compiled (:mod:`evtms.core.jit`); they take plain floats
+and the constants read once with :meth:`CabinParameters.constants`.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import NamedTuple
+
+from evtms.core.jit import njit
+from evtms.components.control import MODE_COOLING, MODE_HEATING, MODE_IDLE, MODE_VENTILATION
+from evtms.components.fluids import FluidParameters
+from evtms.core.parameters import ParameterSet, param
+
+__all__ = [
+    "STEFAN_BOLTZMANN_WATTS_PER_SQUARE_METER_KELVIN4",
+    "CabinParameters",
+    "CabinConstants",
+    "CABIN_STEP_FIELDS",
+    "CabinStep",
+    "ClimateCommand",
+    "cabin_climate_command",
+    "supply_air_temperature",
+    "h_exterior_watts_per_square_meter_kelvin",
+    "occupant_terms",
+    "supply_temperature_for_heat",
+    "cabin_step",
+    "cabin_air_heat_demand",
+]
+
+#: Stefan-Boltzmann constant (CODATA 2018), W/(m2 K4).
+STEFAN_BOLTZMANN_WATTS_PER_SQUARE_METER_KELVIN4 = 5.670374419e-8
+
+
+@dataclasses.dataclass(frozen=True)
+class CabinParameters(ParameterSet):
+    """Parameters of the three-node cabin model (Eqs. 1-11).
+
+    Geometry refers to a Tesla Model 3 (published exterior dimensions
+    4694 mm x 1849 mm x 1443 mm, EPA passenger volume 97 ft3).  Areas that
+    receive sunlight (``area_shell_sunlit_square_meters``,
+    ``area_window_sunlit_square_meters``) are plan-view (horizontally
+    projected) areas, to be used with the irradiance on a horizontal plane.
+    See ``data/thermal_parameters.md`` for the derivation of each value.
+    """
+
+    # --- cabin shell, Eqs. (1)-(5) ---
+    mass_shell_kilograms: float = param(
+        180.0, plausible=(120, 260), unit="kg", bounds=(20.0, 1000.0),
+        source="engineering estimate: ~60 kg glazing (about 5 m2 x 5 mm x 2500 kg/m3) + ~120 kg "
+               "of body panels enclosing the cabin (Model 3 body-in-white ~300 kg)"
+               "; plausible range: 4-6 mm glazing and 80-170 kg of panels; the range also covers the uncertainty of "
+               "the heat capacity (specific heat held at its handbook mix)")
+    specific_heat_shell_joules_per_kilogram_kelvin: float = param(
+        620.0, unit="J/(kg K)", bounds=(300.0, 2000.0),
+        source="mass-weighted mix of glass 840 and steel/aluminium 480-900 J/(kg K) (Incropera et al. 2007, Table A.1/A.3)")
+    absorptivity_shell: float = param(
+        0.5, unit="-", bounds=(0.0, 1.0),
+        source="Zhao et al. 2025, Eq. (2): grey vehicle, alpha_sh = 0.5")
+    area_shell_sunlit_square_meters: float = param(
+        1.8, plausible=(1.2, 2.6), unit="m2", bounds=(0.0, 20.0),
+        source="engineering estimate: opaque part (roof rails, pillars, door tops) of the cabin plan area "
+               "~2.9 m x 1.75 m = 5.0 m2 of the Model 3, glazing excluded (Eq. 2)"
+               "; plausible range: opaque share of the 5.0 m2 plan area depends on the glass-roof extent, +-0.6 m2")
+    area_shell_outer_square_meters: float = param(
+        16.0, plausible=(13.0, 19.0), unit="m2", bounds=(1.0, 60.0),
+        source="engineering estimate: cabin envelope of a 2.6 m x 1.6 m x 1.1 m box incl. glazing (Eq. 3)"
+               "; plausible range: box dimensions of the cabin +-10 %")
+    area_shell_inner_square_meters: float = param(
+        15.0, plausible=(12.0, 17.5), unit="m2", bounds=(1.0, 60.0),
+        source="engineering estimate: outer area less shell/trim thickness (Eq. 5)"
+               "; plausible range: outer area less 0.5-1 m2 for shell and trim thickness")
+    h_air_shell_watts_per_square_meter_kelvin: float = param(
+        5.0, plausible=(2.5, 8.0), unit="W/(m2 K)", bounds=(0.5, 50.0),
+        source="free convection, constant (Zhao et al. 2025, Eq. 5); Churchill-Chu/horizontal-plate "
+               "correlations give 2.5-4 for dT~10 K on 1 m surfaces (Incropera et al. 2007, ch. 9), "
+               "5 allows for weak recirculation"
+               "; plausible range: 2.5-4 by free-convection correlations, up to 8 with blower-driven recirculation")
+    # --- interior mass, Eqs. (7)-(9) ---
+    mass_interior_kilograms: float = param(
+        60.0, plausible=(35.0, 100.0), unit="kg", bounds=(5.0, 500.0),
+        source="engineering estimate: thermally active part of seats, dashboard, trim and carpet"
+               "; plausible range: thermally active part of ~150 kg of seats, dashboard and trim, 25-65 %")
+    specific_heat_interior_joules_per_kilogram_kelvin: float = param(
+        1300.0, unit="J/(kg K)", bounds=(300.0, 3000.0),
+        source="polymers, PU foam, leather 1200-1500 J/(kg K) (Incropera et al. 2007, Table A.3)")
+    absorptivity_interior: float = param(
+        0.8, plausible=(0.6, 0.9), unit="-", bounds=(0.0, 1.0),
+        source="dark interior trim/upholstery, solar absorptance 0.8-0.9 (engineering estimate)"
+               "; plausible range: grey to black trim and upholstery")
+    transmittance_window: float = param(
+        0.5, unit="-", bounds=(0.0, 1.0),
+        source="Zhao et al. 2025 summer reference tau_w = 0.5 (the paper's cited glazing study gives 0.45)")
+    area_window_sunlit_square_meters: float = param(
+        3.2, plausible=(2.6, 3.8), unit="m2", bounds=(0.0, 20.0),
+        source="engineering estimate: plan-view area of Model 3 windshield, glass roof and rear glass "
+               "(cabin plan area 5.0 m2 minus 1.8 m2 opaque), Eq. (8)"
+               "; plausible range: plan-view glazing +-0.6 m2 (complement of the opaque share)")
+    area_interior_square_meters: float = param(
+        8.0, plausible=(5.0, 12.0), unit="m2", bounds=(0.5, 40.0),
+        source="engineering estimate: exposed surface of 5 seats, dashboard, door trims, carpet (Eqs. 4, 9)"
+               "; plausible range: which seat, dash and trim surfaces exchange heat with the air")
+    view_factor_interior_shell: float = param(
+        0.9, plausible=(0.7, 1.0), unit="-", bounds=(0.0, 1.0),
+        source="interior enclosed by the shell (F ~ 1) times grey-body emissivity ~0.9 (engineering estimate), Eq. (4)"
+               "; plausible range: grey-body emissivity 0.8-0.95 and partial enclosure")
+    h_air_interior_watts_per_square_meter_kelvin: float = param(
+        5.0, plausible=(2.5, 8.0), unit="W/(m2 K)", bounds=(0.5, 50.0),
+        source="free convection, same basis as h_air_shell (Incropera et al. 2007, ch. 9), Eq. (9)"
+               "; plausible range: same basis as h_air_shell")
+    # --- cabin air, Eqs. (10)-(11) ---
+    volume_cabin_air_cubic_meters: float = param(
+        2.75, unit="m3", bounds=(0.5, 20.0),
+        source="Tesla Model 3 EPA passenger volume 97 ft3 = 2.75 m3 (fueleconomy.gov)")
+    pwr_driver_watts: float = param(
+        150.0, unit="W", bounds=(0.0, 500.0), source="Zhao et al. 2025 (driver 150 W)")
+    pwr_passenger_watts: float = param(
+        100.0, unit="W", bounds=(0.0, 500.0), source="Zhao et al. 2025 (passenger 100 W)")
+    pwr_electronics_watts: float = param(
+        150.0, unit="W", bounds=(0.0, 2000.0), source="Zhao et al. 2025 (electronic devices 150 W)")
+    flow_fresh_air_per_person_cubic_meters_per_second: float = param(
+        3.6e-3, unit="m3/s", bounds=(0.0, 0.05), source="Zhao et al. 2025 (3.6 L/s per person)")
+
+    def constants(self, fluids: FluidParameters | None = None) -> "CabinConstants":
+        """Derived constants for :func:`cabin_step`, computed once.
+
+        Parameters
+        ----------
+        fluids : FluidParameters, optional
+            Air properties (default :class:`evtms.components.fluids.FluidParameters`).
+
+        Returns
+        -------
+        CabinConstants
+            Plain tuple of floats (capacitances, conductances, solar factors).
+        """
+        fluids = fluids or FluidParameters()
+        cp_air = fluids.specific_heat_air_joules_per_kilogram_kelvin
+        rho_air = fluids.density_air_kilograms_per_cubic_meter
+        return CabinConstants(
+            capacitance_shell=self.mass_shell_kilograms * self.specific_heat_shell_joules_per_kilogram_kelvin,
+            capacitance_interior=self.mass_interior_kilograms * self.specific_heat_interior_joules_per_kilogram_kelvin,
+            capacitance_air=rho_air * self.volume_cabin_air_cubic_meters * cp_air,
+            solar_shell=self.absorptivity_shell * self.area_shell_sunlit_square_meters,
+            solar_interior=self.absorptivity_interior * self.transmittance_window * self.area_window_sunlit_square_meters,
+            area_shell_outer=self.area_shell_outer_square_meters,
+            conductance_air_shell=self.h_air_shell_watts_per_square_meter_kelvin * self.area_shell_inner_square_meters,
+            conductance_air_interior=self.h_air_interior_watts_per_square_meter_kelvin * self.area_interior_square_meters,
+            radiation_interior_shell=STEFAN_BOLTZMANN_WATTS_PER_SQUARE_METER_KELVIN4
+            * self.area_interior_square_meters * self.view_factor_interior_shell,
+            specific_heat_air=cp_air,
+            conductance_vent_per_person=rho_air
+            * self.flow_fresh_air_per_person_cubic_meters_per_second * cp_air,
+            pwr_driver=self.pwr_driver_watts,
+            pwr_passenger=self.pwr_passenger_watts,
+            pwr_electronics=self.pwr_electronics_watts,
+        )
+
+
+class CabinConstants(NamedTuple):
+    """Derived cabin constants (SI): J/K, W/K, m2, W/(K4) and W."""
+
+    capacitance_shell: float
+    capacitance_interior: float
+    capacitance_air: float
+    solar_shell: float  # alpha_sh A_rad,sh, m2 (Eq. 2)
+    solar_interior: float  # alpha_m tau_w A_w, m2 (Eq. 8)
+    area_shell_outer: float  # A_sh,out, m2 (Eq. 3)
+    conductance_air_shell: float  # h_a-sh A_sh,in, W/K (Eq. 5)
+    conductance_air_interior: float  # h_a-m A_a-m, W/K (Eq. 9)
+    radiation_interior_shell: float  # sigma A_m F_m-sh, W/K4 (Eq. 4)
+    specific_heat_air: float
+    conductance_vent_per_person: float  # rho V_dot c, W/K per person
+    pwr_driver: float
+    pwr_passenger: float
+    pwr_electronics: float
+
+
+class CabinStep(NamedTuple):
+    """Result of :func:`cabin_step`: new node temperatures (K) and the heat flows of the step (W).
+
+    Heat flows are positive when they heat the node that receives them;
+    the air-node flows (``load_*``, the cabin-air load terms of Eq. 11 and
+    the supply term of Eq. 10) are evaluated at the new air temperature
+    (backward Euler).
+    """
+
+    temp_shell_kelvin: float
+    temp_interior_kelvin: float
+    temp_cabin_kelvin: float
+    load_shell_watts: float  # Eq. (5), into the air
+    load_interior_mass_watts: float  # Eq. (9), into the air
+    load_occupants_watts: float  # Q_occ of Eq. (11)
+    load_ventilation_watts: float  # Q_vent of Eq. (11)
+    load_electronics_watts: float  # Q_elec of Eq. (11)
+    load_supply_air_watts: float  # m_sup c (T_sup - T_cab), Eq. (10)
+    q_shell_solar_watts: float  # Eq. (2)
+    q_shell_exterior_watts: float  # Eq. (3)
+    q_shell_radiation_watts: float  # Eq. (4)
+    q_shell_convection_watts: float  # -Eq. (5)
+    q_interior_solar_watts: float  # Eq. (8)
+    q_interior_convection_watts: float  # -Eq. (9)
+    q_interior_radiation_watts: float  # -Eq. (4)
+
+
+#: Names of the entries returned by :func:`cabin_step`, in order.
+CABIN_STEP_FIELDS = CabinStep._fields
+
+
+@njit
+def h_exterior_watts_per_square_meter_kelvin(speed_meters_per_second: float) -> float:
+    """Exterior convective coefficient of the shell, Eq. (6).
+
+    Parameters
+    ----------
+    speed_meters_per_second : float
+        Vehicle speed (negative values are treated as their magnitude).
+
+    Returns
+    -------
+    float
+        ``1.163 (4 + 12 sqrt(v))`` in W/(m2 K).
+    """
+    return 1.163 * (4.0 + 12.0 * math.sqrt(abs(speed_meters_per_second)))
+
+
+@njit
+def occupant_terms(occupants, const):
+    """Metabolic heat and fresh-air conductance of the occupants (Eq. 11 terms).
+
+    Returns
+    -------
+    tuple of float
+        ``(q_occupants_watts, conductance_ventilation_watts_per_kelvin)``:
+        driver 150 W plus 100 W per passenger; fresh air 3.6 L/s per person.
+    """
+    if occupants <= 0:
+        return 0.0, 0.0
+    return (const.pwr_driver + (occupants - 1) * const.pwr_passenger,
+            const.conductance_vent_per_person * occupants)
+
+
+@njit
+def cabin_step(temp_shell_k, temp_interior_k, temp_cabin_k, temp_amb_k, speed_mps,
+               solar_direct_w_m2, solar_diffuse_w_m2, occupants, mass_flow_supply_kgps,
+               temp_supply_k, dt_s, const):
+    """Advance the three cabin nodes by one time step, Eqs. (1)-(11).
+
+    Parameters
+    ----------
+    temp_shell_k, temp_interior_k, temp_cabin_k : float
+        Shell, interior-mass and cabin-air temperatures at the start of the
+        step, K.
+    temp_amb_k : float
+        Ambient air temperature, K (also the fresh-air temperature).
+    speed_mps : float
+        Vehicle speed, m/s (Eq. 6).
+    solar_direct_w_m2, solar_diffuse_w_m2 : float
+        Direct and diffuse irradiance I_dir, I_diff, W/m2 (Eqs. 2 and 8).
+    occupants : int
+        Number of people including the driver (driver 150 W, each further
+        passenger 100 W; fresh air 3.6 L/s per person).
+    mass_flow_supply_kgps : float
+        HVAC supply-air mass flow, kg/s (Eq. 10); 0 when the HVAC is off.
+        The supply air is assumed to be recirculated (return air = cabin
+        air), so only the fresh-air share per occupant enters at ambient.
+    temp_supply_k : float
+        Supply-air temperature, K.
+    dt_s : float
+        Time step, s.
+    const : CabinConstants
+        From :meth:`CabinParameters.constants`.
+
+    Returns
+    -------
+    CabinStep
+        16 entries named in :data:`CABIN_STEP_FIELDS`: the new shell,
+        interior and air temperatures (K); the heat flows into the air from
+        shell, interior mass, occupants, ventilation, electronics and supply
+        air; into the shell: solar, exterior convection, radiation from the
+        interior mass, convection from the air; into the interior mass:
+        solar, convection from the air, radiation from the shell (W, positive
+        when heating the receiving node).  The air-node flows are evaluated at
+        the new air temperature (backward Euler).
+    """
+    (c_sh, c_m, c_a, sol_sh, sol_m, a_out, g_ash, g_am, rad, cp_air, _,
+     _, _, p_el) = const
+
+    # --- cabin air, Eqs. (10)-(11), backward Euler (linear in T_cab) ---
+    q_occ, g_vent = occupant_terms(occupants, const)
+    g_sup = mass_flow_supply_kgps * cp_air
+    k = c_a / dt_s
+    t_cab = ((k * temp_cabin_k + g_ash * temp_shell_k + g_am * temp_interior_k + q_occ + p_el
+              + g_vent * temp_amb_k + g_sup * temp_supply_k)
+             / (k + g_ash + g_am + g_vent + g_sup))
+    q_a_sh = g_ash * (temp_shell_k - t_cab)
+    q_a_m = g_am * (temp_interior_k - t_cab)
+    q_vent = g_vent * (temp_amb_k - t_cab)
+    q_sup = g_sup * (temp_supply_k - t_cab)
+
+    # --- shell, Eqs. (1)-(6), forward Euler ---
+    irr = solar_direct_w_m2 + solar_diffuse_w_m2
+    q_sol_sh = sol_sh * irr
+    h_e = h_exterior_watts_per_square_meter_kelvin(speed_mps)
+    q_e_sh = h_e * a_out * (temp_amb_k - temp_shell_k)
+    ts2 = temp_shell_k * temp_shell_k
+    tm2 = temp_interior_k * temp_interior_k
+    q_m_sh = rad * (tm2 * tm2 - ts2 * ts2)
+    q_sh_conv = -q_a_sh
+    t_sh = temp_shell_k + (q_sol_sh + q_e_sh + q_m_sh + q_sh_conv) * dt_s / c_sh
+
+    # --- interior mass, Eqs. (7)-(9), forward Euler ---
+    q_sol_m = sol_m * irr
+    q_m_conv = -q_a_m
+    q_m_rad = -q_m_sh
+    t_m = temp_interior_k + (q_sol_m + q_m_conv + q_m_rad) * dt_s / c_m
+
+    return CabinStep(t_sh, t_m, t_cab, q_a_sh, q_a_m, q_occ, q_vent, p_el, q_sup,
+                     q_sol_sh, q_e_sh, q_m_sh, q_sh_conv, q_sol_m, q_m_conv, q_m_rad)
+
+
+@njit
+def cabin_air_heat_demand(temp_shell_k, temp_interior_k, temp_cabin_k, temp_amb_k,
+                          occupants, temp_setpoint_k, dt_s, const):
+    """Supply-air heat that brings the cabin air to the set point in one step.
+
+    Solves Eq. (10) (backward Euler, as in :func:`cabin_step`) for the supply
+    term ``Q_sup = m_sup c_air (T_sup - T_cab)`` such that the air
+    temperature after the step equals ``temp_setpoint_k``, with the other
+    air-node flows evaluated at the set point.
+
+    Parameters
+    ----------
+    temp_shell_k, temp_interior_k, temp_cabin_k, temp_amb_k : float
+        Node and ambient temperatures at the start of the step, K.
+    occupants : int
+        Number of people including the driver.
+    temp_setpoint_k : float
+        Desired cabin air temperature after the step, K.
+    dt_s : float
+        Time step, s.  ``math.inf`` gives the quasi-steady load (no air
+        capacitance term).
+    const : CabinConstants
+        From :meth:`CabinParameters.constants`.
+
+    Returns
+    -------
+    float
+        Required supply heat, W: positive = heating demand, negative =
+        cooling demand.  Feeding ``mass_flow_supply_kgps = Q / (c_air
+        (T_sup - T_set))`` with the same ``T_sup`` into :func:`cabin_step`
+        reproduces ``T_cab = T_set`` (for ``Q / (T_sup - T_set) >= 0``).
+    """
+    (_, _, c_a, _, _, _, g_ash, g_am, _, _, _, _, _, p_el) = const
+    q_occ, g_vent = occupant_terms(occupants, const)
+    t = temp_setpoint_k
+    q_other = (g_ash * (temp_shell_k - t) + g_am * (temp_interior_k - t) + q_occ + p_el
+               + g_vent * (temp_amb_k - t))
+    storage = 0.0 if math.isinf(dt_s) else c_a * (t - temp_cabin_k) / dt_s
+    return storage - q_other
+
+
+@njit
+def supply_temperature_for_heat(temp_shell_k, temp_interior_k, temp_cabin_k, temp_amb_k, occupants,
+                                q_supply_watts, mass_flow_supply_kgps, dt_s, const):
+    """Supply-air temperature with which :func:`cabin_step` delivers exactly ``q_supply_watts``.
+
+    The air node is backward Euler, so the supply term ``m c (T_sup − T_cab,new)``
+    depends on the new air temperature. Treating ``Q_sup`` as a fixed source,
+    ``T_cab,new = (C/dt T_cab + Σ G T + Q_occ + Q_elec + Q_sup) / (C/dt + Σ G)``
+    and ``T_sup = T_cab,new + Q_sup / (m c)`` (Eq. 10).  Used to apply the heat a
+    heat pump actually delivered.
+
+    Parameters
+    ----------
+    temp_shell_k, temp_interior_k, temp_cabin_k, temp_amb_k : float
+        Temperatures at the start of the step, K.
+    occupants : int
+        Number of people including the driver.
+    q_supply_watts : float
+        Heat the supply air must carry into the cabin, W (negative = cooling).
+    mass_flow_supply_kgps : float
+        Supply-air mass flow, kg/s (> 0).
+    dt_s : float
+        Time step, s.
+    const : CabinConstants
+
+    Returns
+    -------
+    float
+        Supply-air temperature, K.
+    """
+    (_, _, c_a, _, _, _, g_ash, g_am, _, cp_air, _, _, _, p_el) = const
+    q_occ, g_vent = occupant_terms(occupants, const)
+    k = c_a / dt_s
+    t_cab = ((k * temp_cabin_k + g_ash * temp_shell_k + g_am * temp_interior_k + q_occ + p_el
+              + g_vent * temp_amb_k + q_supply_watts) / (k + g_ash + g_am + g_vent))
+    return t_cab + q_supply_watts / (mass_flow_supply_kgps * cp_air)
+
+
+class ClimateCommand(NamedTuple):
+    """Result of :func:`cabin_climate_command`."""
+
+    mode: int  # evtms.components.control.MODE_*
+    direction: int  # +1 heat demand, -1 cooling demand, 0 none (the hysteresis state)
+    mass_flow_supply_kgps: float
+    temp_supply_k: float  # target supply temperature (outside air in ventilation)
+    q_request_watts: float  # heat the supply air should carry: > 0 heating, < 0 cooling
+    supply_limited: bool  # blower at its maximum flow and the supply temperature at its limit
+
+
+@njit
+def cabin_climate_command(direction_prev, mode_prev, mode_last_conditioning, demand_watts, temp_cabin_k, temp_amb_k,
+                          ctl, const):
+    """Cabin climate mode, supply-air flow and temperature from the heat demand (Eq. 10).
+
+    Parameters
+    ----------
+    direction_prev, mode_prev : int
+        The previous step's demand direction and mode (hysteresis).
+    mode_last_conditioning : int
+        The last heat-pump mode of the run (``MODE_HEATING``, ``MODE_COOLING``,
+        or ``MODE_IDLE`` if none yet): the dead band guards a change between
+        heating and cooling, not the return to the same mode.
+    demand_watts : float
+        Heat to add to the cabin air (PI output; negative = to remove).
+    temp_cabin_k, temp_amb_k : float
+        Cabin air and ambient temperatures, K.
+    ctl : evtms.components.control.ControlConstants
+    const : CabinConstants
+
+    Returns
+    -------
+    ClimateCommand
+
+    Notes
+    -----
+    A heating (cooling) demand starts once it exceeds
+    ``pwr_cabin_mode_on_watts`` and lasts until the demand changes sign;
+    otherwise the HVAC idles (recirculation off, only the occupants' fresh
+    air, which the cabin model always carries).  The heat pump starts a
+    heating or cooling mode other than its last one only once the cabin is
+    ``temp_cabin_dead_band_kelvin`` away from its set point in that direction
+    (outside air may be used earlier).  A demand is met with
+    outside air (ventilation, no heat pump) when the ambient is at least
+    ``temp_economizer_margin_kelvin`` on the right side of the cabin and the
+    blower can carry it; otherwise by the heat pump, at the supply
+    temperature limit (12 °C cooling, 50 °C heating) with the flow that
+    carries the demand, between the blower's minimum and maximum flow.  At
+    the minimum flow the supply temperature approaches the cabin instead; at
+    the maximum flow the delivered heat is capped (``supply_limited``).
+    """
+    cp = const.specific_heat_air
+    q_on = ctl.pwr_cabin_mode_on_watts
+    direction = 0
+    if direction_prev != 0 and demand_watts * direction_prev > 0.0:
+        direction = direction_prev
+    elif demand_watts > q_on:
+        direction = 1
+    elif demand_watts < -q_on:
+        direction = -1
+    if direction == 0:
+        return ClimateCommand(MODE_IDLE, 0, 0.0, temp_cabin_k, 0.0, False)
+    q = abs(demand_watts)
+    m_max = ctl.mass_flow_supply_max_kilograms_per_second
+    # outside air (economizer), with hysteresis against the heat-pump mode
+    d_out = direction * (temp_amb_k - temp_cabin_k)  # > 0: outside air acts in the wanted direction
+    if d_out >= ctl.temp_economizer_margin_kelvin:
+        m = q / (cp * d_out)
+        m_allowed = m_max if mode_prev == MODE_VENTILATION else ctl.economizer_entry_flow_fraction * m_max
+        if m <= m_allowed:
+            return ClimateCommand(MODE_VENTILATION, direction, m, temp_amb_k, direction * q, False)
+    target = MODE_HEATING if direction > 0 else MODE_COOLING
+    if (mode_prev != target and mode_last_conditioning != target
+            and direction * (ctl.temp_cabin_setpoint_kelvin - temp_cabin_k) < ctl.temp_cabin_dead_band_kelvin):
+        # a new heat-pump mode starts only once the cabin is a dead band away from its set point
+        return ClimateCommand(MODE_IDLE, direction, 0.0, temp_cabin_k, 0.0, False)
+    t_lim = ctl.temp_supply_heating_kelvin if direction > 0 else ctl.temp_supply_cooling_kelvin
+    d_sup = direction * (t_lim - temp_cabin_k)  # supply-air temperature lift available
+    if d_sup <= 0.0:
+        # the supply-air limit is on the wrong side of the cabin: the heat pump cannot help this way
+        return ClimateCommand(MODE_IDLE, direction, 0.0, temp_cabin_k, 0.0, True)
+    m = q / (cp * d_sup)
+    limited = False
+    if m > m_max:
+        m = m_max
+        q = m * cp * d_sup
+        limited = True
+    m_min = ctl.mass_flow_supply_min_kilograms_per_second
+    if m < m_min:
+        m = m_min
+    t_sup = temp_cabin_k + direction * q / (m * cp)
+    mode = MODE_HEATING if direction > 0 else MODE_COOLING
+    return ClimateCommand(mode, direction, m, t_sup, direction * q, limited)
+
+
+@njit
+def supply_air_temperature(mode, q_to_air_watts, mass_flow_supply_kgps, temp_shell_k, temp_interior_k, temp_cabin_k,
+                           temp_amb_k, occupants, dt_s, const):
+    """Supply-air temperature that carries the exchanger's heat into the cabin (Eq. 10).
+
+    In ventilation the outside air passes the exchanger: ``T_amb + q / (m c)``;
+    with the heat pump the temperature that delivers ``q`` to the cabin air
+    node exactly (:func:`supply_temperature_for_heat`); without flow the
+    cabin temperature (no supply heat).
+    """
+    if mass_flow_supply_kgps <= 0.0:
+        return temp_cabin_k
+    if mode == MODE_VENTILATION:
+        return temp_amb_k + q_to_air_watts / (mass_flow_supply_kgps * const.specific_heat_air)
+    return supply_temperature_for_heat(temp_shell_k, temp_interior_k, temp_cabin_k, temp_amb_k, occupants,
+                                       q_to_air_watts, mass_flow_supply_kgps, dt_s, const)

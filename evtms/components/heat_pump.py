@@ -1,0 +1,1273 @@
+"""R134a vapour-compression heat pump: compressor map and per-step solver.
+
+Implements the "Heat pump system" section of Zhao, Mohebi & Wang (2025):
+compressor Eqs. (21)-(24), condenser Eq. (25), evaporator Eq. (26), and the
+operating modes of Figs. 1B/1C:
+
+* summer mixed cooling (:func:`cooling_step`): the refrigerant leaving the
+  expansion valve is split by a three-way valve between the cabin
+  evaporator and the battery chiller; the outdoor heat exchanger condenses;
+* winter heating (:func:`heating_step`): four-way valve reversed, the cabin
+  heat exchanger condenses into the supply air; the evaporator side is the
+  outdoor heat exchanger (S0, ``source='air'``), the motor-loop heat
+  exchanger (S1, ``source='motor'``) or both in parallel at one suction
+  pressure with the motor branch limited to ``q_whr_watts``
+  (S2, ``source='dual'``).
+
+Evaporating and condensing temperatures (hence pressures) follow from the
+heat-exchanger balances at every step; they are not fixed at the 2/14 bar
+quoted in the paper for the validation rig.  Each heat exchanger with the
+refrigerant at a constant saturation temperature is written in the
+effectiveness form of its LMTD balance (Eqs. 25-26),
+``Q = eps * C_ext * |T_ext,in - T_sat|`` with ``eps = 1 - exp(-UA/C_ext)``.
+Superheat and subcooling are fixed (5 K, paper) and their small sensible
+zones are lumped into the same UA.
+
+Summary of sources
+------------------
+* Cycle, superheat/subcooling 5 K: paper, "Heat pump system".
+* Compressor model form: paper Eqs. (21)-(24) (after its ref. 25); the
+  printed Eq. (21) is dimensionally inconsistent and Eqs. (23)-(24) repeat
+  a1, a2 - see :class:`CompressorParameters`.
+* Compressor size, speed range, efficiency coefficients, UA values, fan and
+  pump ratings: engineering estimates for a compact-EV thermal system with
+  2-5 kW loads, stated as such in each field's ``source``.
+* Air and coolant specific heats: :class:`evtms.components.fluids.FluidParameters`,
+  shared with the cabin, battery and motor.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import NamedTuple
+
+from evtms.core.jit import njit
+from evtms.components.control import MODE_COOLING, MODE_HEATING
+from evtms.components.fluids import FluidParameters, affinity_power_watts, effectiveness
+from evtms.core.parameters import ParameterError, ParameterSet, check_range, param
+from evtms.components.refrigerant import CycleTable, cycle_point, default_table, raw_properties, saturation_temperature
+
+__all__ = [
+    "CompressorParameters",
+    "CompressorConstants",
+    "HeatPumpParameters",
+    "ExchangerStep",
+    "cabin_exchanger_step",
+    "ThermalSystemStep",
+    "thermal_system_step",
+    "front_end_air_flows",
+    "HeatPumpConstants",
+    "HeatPumpState",
+    "fan_and_pump_power_watts",
+    "heating_state",
+    "cooling_state",
+    "affinity_power_watts",
+    "compressor_efficiencies",
+    "compressor_speed_rpm",
+    "compressor_power_watts",
+    "cycle_point",
+    "heating_step",
+    "cooling_step",
+    "solve_steady",
+    "SOURCES",
+]
+
+SOURCES = ("air", "motor", "dual")
+
+_EST = "engineering estimate"
+#: Source of the shape coefficients of the efficiency maps (Eqs. 23-24), held fixed under uncertainty.
+_SHAPE_23 = f"Eq. (23) form; coefficient {_EST}; held fixed under uncertainty: the map's level is varied through a1"
+_SHAPE_24 = f"Eq. (24) form; coefficient {_EST}; held fixed under uncertainty: the map's level is varied through b1"
+
+
+@dataclasses.dataclass(frozen=True)
+class CompressorParameters(ParameterSet):
+    """Electric scroll compressor, Eqs. (21)-(24).
+
+    Efficiency correlations (Eqs. 23-24), written in the evident general form
+    of the printed equations (which repeat ``a1, a2``)::
+
+        eta_is  = (a1 + a2*PR) + (a3 + a4*PR)*n + (a5 + a6*PR)*n**2
+        eta_vol = (b1 + b2*PR) + (b3 + b4*PR)*n + (b5 + b6*PR)*n**2
+
+    with ``PR = p_out/p_in`` and ``n`` the shaft speed in **krpm**
+    (rpm/1000), both results clamped to ``[eta_*_min, eta_*_max]``.
+
+    Speed, Eq. (21).  As printed, ``N = m*rho*1e3/(60*eta_vol*V)`` is
+    dimensionally inconsistent; the displacement relation implemented is
+    ``N[rpm] = 60*m / (rho_suction*eta_vol*V_disp)``.
+
+    The displacement (33 cm3/rev) is in the 27-34 cm3/rev class of
+    automotive electric scroll compressors that serve 2-5 kW cabin/battery
+    loads; the paper's validation compressor is rated 2000 W cooling
+    (Model validation section).  The coefficient values are a stated
+    estimate, shaped after typical published scroll behaviour (isentropic
+    efficiency peaking ~0.7 at mid speed and falling with pressure ratio;
+    volumetric efficiency ~0.85-0.95 falling with pressure ratio); they are
+    not a fit to a specific datasheet.
+    """
+
+    displacement_cubic_meters: float = param(
+        33e-6, plausible=(2.7e-05, 4e-05), unit="m3/rev", bounds=(5e-6, 150e-6),
+        source=f"{_EST}: 27-34 cm3/rev automotive electric scroll class"
+               "; plausible range: electric scrolls of 27-40 cm3/rev",
+    )
+    speed_min_rpm: float = param(
+        800.0, plausible=(600.0, 1500.0), unit="rpm", bounds=(0.0, 5000.0),
+        source=f"{_EST}: inverter-driven scroll minimum speed"
+               "; plausible range: inverter minimum speed 600-1500 rpm")
+    speed_max_rpm: float = param(
+        8600.0, plausible=(7000.0, 10000.0), unit="rpm", bounds=(1000.0, 20000.0),
+        source=f"{_EST}: automotive electric scroll maximum speed"
+               "; plausible range: maximum speed 7000-10000 rpm")
+    speed_ramp_rpm_per_second: float = param(
+        500.0, plausible=(200.0, 1000.0), unit="rpm/s", bounds=(1.0, 1e5),
+        source=f"{_EST}: inverter speed ramp of electric scroll compressors, a few hundred rpm/s (soft start)"
+               "; plausible range: soft-start ramps of 200-1000 rpm/s")
+    a1: float = param(
+        0.59, plausible=(0.49, 0.69), unit="-",
+        source=f"Eq. (23) form; coefficient {_EST}"
+               "; plausible range: the level of the isentropic-efficiency map, +-0.1 (peak 0.6-0.8); the shape "
+               "coefficients a2-a6 are held")
+    a2: float = param(-0.03, unit="-", source=_SHAPE_23)
+    a3: float = param(0.08, unit="1/krpm", source=_SHAPE_23)
+    a4: float = param(0.001, unit="1/krpm", source=_SHAPE_23)
+    a5: float = param(-0.008, unit="1/krpm2", source=_SHAPE_23)
+    a6: float = param(0.0, unit="1/krpm2", source=_SHAPE_23)
+    b1: float = param(
+        0.90, plausible=(0.82, 0.96), unit="-",
+        source=f"Eq. (24) form; coefficient {_EST}"
+               "; plausible range: the level of the volumetric-efficiency map (0.8-0.95 at mid speed); the shape "
+               "coefficients b2-b6 are held")
+    b2: float = param(-0.025, unit="-", source=_SHAPE_24)
+    b3: float = param(0.015, unit="1/krpm", source=_SHAPE_24)
+    b4: float = param(0.001, unit="1/krpm", source=_SHAPE_24)
+    b5: float = param(-0.0012, unit="1/krpm2", source=_SHAPE_24)
+    b6: float = param(0.0, unit="1/krpm2", source=_SHAPE_24)
+    pressure_ratio_min: float = param(
+        1.8, plausible=(1.4, 2.2), unit="-", bounds=(1.0, 5.0),
+        source=f"{_EST}: minimum pressure ratio of a scroll compressor (lubrication, axial compliance)"
+               "; plausible range: scroll minimum pressure ratio 1.4-2.2")
+    eta_is_min: float = param(
+        0.30, plausible=(0.25, 0.4), unit="-", bounds=(0.05, 1.0),
+        source=f"{_EST}: physical clamp of Eq. (23)"
+               "; plausible range: floor of the efficiency map")
+    eta_is_max: float = param(
+        0.80, plausible=(0.7, 0.85), unit="-", bounds=(0.05, 1.0),
+        source=f"{_EST}: physical clamp of Eq. (23)"
+               "; plausible range: best electric scrolls reach 0.7-0.85")
+    eta_vol_min: float = param(
+        0.50, plausible=(0.4, 0.6), unit="-", bounds=(0.05, 1.0),
+        source=f"{_EST}: physical clamp of Eq. (24)"
+               "; plausible range: floor of the volumetric map")
+    eta_vol_max: float = param(
+        0.98, plausible=(0.93, 1.0), unit="-", bounds=(0.05, 1.0),
+        source=f"{_EST}: physical clamp of Eq. (24)"
+               "; plausible range: ceiling of the volumetric map")
+
+    def constants(self) -> "CompressorConstants":
+        """Coefficients and limits as a flat tuple for the compiled solver."""
+        return CompressorConstants(
+            self.a1, self.a2, self.a3, self.a4, self.a5, self.a6, self.b1, self.b2, self.b3, self.b4, self.b5,
+            self.b6, self.eta_is_min, self.eta_is_max, self.eta_vol_min, self.eta_vol_max,
+            self.speed_min_rpm * 1e-3, 60.0 / self.displacement_cubic_meters, self.pressure_ratio_min,
+            self.speed_max_rpm, self.speed_ramp_rpm_per_second)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.speed_max_rpm <= self.speed_min_rpm:
+            raise ParameterError("CompressorParameters.speed_max_rpm must exceed speed_min_rpm")
+        if self.eta_is_max < self.eta_is_min or self.eta_vol_max < self.eta_vol_min:
+            raise ParameterError("CompressorParameters: efficiency clamp maximum below minimum")
+
+
+@dataclasses.dataclass(frozen=True)
+class HeatPumpParameters(ParameterSet):
+    """Heat exchangers, fans and pumps of the heat pump (Figs. 1B/1C).
+
+    UA values are overall conductances (W/K) of the refrigerant-side
+    saturated zone against the external fluid, used in the effectiveness
+    form of Eqs. (25)-(26).  Fan and pump electrical power follow the
+    affinity law ``P = P_rated * (flow/flow_rated)**3``.
+
+    The outdoor heat exchanger sees at least the fan's design air flow
+    ``mass_flow_outdoor_air_kilograms_per_second`` whenever it is in use
+    (cooling, S0, S2), and the ram air of the vehicle speed
+    (``rho A r v``) when that is more; the fan supplies only what ram air
+    does not.  In S1 (``source='motor'``) and when idle the outdoor fan is
+    off.
+
+    Summary of sources: superheat/subcooling from the paper ("Heat pump
+    system"); all conductances, flows and ratings are engineering estimates
+    for a compact EV with 2-5 kW thermal loads; the air and coolant
+    specific heats come from :class:`evtms.components.fluids.FluidParameters`.
+    """
+
+    ua_cabin_condenser_watts_per_kelvin: float = param(
+        250.0, plausible=(150.0, 400.0), unit="W/K", bounds=(1.0, 5000.0),
+        source=f"{_EST}: inner condenser, ~2 NTU at 0.12 kg/s air"
+               "; plausible range: 1.2-3.3 NTU at 0.12 kg/s air: core size not published")
+    ua_cabin_evaporator_watts_per_kelvin: float = param(
+        300.0, plausible=(180.0, 480.0), unit="W/K", bounds=(1.0, 5000.0),
+        source=f"{_EST}: HVAC evaporator core, ~2.5 NTU at 0.12 kg/s air"
+               "; plausible range: 1.5-4 NTU at 0.12 kg/s air: core size not published")
+    ua_outdoor_hx_watts_per_kelvin: float = param(
+        700.0, plausible=(450.0, 1100.0), unit="W/K", bounds=(1.0, 10000.0),
+        source=f"{_EST}: front-end heat exchanger, ~1.2 NTU at design air flow"
+               "; plausible range: 0.8-1.8 NTU at design air flow")
+    ua_chiller_watts_per_kelvin: float = param(
+        600.0, plausible=(350.0, 1000.0), unit="W/K", bounds=(1.0, 10000.0),
+        source=f"{_EST}: brazed-plate battery chiller"
+               "; plausible range: brazed-plate chillers of 3-6 kW class")
+    ua_motor_hx_watts_per_kelvin: float = param(
+        400.0, plausible=(250.0, 650.0), unit="W/K", bounds=(1.0, 10000.0),
+        source=f"{_EST}: brazed-plate refrigerant/motor-coolant heat exchanger"
+               "; plausible range: brazed-plate exchangers of 2-4 kW class")
+    superheat_kelvin: float = param(5.0, unit="K", bounds=(0.0, 30.0), source="paper, Heat pump system: superheat 5 K")
+    subcool_kelvin: float = param(5.0, unit="K", bounds=(0.0, 30.0), source="paper, Heat pump system: subcooling 5 K")
+    temp_evap_min_celsius: float = param(
+        -35.0, plausible=(-38.0, -30.0), unit="degC", bounds=(-40.0, 30.0),
+        source=f"{_EST}: compressor envelope, low suction pressure"
+               "; plausible range: suction-pressure limit of the compressor envelope")
+    temp_evap_max_celsius: float = param(
+        25.0, plausible=(20.0, 28.0), unit="degC", bounds=(-40.0, 30.0),
+        source=f"{_EST}: compressor envelope / maximum operating pressure of the EEV"
+               "; plausible range: envelope / EEV pressure limit")
+    temp_cond_min_celsius: float = param(
+        5.0, plausible=(2.0, 10.0), unit="degC", bounds=(0.0, 80.0),
+        source=f"{_EST}: minimum head pressure held by the EEV"
+               "; plausible range: head pressure the EEV holds")
+    temp_cond_max_celsius: float = param(
+        75.0, plausible=(68.0, 78.0), unit="degC", bounds=(0.0, 80.0),
+        source=f"{_EST}: high-pressure limit (~23.6 bar)"
+               "; plausible range: high-pressure cut-out 20-25 bar")
+    temp_lift_min_kelvin: float = param(
+        5.0, plausible=(3.0, 8.0), unit="K", bounds=(1.0, 40.0),
+        source=f"{_EST}: minimum saturation-temperature lift"
+               "; plausible range: minimum lift of scroll compressors")
+    mass_flow_outdoor_air_kilograms_per_second: float = param(
+        0.6, plausible=(0.4, 0.9), unit="kg/s", bounds=(0.01, 5.0), source=f"{_EST}: ~1800 m3/h front-end fan flow"
+                                                     "; plausible range: front-end fan flow 1200-2700 m3/h")
+    capacitance_cabin_exchanger_joules_per_kelvin: float = param(
+        3000.0, plausible=(1500.0, 6000.0), unit="J/K", bounds=(1.0, 100000.0),
+        source=f"{_EST}: inner condenser and evaporator ~1.5 kg aluminium each (900 J/(kg K), 2.7 kJ/K) plus "
+               "refrigerant and housing hold-up; heat reaches the supply air through this mass"
+               "; plausible range: 1-3 kg of aluminium per core plus hold-up")
+    temp_amb_heat_pump_min_celsius: float = param(
+        -20.0, plausible=(-25.0, -15.0), unit="degC", bounds=(-40.0, 10.0),
+        source=f"{_EST}: low-ambient limit of an R134a air-source heat pump; below it the evaporating pressure "
+               "would fall under atmospheric (1.0 bar at -26 degC) and the backup heater takes over"
+               "; plausible range: low-ambient cut-off of R134a heat pumps")
+    area_front_heat_exchanger_square_meters: float = param(
+        0.3, plausible=(0.2, 0.4), unit="m2", bounds=(0.0, 2.0),
+        source=f"{_EST}: face area of a compact-car front-end module (~0.6 m x 0.5 m)"
+               "; plausible range: front-end module face area +-30 %")
+    ram_air_velocity_ratio: float = param(
+        0.25, plausible=(0.15, 0.35), unit="-", bounds=(0.0, 1.0),
+        source=f"{_EST}: core face velocity of a front-end module with the fan off, ~20-30 % of vehicle speed"
+               "; plausible range: grille and core losses, 15-35 % of vehicle speed")
+    pwr_blower_rated_watts: float = param(
+        350.0, plausible=(200.0, 450.0), unit="W", bounds=(0.0, 2000.0),
+        source=f"{_EST}: 12 V HVAC blower at full speed"
+               "; plausible range: 12 V HVAC blowers of 200-450 W")
+    mass_flow_blower_rated_kilograms_per_second: float = param(
+        0.16, plausible=(0.12, 0.2), unit="kg/s", bounds=(0.01, 2.0), source=f"{_EST}: ~480 m3/h HVAC blower rated flow"
+                                                      "; plausible range: rated flow 360-600 m3/h")
+    pwr_outdoor_fan_rated_watts: float = param(
+        400.0, plausible=(250.0, 600.0), unit="W", bounds=(0.0, 3000.0),
+        source=f"{_EST}: front-end radiator/condenser fan"
+               "; plausible range: front-end fans of 250-600 W")
+    mass_flow_outdoor_fan_rated_kilograms_per_second: float = param(
+        0.8, plausible=(0.6, 1.1), unit="kg/s", bounds=(0.01, 5.0), source=f"{_EST}: front-end fan rated flow"
+                                                     "; plausible range: rated flow 1800-3300 m3/h")
+    pwr_battery_pump_rated_watts: float = param(
+        60.0, plausible=(30.0, 100.0), unit="W", bounds=(0.0, 1000.0),
+        source=f"{_EST}: 12 V electric coolant pump"
+               "; plausible range: 12 V coolant pumps of 30-100 W")
+    mass_flow_battery_pump_rated_kilograms_per_second: float = param(
+        0.25, plausible=(0.18, 0.35), unit="kg/s", bounds=(0.01, 5.0), source=f"{_EST}: ~14 L/min glycol"
+                                                      "; plausible range: rated flow 10-20 L/min")
+    pwr_motor_pump_rated_watts: float = param(
+        60.0, plausible=(30.0, 100.0), unit="W", bounds=(0.0, 1000.0),
+        source=f"{_EST}: 12 V electric coolant pump"
+               "; plausible range: 12 V coolant pumps of 30-100 W")
+    mass_flow_motor_pump_rated_kilograms_per_second: float = param(
+        0.25, plausible=(0.18, 0.35), unit="kg/s", bounds=(0.01, 5.0), source=f"{_EST}: ~14 L/min glycol"
+                                                      "; plausible range: rated flow 10-20 L/min")
+
+    def constants(self, fluids: FluidParameters | None = None) -> "HeatPumpConstants":
+        """Values as a flat tuple for the compiled solver, with the air and coolant properties of ``fluids``."""
+        fluids = fluids or FluidParameters()
+        return HeatPumpConstants(*(getattr(self, f) for f in HeatPumpConstants._fields[:-3]),
+                                 fluids.specific_heat_air_joules_per_kilogram_kelvin,
+                                 fluids.specific_heat_coolant_joules_per_kilogram_kelvin,
+                                 fluids.density_air_kilograms_per_cubic_meter
+                                 * self.area_front_heat_exchanger_square_meters * self.ram_air_velocity_ratio)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.temp_evap_max_celsius <= self.temp_evap_min_celsius:
+            raise ParameterError("HeatPumpParameters.temp_evap_max_celsius must exceed temp_evap_min_celsius")
+        if self.temp_cond_max_celsius <= self.temp_cond_min_celsius:
+            raise ParameterError("HeatPumpParameters.temp_cond_max_celsius must exceed temp_cond_min_celsius")
+
+
+class CompressorConstants(NamedTuple):
+    """:class:`CompressorParameters` as a flat tuple (speed minimum in krpm, ``60 / V_disp``)."""
+
+    a1: float
+    a2: float
+    a3: float
+    a4: float
+    a5: float
+    a6: float
+    b1: float
+    b2: float
+    b3: float
+    b4: float
+    b5: float
+    b6: float
+    eta_is_min: float
+    eta_is_max: float
+    eta_vol_min: float
+    eta_vol_max: float
+    speed_min_krpm: float
+    rpm_per_volume_flow: float  # 60 / V_disp, rpm per (m3/s), Eq. (21)
+    pressure_ratio_min: float
+    speed_max_rpm: float
+    speed_ramp_rpm_per_second: float
+
+
+class HeatPumpConstants(NamedTuple):
+    """:class:`HeatPumpParameters` as a flat tuple (same names, same units)."""
+
+    ua_cabin_condenser_watts_per_kelvin: float
+    ua_cabin_evaporator_watts_per_kelvin: float
+    ua_outdoor_hx_watts_per_kelvin: float
+    ua_chiller_watts_per_kelvin: float
+    ua_motor_hx_watts_per_kelvin: float
+    superheat_kelvin: float
+    subcool_kelvin: float
+    temp_evap_min_celsius: float
+    temp_evap_max_celsius: float
+    temp_cond_min_celsius: float
+    temp_cond_max_celsius: float
+    temp_lift_min_kelvin: float
+    mass_flow_outdoor_air_kilograms_per_second: float
+    capacitance_cabin_exchanger_joules_per_kelvin: float
+    temp_amb_heat_pump_min_celsius: float
+    area_front_heat_exchanger_square_meters: float
+    ram_air_velocity_ratio: float
+    pwr_blower_rated_watts: float
+    mass_flow_blower_rated_kilograms_per_second: float
+    pwr_outdoor_fan_rated_watts: float
+    mass_flow_outdoor_fan_rated_kilograms_per_second: float
+    pwr_battery_pump_rated_watts: float
+    mass_flow_battery_pump_rated_kilograms_per_second: float
+    pwr_motor_pump_rated_watts: float
+    mass_flow_motor_pump_rated_kilograms_per_second: float
+    specific_heat_air_joules_per_kilogram_kelvin: float  # from FluidParameters
+    specific_heat_coolant_joules_per_kilogram_kelvin: float  # from FluidParameters
+    mass_flow_ram_air_per_speed: float  # rho_air A r, kg/s per m/s of vehicle speed
+
+
+_DEFAULT_HP = HeatPumpParameters()
+_DEFAULT_COMP = CompressorParameters()
+
+
+class HeatPumpState(NamedTuple):
+    """Steady state of the heat pump in one time step (SI, W, Pa, degC).
+
+    ``q_cond_watts = q_evap_* sum + pwr_compressor_watts`` (Eq. 25/26 with
+    Eq. 22).  ``pwr_fans_watts`` = cabin blower + outdoor-HX fan;
+    ``pwr_pumps_watts`` = coolant pumps of the loops the heat pump uses
+    (battery loop in cooling, motor loop in S1/S2), both from
+    :func:`fan_and_pump_power_watts`.  ``cop`` is the heating COP in heating
+    mode and the cooling COP in cooling mode (compressor only).
+    ``limited`` is True when the compressor speed or a saturation
+    temperature limit capped the delivered heat; the q values are then the
+    delivered ones.  A heat pump that is off has NaN temperatures and
+    pressures and zeros elsewhere.
+    """
+
+    temp_evap_celsius: float
+    temp_cond_celsius: float
+    p_evap_pa: float
+    p_cond_pa: float
+    mass_flow_kilograms_per_second: float
+    speed_rpm: float
+    eta_is: float
+    eta_vol: float
+    pwr_compressor_watts: float
+    q_cond_watts: float
+    q_evap_air_watts: float
+    q_evap_motor_watts: float
+    q_evap_battery_watts: float
+    q_evap_cabin_watts: float
+    pwr_fans_watts: float
+    cop: float
+    limited: bool
+    pwr_pumps_watts: float = 0.0
+    pressure_ratio: float = 0.0
+
+
+#: Evaporator source codes of the compiled solver (order of :data:`SOURCES`).
+SOURCE_AIR, SOURCE_MOTOR, SOURCE_DUAL = 0, 1, 2
+
+# solver modes of _core / _reduce
+_HEATING, _COOLING = 0, 1
+
+
+# --------------------------------------------------------------------------- #
+# Component relations
+# --------------------------------------------------------------------------- #
+@njit
+def _off_state():
+    nan = math.nan
+    return HeatPumpState(nan, nan, nan, nan, 0.0, 0.0, 0.0, 0.0, 0.0,
+                         0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False, 0.0, 0.0)
+
+
+class ExchangerStep(NamedTuple):
+    """Result of :func:`cabin_exchanger_step`."""
+
+    energy_stored_joules: float  # C (T_hx - T_air,in) at the end of the step
+    q_to_air_watts: float  # heat handed to the supply air
+
+
+@njit
+def cabin_exchanger_step(energy_stored_joules, q_source_watts, mass_flow_air_kgps, dt_s, hpc):
+    """Thermal mass of the cabin-side exchangers between the heat pump and the supply air.
+
+    The heat pump and the backup heater put ``q_source`` into the exchanger
+    mass ``C``; the supply air takes ``q_air = eps m_dot c (T_hx - T_in)``
+    with ``eps`` from the inner condenser's UA (:func:`evtms.components.fluids.effectiveness`).
+    With ``E = C (T_hx - T_in)`` the step is implicit in ``E``:
+    ``E_new = (E + q_source dt) / (1 + g dt / C)``, ``q_air = g E_new / C``
+    with ``g = eps m_dot c``, so ``E_new - E = (q_source - q_air) dt`` exactly
+    and it is stable at any step.  Without air flow the mass keeps its heat.
+
+    Parameters
+    ----------
+    energy_stored_joules : float
+        Stored heat at the start of the step, J (negative when cold).
+    q_source_watts : float
+        Heat from the refrigerant and the backup heater, W (negative = cooling).
+    mass_flow_air_kgps : float
+        Supply-air flow, kg/s.
+    dt_s : float
+        Time step, s.
+    hpc : HeatPumpConstants
+
+    Returns
+    -------
+    ExchangerStep
+    """
+    c = hpc.capacitance_cabin_exchanger_joules_per_kelvin
+    g = 0.0
+    if mass_flow_air_kgps > 0.0:
+        c_air = mass_flow_air_kgps * hpc.specific_heat_air_joules_per_kilogram_kelvin
+        g = effectiveness(hpc.ua_cabin_condenser_watts_per_kelvin, c_air) * c_air
+    e_new = (energy_stored_joules + q_source_watts * dt_s) / (1.0 + g * dt_s / c)
+    return ExchangerStep(e_new, g * e_new / c)
+
+
+@njit
+def fan_and_pump_power_watts(hpc, mass_flow_blower, mass_flow_outdoor_air, mass_flow_radiator_air,
+                             mass_flow_battery_coolant, mass_flow_motor_coolant):
+    """Electrical power of every fan and pump of the thermal system, W (affinity law).
+
+    Parameters
+    ----------
+    hpc : HeatPumpConstants
+    mass_flow_blower : float
+        Cabin supply air through the HVAC blower, kg/s.
+    mass_flow_outdoor_air : float
+        Air through the outdoor heat exchanger (0 when it is idle), kg/s.
+    mass_flow_radiator_air : float
+        Air through the motor radiator, kg/s (same front-end fan type).
+    mass_flow_battery_coolant, mass_flow_motor_coolant : float
+        Coolant flows of the battery and motor loops, kg/s.
+
+    Returns
+    -------
+    tuple of float
+        ``(pwr_fans_watts, pwr_pumps_watts)``.
+    """
+    fans = (affinity_power_watts(hpc.pwr_blower_rated_watts, mass_flow_blower,
+                                 hpc.mass_flow_blower_rated_kilograms_per_second)
+            + affinity_power_watts(hpc.pwr_outdoor_fan_rated_watts, mass_flow_outdoor_air,
+                                   hpc.mass_flow_outdoor_fan_rated_kilograms_per_second)
+            + affinity_power_watts(hpc.pwr_outdoor_fan_rated_watts, mass_flow_radiator_air,
+                                   hpc.mass_flow_outdoor_fan_rated_kilograms_per_second))
+    pumps = (affinity_power_watts(hpc.pwr_battery_pump_rated_watts, mass_flow_battery_coolant,
+                                  hpc.mass_flow_battery_pump_rated_kilograms_per_second)
+             + affinity_power_watts(hpc.pwr_motor_pump_rated_watts, mass_flow_motor_coolant,
+                                    hpc.mass_flow_motor_pump_rated_kilograms_per_second))
+    return fans, pumps
+
+
+@njit
+def _efficiencies(cc, pressure_ratio, speed_rpm):
+    """(eta_is, eta_vol) of Eqs. (23)-(24), clamped; below the minimum speed evaluated there."""
+    pr = pressure_ratio
+    x = speed_rpm * 1e-3
+    if x < cc.speed_min_krpm:
+        x = cc.speed_min_krpm
+    e = (cc.a1 + cc.a2 * pr) + ((cc.a3 + cc.a4 * pr) + (cc.a5 + cc.a6 * pr) * x) * x
+    e = cc.eta_is_min if e < cc.eta_is_min else (cc.eta_is_max if e > cc.eta_is_max else e)
+    v = (cc.b1 + cc.b2 * pr) + ((cc.b3 + cc.b4 * pr) + (cc.b5 + cc.b6 * pr) * x) * x
+    v = cc.eta_vol_min if v < cc.eta_vol_min else (cc.eta_vol_max if v > cc.eta_vol_max else v)
+    return e, v
+
+
+@njit
+def _speed(rpm_per_volume_flow, rho_suction, mass_flow, eta_vol):
+    """Shaft speed, Eq. (21): ``N = 60 m / (rho eta_vol V_disp)`` in rpm."""
+    return rpm_per_volume_flow / rho_suction * mass_flow / eta_vol
+
+
+@njit
+def _power(mass_flow, dh_isentropic, eta_is):
+    """Compressor power, Eq. (22): ``m (h_out,s - h_in) / eta_is``."""
+    return mass_flow * dh_isentropic / eta_is
+
+
+def compressor_efficiencies(pressure_ratio: float, speed_rpm: float, comp: CompressorParameters = _DEFAULT_COMP):
+    """(eta_is, eta_vol) from Eqs. (23)-(24), speed in rpm (used as krpm).
+
+    Below ``speed_min_rpm`` the compressor is taken to cycle on/off and runs
+    at the minimum speed, so the efficiencies are evaluated there.  This is
+    the function the solver uses.
+    """
+    return _efficiencies(comp.constants(), float(pressure_ratio), float(speed_rpm))
+
+
+def compressor_speed_rpm(mass_flow_kilograms_per_second: float, rho_suction_kg_per_m3: float,
+                         eta_vol: float, comp: CompressorParameters = _DEFAULT_COMP) -> float:
+    """Shaft speed from Eq. (21), ``N = 60*m/(rho*eta_vol*V_disp)`` in rpm.
+
+    The paper prints ``m*rho*1e3/(60*eta_vol*V)``, which is dimensionally
+    inconsistent; this is the displacement relation it stands for.
+    """
+    return _speed(60.0 / comp.displacement_cubic_meters, float(rho_suction_kg_per_m3),
+                  float(mass_flow_kilograms_per_second), float(eta_vol))
+
+
+def compressor_power_watts(mass_flow_kilograms_per_second: float, dh_isentropic_j_per_kg: float, eta_is: float) -> float:
+    """Compressor power, Eq. (22): ``m*(h_out,s - h_in)/eta_is``."""
+    return _power(float(mass_flow_kilograms_per_second), float(dh_isentropic_j_per_kg), float(eta_is))
+
+
+# --------------------------------------------------------------------------- #
+# Solver
+# --------------------------------------------------------------------------- #
+@njit
+def _compressor(tab, exact, hpc, te, tc, q_cond, q_evap, cc, n):
+    """Compressor at fixed saturation temperatures, Eqs. (21)-(24).
+
+    Exactly one of ``q_cond`` / ``q_evap`` (W) is finite (the other NaN);
+    the speed ``n`` (rpm) is a warm start for the efficiency/speed fixed
+    point.  Returns (p_e, p_c, m, N, eta_is, eta_vol, W, q_evap_refrigerant).
+    """
+    p_e, p_c, h_suc, h_liq, rho, dh = raw_properties(tab, exact, hpc.superheat_kelvin, hpc.subcool_kelvin, te, tc)
+    pr = p_c / p_e
+    given_cond = not math.isnan(q_cond)
+    dq = h_suc - h_liq
+    m = q_cond / (dq + dh / 0.65) if given_cond else 0.0
+    if not math.isnan(q_evap):
+        m = q_evap / dq
+    e = 0.0
+    v = 0.0
+    for _ in range(8):
+        e, v = _efficiencies(cc, pr, n)
+        if given_cond:
+            m = q_cond / (dq + dh / e)
+        n_new = _speed(cc.rpm_per_volume_flow, rho, m, v)
+        if -0.5 < n_new - n < 0.5:
+            n = n_new
+            break
+        n = n_new
+    return p_e, p_c, m, n, e, v, _power(m, dh, e), m * dq
+
+
+@njit
+def _dual_source(t, t_amb, k_air, t_mot, k_mot, q_whr):
+    """(q_air, q_motor) the parallel evaporators give at saturation temperature t."""
+    qa = k_air * (t_amb - t) if k_air > 0.0 else 0.0
+    if qa < 0.0:
+        qa = 0.0
+    qm = k_mot * (t_mot - t) if k_mot > 0.0 else 0.0
+    if qm < 0.0:
+        qm = 0.0
+    if qm > q_whr:
+        qm = q_whr
+    return qa, qm
+
+
+@njit
+def _invert_source(q_need, t_amb, k_air, t_mot, k_mot, q_whr):
+    """Saturation temperature at which the evaporator side supplies ``q_need``.
+
+    The supply is continuous, piecewise linear and non-increasing in the
+    saturation temperature; it is inverted segment by segment.  Returns
+    ``+inf`` if ``q_need <= 0``.
+    """
+    if q_need <= 0.0:
+        return math.inf
+    # break points of the piecewise-linear supply (at most three), sorted descending
+    p0 = p1 = p2 = -math.inf
+    npts = 0
+    if k_air > 0.0:
+        p0 = t_amb
+        npts = 1
+    if k_mot > 0.0 and q_whr > 0.0:
+        if npts == 0:
+            p0 = t_mot
+        else:
+            p1 = t_mot
+        npts += 1
+        if q_whr < math.inf:
+            if npts == 1:
+                p1 = t_mot - q_whr / k_mot
+            else:
+                p2 = t_mot - q_whr / k_mot
+            npts += 1
+        elif k_air <= 0.0:
+            return t_mot - q_need / k_mot
+    if npts == 0:
+        return -math.inf
+    if p1 > p0:
+        p0, p1 = p1, p0
+    if p2 > p1:
+        p1, p2 = p2, p1
+        if p1 > p0:
+            p0, p1 = p1, p0
+    t_hi = p0
+    q_hi = 0.0
+    for k in range(1, npts):
+        t_lo = p1 if k == 1 else p2
+        qa, qm = _dual_source(t_lo, t_amb, k_air, t_mot, k_mot, q_whr)
+        q_lo = qa + qm
+        if q_lo >= q_need:
+            if q_lo == q_hi:
+                return t_lo
+            return t_hi + (q_need - q_hi) * (t_lo - t_hi) / (q_lo - q_hi)
+        t_hi, q_hi = t_lo, q_lo
+    # Below the lowest break point the motor branch is at its cap (or absent)
+    # and only the air branch still grows.
+    if k_air <= 0.0:
+        return -math.inf
+    return t_hi - (q_need - q_hi) / k_air
+
+
+@njit
+def _heating_core(q, a, tab, exact, hpc, cc, w0, n0):
+    """Steady heating state for supply heat ``q``; returns (11-tuple, feasible).
+
+    ``a = (t_air_in, c_air, eps_c, t_amb, k_air, t_mot, k_mot, q_whr, 0, 0)``;
+    ``w0`` (compressor power, W) and ``n0`` (speed, rpm), if finite, are a
+    nearby solution that starts the iterations (warm start).
+    """
+    t_air_in, c_air, eps_c, t_amb, k_air, t_mot, k_mot, q_whr = a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7]
+    tc = t_air_in + q / (c_air * eps_c)           # Eq. (25), eps-NTU form
+    feasible = tc <= hpc.temp_cond_max_celsius
+    if not feasible:
+        tc = hpc.temp_cond_max_celsius
+    if tc < hpc.temp_cond_min_celsius:
+        tc = hpc.temp_cond_min_celsius
+    t_max = tc - hpc.temp_lift_min_kelvin
+    if hpc.temp_evap_max_celsius < t_max:
+        t_max = hpc.temp_evap_max_celsius
+    t_min = hpc.temp_evap_min_celsius
+    # first guess: compressor work ~ 1/3.5 of the heat, or the warm-start work
+    w_guess = q / 3.5 if math.isnan(w0) else w0
+    te = _invert_source(q - w_guess, t_amb, k_air, t_mot, k_mot, q_whr)
+    te = t_min if te < t_min else (t_max if te > t_max else te)
+    n = 3000.0 if math.isnan(n0) else n0
+    floor_short = False
+    first = True
+    sol = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    for _ in range(40):
+        sol = _compressor(tab, exact, hpc, te, tc, q, math.nan, cc, n)
+        n = sol[3]
+        if first:
+            # minimum pressure ratio caps the evaporating pressure
+            t_pr = saturation_temperature(tab, exact, sol[1] / cc.pressure_ratio_min)
+            if t_pr < t_max:
+                t_max = t_pr
+            first = False
+        te_new = _invert_source(sol[7], t_amb, k_air, t_mot, k_mot, q_whr)
+        floor_short = te_new < t_min
+        te_new = t_min if te_new < t_min else (t_max if te_new > t_max else te_new)
+        if -2e-3 < te_new - te < 2e-3:
+            break
+        te = te_new
+    if floor_short or n > cc.speed_max_rpm:
+        feasible = False
+    return (te, tc, sol[0], sol[1], sol[2], sol[3], sol[4], sol[5], sol[6], sol[7], 0.0), feasible
+
+
+@njit
+def _cooling_core(s, a, tab, exact, hpc, cc, w0, n0):
+    """Steady cooling state with both loads scaled by ``s``; returns (11-tuple, feasible).
+
+    ``a = (q_cab, t_cab, k_cab_c, eps_cab, q_ch, t_bat, k_bat_c, eps_bat, t_amb, k_out)``;
+    ``w0``/``n0`` as in :func:`_heating_core`.
+    """
+    q_cab, t_cab, k_cab_c, eps_cab, q_ch, t_bat, k_bat_c, eps_bat, t_amb, k_out = a
+    qc = s * q_cab
+    qb = s * q_ch
+    te = math.inf
+    if qc > 0.0:
+        te = t_cab - qc / (eps_cab * k_cab_c)      # Eq. (26), cabin evaporator
+    if qb > 0.0:
+        t_b = t_bat - qb / (eps_bat * k_bat_c)      # Eq. (26), chiller (glycol side)
+        if t_b < te:
+            te = t_b
+    feasible = True
+    if te < hpc.temp_evap_min_celsius:
+        te = hpc.temp_evap_min_celsius
+        feasible = False
+    if te > hpc.temp_evap_max_celsius:
+        te = hpc.temp_evap_max_celsius             # evaporating-pressure regulation
+    q_e = qc + qb
+    tc_min = te + hpc.temp_lift_min_kelvin
+    if tc_min < hpc.temp_cond_min_celsius:
+        tc_min = hpc.temp_cond_min_celsius
+    tc_max = hpc.temp_cond_max_celsius
+    # first guess: compressor work ~ 1/4 of the evaporator duty, or the warm-start work
+    tc = t_amb + (q_e * 1.25 if math.isnan(w0) else q_e + w0) / k_out
+    n = 3000.0 if math.isnan(n0) else n0
+    first = True
+    over = False
+    sol = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    for _ in range(40):
+        tc = tc_min if tc < tc_min else (tc_max if tc > tc_max else tc)
+        sol = _compressor(tab, exact, hpc, te, tc, math.nan, q_e, cc, n)
+        n = sol[3]
+        if first:
+            # minimum pressure ratio keeps the condensing pressure up
+            first = False
+            t_pr = saturation_temperature(tab, exact, sol[0] * cc.pressure_ratio_min)
+            if t_pr > tc_min:
+                tc_min = t_pr
+                if tc < tc_min:
+                    continue
+        tc_new = t_amb + (q_e + sol[6]) / k_out    # Eq. (25), outdoor condenser
+        over = tc_new > tc_max
+        tc_new = tc_min if tc_new < tc_min else (tc_max if tc_new > tc_max else tc_new)
+        if -2e-3 < tc_new - tc < 2e-3:
+            break
+        tc = tc_new
+    if over or n > cc.speed_max_rpm:
+        feasible = False
+    return (te, tc, sol[0], sol[1], sol[2], sol[3], sol[4], sol[5], sol[6], qc, qb), feasible
+
+
+@njit
+def _core(mode, q, a, tab, exact, hpc, cc, w0, n0):
+    if mode == _HEATING:
+        return _heating_core(q, a, tab, exact, hpc, cc, w0, n0)
+    return _cooling_core(q, a, tab, exact, hpc, cc, w0, n0)
+
+
+@njit
+def _reduce(mode, q_req, a, tab, exact, hpc, cc, w0, n0, sol_req, q0):
+    """Largest feasible duty below ``q_req``.
+
+    Parameters
+    ----------
+    mode : int
+        Heating (duty = heat in W) or cooling (duty = load scale factor).
+    q_req : float
+        Requested duty.
+    a, tab, exact, hpc, cc, w0, n0
+        Remaining arguments of the core solver.
+    sol_req : tuple
+        Solution at ``q_req`` (already computed by the caller).
+    q0 : float
+        Estimate of the limited duty (e.g. from the previous time step),
+        tried first when it lies inside ``(0, q_req)``; NaN if none.
+
+    Returns
+    -------
+    tuple
+        The feasible solution at the lower bracket end.
+
+    Notes
+    -----
+    Safeguarded secant search on the speed excess ``N - N_max`` (aimed
+    1 rpm below the maximum so the accepted point is feasible): the secant
+    through the last two trials is taken when it falls inside the bracket,
+    otherwise regula falsi (Illinois) while the speed is the active limit,
+    bisection otherwise.  A trial is accepted when feasible and within
+    2 rpm of the maximum speed.
+    """
+    n_max = cc.speed_max_rpm
+    n_aim = n_max - 1.0
+    lo, hi = 0.0, q_req
+    f_lo = -n_max
+    f_hi = sol_req[5] - n_max
+    sol_lo = sol_req
+    have_lo = False
+    side = 0
+    q_prev = math.nan
+    f_prev = math.nan
+    q_try = q0 if (not math.isnan(q0) and 0.0 < q0 < q_req) else math.nan
+    for _ in range(40):
+        if math.isnan(q_try):
+            if f_hi > 0.0 and f_lo < 0.0:
+                q_try = lo + (hi - lo) * (-f_lo) / (f_hi - f_lo)
+                q_try = min(max(q_try, lo + 1e-3 * (hi - lo)), hi - 1e-3 * (hi - lo))
+            else:
+                q_try = 0.5 * (lo + hi)
+        sol, ok = _core(mode, q_try, a, tab, exact, hpc, cc, w0, n0)
+        f = sol[5] - n_max
+        if ok:
+            lo, f_lo, sol_lo, have_lo = q_try, f, sol, True
+            if side == -1:
+                f_hi *= 0.5
+            side = -1
+            if f > -2.0:
+                break
+        else:
+            hi = q_try
+            f_hi = f if f > 0.0 else 0.0
+            if side == 1:
+                f_lo *= 0.5
+            side = 1
+        if hi - lo <= 1e-4 * q_req:
+            break
+        q_cur, f_cur = q_try, sol[5] - n_aim
+        q_try = math.nan
+        if f_hi > 0.0 and not math.isnan(q_prev) and f_cur != f_prev:
+            q_sec = q_cur - f_cur * (q_cur - q_prev) / (f_cur - f_prev)
+            if lo < q_sec < hi:
+                q_try = q_sec
+        q_prev, f_prev = q_cur, f_cur
+    if not have_lo:
+        sol_lo, _ = _core(mode, max(lo, 1e-6 * q_req), a, tab, exact, hpc, cc, w0, n0)
+    return sol_lo
+
+
+@njit
+def _with_speed_limit(cc, speed_limit_rpm):
+    """``cc`` with its maximum speed lowered to ``speed_limit_rpm`` (e.g. by the speed ramp)."""
+    n = speed_limit_rpm if speed_limit_rpm < cc.speed_max_rpm else cc.speed_max_rpm
+    return CompressorConstants(cc.a1, cc.a2, cc.a3, cc.a4, cc.a5, cc.a6, cc.b1, cc.b2, cc.b3, cc.b4, cc.b5, cc.b6,
+                               cc.eta_is_min, cc.eta_is_max, cc.eta_vol_min, cc.eta_vol_max, cc.speed_min_krpm,
+                               cc.rpm_per_volume_flow, cc.pressure_ratio_min, n, cc.speed_ramp_rpm_per_second)
+
+
+@njit
+def _warm(guess):
+    """(compressor power W, speed rpm) of ``guess`` as a warm start, or (NaN, NaN)."""
+    if not guess.speed_rpm > 0.0 or not guess.pwr_compressor_watts > 0.0:
+        return math.nan, math.nan
+    return guess.pwr_compressor_watts, guess.speed_rpm
+
+
+@njit
+def heating_state(q_supply, temp_air_in, mass_flow_air, temp_amb, source, temp_motor_coolant,
+                  mass_flow_motor_coolant, q_whr, tab, exact, hpc, cc, guess, mass_flow_outdoor_air, speed_limit_rpm):
+    """Compiled heating step (no argument validation): see :func:`heating_step`.
+
+    ``source`` is :data:`SOURCE_AIR`, :data:`SOURCE_MOTOR` or
+    :data:`SOURCE_DUAL`; ``guess`` a :class:`HeatPumpState` (the previous
+    step's, or an off state); ``mass_flow_outdoor_air`` the air through the
+    outdoor heat exchanger (fan and ram air, kg/s); ``speed_limit_rpm`` the
+    speed the compressor may reach in this step (its speed ramp).
+    """
+    if q_supply == 0.0:
+        return _off_state()
+    cc = _with_speed_limit(cc, speed_limit_rpm)
+    c_air = mass_flow_air * hpc.specific_heat_air_joules_per_kilogram_kelvin
+    eps_c = effectiveness(hpc.ua_cabin_condenser_watts_per_kelvin, c_air)
+    k_air = 0.0
+    k_mot = 0.0
+    t_mot = 0.0
+    q_cap = 0.0
+    m_cool = 0.0
+    m_out = 0.0
+    if source != SOURCE_MOTOR:
+        m_out = mass_flow_outdoor_air
+        c_o = m_out * hpc.specific_heat_air_joules_per_kilogram_kelvin
+        k_air = effectiveness(hpc.ua_outdoor_hx_watts_per_kelvin, c_o) * c_o
+    if source != SOURCE_AIR:
+        t_mot = temp_motor_coolant
+        m_cool = mass_flow_motor_coolant
+        c_m = m_cool * hpc.specific_heat_coolant_joules_per_kilogram_kelvin
+        k_mot = effectiveness(hpc.ua_motor_hx_watts_per_kelvin, c_m) * c_m
+        q_cap = q_whr if source == SOURCE_DUAL else math.inf
+    w0, n0 = _warm(guess)
+    a = (temp_air_in, c_air, eps_c, temp_amb, k_air, t_mot, k_mot, q_cap, 0.0, 0.0)
+    sol, ok = _heating_core(q_supply, a, tab, exact, hpc, cc, w0, n0)
+    limited = False
+    if not ok:
+        limited = True
+        q0 = guess.q_cond_watts if not math.isnan(w0) else math.nan
+        sol = _reduce(_HEATING, q_supply, a, tab, exact, hpc, cc, w0, n0, sol, q0)
+    te, tc, p_e, p_c, m, n, e, v, w, qe = sol[0], sol[1], sol[2], sol[3], sol[4], sol[5], sol[6], sol[7], sol[8], sol[9]
+    q_del = qe + w
+    if source == SOURCE_AIR:
+        qa, qm = qe, 0.0
+    elif source == SOURCE_MOTOR:
+        qa, qm = 0.0, qe
+    else:
+        qa, qm = _dual_source(te, temp_amb, k_air, t_mot, k_mot, q_cap)
+        tot = qa + qm
+        if tot > 0.0:
+            qa, qm = qe * qa / tot, qe * qm / tot
+        else:
+            qa, qm = qe, 0.0
+    fans, pumps = fan_and_pump_power_watts(hpc, mass_flow_air, m_out, 0.0, 0.0, m_cool)
+    return HeatPumpState(te, tc, p_e, p_c, m, n, e, v, w, q_del, qa, qm, 0.0, 0.0,
+                         fans, q_del / w, limited, pumps, p_c / p_e)
+
+
+@njit
+def cooling_state(q_cabin, temp_air_in, mass_flow_air, q_chiller, temp_battery_coolant,
+                  mass_flow_battery_coolant, temp_amb, tab, exact, hpc, cc, guess, mass_flow_outdoor_air,
+                  speed_limit_rpm):
+    """Compiled cooling step (no argument validation): see :func:`cooling_step` and :func:`heating_state`."""
+    if q_cabin == 0.0 and q_chiller == 0.0:
+        return _off_state()
+    cc = _with_speed_limit(cc, speed_limit_rpm)
+    k_cab_c = 1.0
+    eps_cab = 1.0
+    m_air = 0.0
+    if q_cabin > 0.0:
+        m_air = mass_flow_air
+        k_cab_c = m_air * hpc.specific_heat_air_joules_per_kilogram_kelvin
+        eps_cab = effectiveness(hpc.ua_cabin_evaporator_watts_per_kelvin, k_cab_c)
+    k_bat_c = 1.0
+    eps_bat = 1.0
+    m_bat = 0.0
+    if q_chiller > 0.0:
+        m_bat = mass_flow_battery_coolant
+        k_bat_c = m_bat * hpc.specific_heat_coolant_joules_per_kilogram_kelvin
+        eps_bat = effectiveness(hpc.ua_chiller_watts_per_kelvin, k_bat_c)
+    m_out = mass_flow_outdoor_air
+    c_o = m_out * hpc.specific_heat_air_joules_per_kilogram_kelvin
+    k_out = effectiveness(hpc.ua_outdoor_hx_watts_per_kelvin, c_o) * c_o
+    w0, n0 = _warm(guess)
+    a = (q_cabin, temp_air_in, k_cab_c, eps_cab, q_chiller, temp_battery_coolant, k_bat_c, eps_bat, temp_amb, k_out)
+    sol, ok = _cooling_core(1.0, a, tab, exact, hpc, cc, w0, n0)
+    limited = False
+    if not ok:
+        limited = True
+        s0 = math.nan
+        if not math.isnan(w0):
+            # scale factor that reproduces the guess's delivered evaporator duty
+            s0 = (guess.q_evap_cabin_watts + guess.q_evap_battery_watts) / (q_cabin + q_chiller)
+        sol = _reduce(_COOLING, 1.0, a, tab, exact, hpc, cc, w0, n0, sol, s0)
+    te, tc, p_e, p_c, m, n, e, v, w, qc, qb = sol
+    q_e = qc + qb
+    fans, pumps = fan_and_pump_power_watts(hpc, m_air, m_out, 0.0, m_bat if qb > 0.0 else 0.0, 0.0)
+    return HeatPumpState(te, tc, p_e, p_c, m, n, e, v, w, q_e + w, 0.0, 0.0, qb, qc,
+                         fans, q_e / w if w > 0.0 else 0.0, limited, pumps, p_c / p_e)
+
+
+# --------------------------------------------------------------------------- #
+# Python API (validated)
+# --------------------------------------------------------------------------- #
+def _fast_range(name, x, lo, hi, unit=""):
+    if lo <= x <= hi:
+        return float(x)
+    return check_range(name, x, lo, hi, unit)
+
+
+def _table_arrays(table: CycleTable | None, hp: HeatPumpParameters):
+    if table is None:
+        table = default_table(hp.superheat_kelvin, hp.subcool_kelvin)
+    elif abs(table.superheat_k - hp.superheat_kelvin) > 1e-9 or abs(table.subcool_k - hp.subcool_kelvin) > 1e-9:
+        raise ParameterError("table: superheat/subcooling differ from HeatPumpParameters")
+    return table.arrays
+
+
+_CONST_CACHE: dict = {}
+
+
+def _constants(params):
+    """``params.constants()``, cached per parameter object."""
+    hit = _CONST_CACHE.get(id(params))
+    if hit is not None and hit[0] is params:
+        return hit[1]
+    if len(_CONST_CACHE) > 64:
+        _CONST_CACHE.clear()
+    c = params.constants()
+    _CONST_CACHE[id(params)] = (params, c)
+    return c
+
+
+def _hp_constants(hp, fluids):
+    return _constants(hp) if fluids is None else hp.constants(fluids)
+
+
+def _guess(guess):
+    return _off_state() if guess is None else HeatPumpState(*(float(x) if i != 16 else bool(x)
+                                                               for i, x in enumerate(guess)))
+
+
+def heating_step(
+    q_supply_watts: float,
+    temp_air_in_celsius: float,
+    mass_flow_air_kilograms_per_second: float,
+    temp_amb_celsius: float,
+    source: str = "air",
+    temp_motor_coolant_celsius: float | None = None,
+    mass_flow_motor_coolant_kilograms_per_second: float | None = None,
+    q_whr_watts: float = 0.0,
+    params: HeatPumpParameters = _DEFAULT_HP,
+    comp: CompressorParameters = _DEFAULT_COMP,
+    table: CycleTable | None = None,
+    exact: bool = False,
+    guess: HeatPumpState | None = None,
+    fluids: FluidParameters | None = None,
+) -> HeatPumpState:
+    """Winter heating step (Fig. 1C): cabin heat exchanger condenses into supply air.
+
+    Parameters
+    ----------
+    q_supply_watts : float
+        Heat requested for the cabin supply air, W.
+    temp_air_in_celsius : float
+        Air temperature entering the cabin heat exchanger, degC.
+    mass_flow_air_kilograms_per_second : float
+        Supply-air mass flow through the cabin heat exchanger (blower), kg/s.
+    temp_amb_celsius : float
+        Ambient temperature at the outdoor heat exchanger, degC.
+    source : {'air', 'motor', 'dual'}
+        Evaporator side: outdoor heat exchanger (S0), motor-loop heat
+        exchanger only (S1), or both in parallel at one suction pressure
+        with the motor branch capped at ``q_whr_watts`` (S2).
+    temp_motor_coolant_celsius, mass_flow_motor_coolant_kilograms_per_second : float
+        Motor coolant inlet temperature and flow at the WHR heat exchanger
+        (required for 'motor' and 'dual').
+    q_whr_watts : float
+        S2 set point of heat drawn from the motor loop, W (paper: 100-700 W).
+    params, comp : parameter sets
+    table : CycleTable, optional
+        Property table (default :func:`evtms.components.refrigerant.default_table`).
+    exact : bool
+        Evaluate refrigerant properties with CoolProp at every iteration.
+    fluids : FluidParameters, optional
+        Air and coolant properties (default :class:`evtms.components.fluids.FluidParameters`).
+    guess : HeatPumpState, optional
+        A nearby solution, typically the previous time step's state; its
+        compressor power and speed start the iterations (warm start).  The
+        converged state agrees with the cold-started one to within the
+        solver tolerance.  Ignored unless the heat pump was running
+        (positive speed and power).
+
+    Returns
+    -------
+    HeatPumpState
+
+    Notes
+    -----
+    Condenser, Eq. (25) with the refrigerant at constant condensing
+    temperature: ``eps = 1 - exp(-UA/(m_air c_air))``, supply air leaves at
+    ``T_in + Q/(m_air c_air)`` so ``T_cond = T_in + (T_out - T_in)/eps``.
+    Evaporator side, Eq. (26): ``Q_air = eps_o C_o (T_amb - T_evap)``,
+    ``Q_motor = eps_m C_m (T_coolant - T_evap)`` (capped at ``q_whr`` in S2;
+    a branch colder than the refrigerant is closed).  With
+    ``Q_cond = Q_evap + W_comp`` (Eq. 22) the evaporating temperature is
+    the fixed point ``T_evap = Q_src^-1(Q_cond - W(T_evap))``, a strong
+    contraction because W varies slowly with T_evap.  If the compressor
+    would exceed its maximum speed, or a saturation-temperature limit is
+    reached, the delivered heat is reduced until the limit is met and
+    ``limited`` is set.
+    """
+    hp = params
+    q = _fast_range("q_supply_watts", q_supply_watts, 0.0, 50000.0, "W")
+    t_in = _fast_range("temp_air_in_celsius", temp_air_in_celsius, -50.0, 60.0, "degC")
+    t_amb = _fast_range("temp_amb_celsius", temp_amb_celsius, -50.0, 60.0, "degC")
+    if source not in SOURCES:
+        raise ParameterError(f"source = {source!r} must be one of {', '.join(SOURCES)}")
+    if q == 0.0:
+        return _off_state()
+    m_air = _fast_range("mass_flow_air_kilograms_per_second", mass_flow_air_kilograms_per_second, 1e-4, 5.0, "kg/s")
+    t_mot = 0.0
+    m_cool = 0.0
+    q_whr = 0.0
+    if source != "air":
+        if temp_motor_coolant_celsius is None or mass_flow_motor_coolant_kilograms_per_second is None:
+            raise ParameterError(
+                f"temp_motor_coolant_celsius and mass_flow_motor_coolant_kilograms_per_second are required for source={source!r}")
+        t_mot = _fast_range("temp_motor_coolant_celsius", temp_motor_coolant_celsius, -50.0, 120.0, "degC")
+        m_cool = _fast_range("mass_flow_motor_coolant_kilograms_per_second",
+                             mass_flow_motor_coolant_kilograms_per_second, 1e-4, 5.0, "kg/s")
+        if source == "dual":
+            q_whr = _fast_range("q_whr_watts", q_whr_watts, 0.0, 50000.0, "W")
+    return heating_state(q, t_in, m_air, t_amb, SOURCES.index(source), t_mot, m_cool, q_whr,
+                         _table_arrays(table, hp), bool(exact), _hp_constants(hp, fluids), _constants(comp), _guess(guess),
+                         hp.mass_flow_outdoor_air_kilograms_per_second, comp.speed_max_rpm)
+
+
+def cooling_step(
+    q_cabin_watts: float,
+    temp_air_in_celsius: float,
+    mass_flow_air_kilograms_per_second: float,
+    q_chiller_watts: float,
+    temp_battery_coolant_celsius: float,
+    mass_flow_battery_coolant_kilograms_per_second: float,
+    temp_amb_celsius: float,
+    params: HeatPumpParameters = _DEFAULT_HP,
+    comp: CompressorParameters = _DEFAULT_COMP,
+    table: CycleTable | None = None,
+    exact: bool = False,
+    guess: HeatPumpState | None = None,
+    fluids: FluidParameters | None = None,
+) -> HeatPumpState:
+    """Summer mixed cooling step (Fig. 1B): cabin evaporator + battery chiller.
+
+    Parameters
+    ----------
+    q_cabin_watts : float
+        Sensible heat to remove from the cabin supply air, W.
+    temp_air_in_celsius, mass_flow_air_kilograms_per_second : float
+        Air entering the cabin evaporator, degC and kg/s.
+    q_chiller_watts : float
+        Heat to remove from the battery coolant in the chiller, W.
+    temp_battery_coolant_celsius, mass_flow_battery_coolant_kilograms_per_second : float
+        Battery coolant entering the chiller, degC and kg/s.
+    temp_amb_celsius : float
+        Ambient air at the outdoor heat exchanger (condenser), degC.
+    params, comp, table, exact, fluids
+        As in :func:`heating_step`.
+    guess : HeatPumpState, optional
+        A nearby solution (previous time step); its compressor power and
+        speed start the iterations, as in :func:`heating_step`.
+
+    Returns
+    -------
+    HeatPumpState
+
+    Notes
+    -----
+    Both evaporators share one suction pressure; each needs
+    ``T_evap = T_in - Q/(eps C)`` (Eq. 26) and the common evaporating
+    temperature is the lower of the two; the three-way valve throttles the
+    flow to the less demanding branch so each receives its own duty.  The
+    outdoor condenser gives ``T_cond = T_amb + Q_cond/(eps_o C_o)`` with
+    ``Q_cond = Q_evap + W_comp`` (Eqs. 22, 25), solved by fixed-point
+    iteration.  If the compressor speed or a saturation-temperature limit
+    is reached, both duties are scaled down by the same factor and
+    ``limited`` is set.  Latent (dehumidification) load is not modelled.
+    """
+    hp = params
+    q_cab = _fast_range("q_cabin_watts", q_cabin_watts, 0.0, 50000.0, "W")
+    q_ch = _fast_range("q_chiller_watts", q_chiller_watts, 0.0, 50000.0, "W")
+    t_amb = _fast_range("temp_amb_celsius", temp_amb_celsius, -50.0, 60.0, "degC")
+    if q_cab == 0.0 and q_ch == 0.0:
+        return _off_state()
+    t_cab = _fast_range("temp_air_in_celsius", temp_air_in_celsius, -50.0, 80.0, "degC")
+    t_bat = _fast_range("temp_battery_coolant_celsius", temp_battery_coolant_celsius, -50.0, 80.0, "degC")
+    m_air = 0.0
+    if q_cab > 0.0:
+        m_air = _fast_range("mass_flow_air_kilograms_per_second", mass_flow_air_kilograms_per_second, 1e-4, 5.0, "kg/s")
+    m_bat = 0.0
+    if q_ch > 0.0:
+        m_bat = _fast_range("mass_flow_battery_coolant_kilograms_per_second",
+                            mass_flow_battery_coolant_kilograms_per_second, 1e-4, 5.0, "kg/s")
+    return cooling_state(q_cab, t_cab, m_air, q_ch, t_bat, m_bat, t_amb, _table_arrays(table, hp), bool(exact),
+                         _hp_constants(hp, fluids), _constants(comp), _guess(guess),
+                         hp.mass_flow_outdoor_air_kilograms_per_second, comp.speed_max_rpm)
+
+
+def solve_steady(mode: str, **conditions) -> HeatPumpState:
+    """Steady state for ``mode`` = ``'heating'`` or ``'cooling'``.
+
+    Keyword arguments are those of :func:`heating_step` or
+    :func:`cooling_step`; this is the interface used by tests and
+    :mod:`evtms.studies.validation`.
+    """
+    if mode == "heating":
+        return heating_step(**conditions)
+    if mode == "cooling":
+        return cooling_step(**conditions)
+    raise ParameterError(f"mode = {mode!r} must be 'heating' or 'cooling'")
+
+
+class ThermalSystemStep(NamedTuple):
+    """Result of :func:`thermal_system_step`."""
+
+    state: HeatPumpState  # the refrigerant cycle of the step (off state when it does not run)
+    q_cabin_watts: float  # heat into the cabin-side exchanger: heat pump plus backup heater (negative = cooling)
+    q_battery_loop_watts: float  # heat into the pack's coolant loop: PTC minus chiller duty
+    pwr_backup_heater_watts: float
+    uses_outdoor_exchanger: bool
+    capacity_limited: bool  # the demand is not met at full compressor speed (not the start-up ramp)
+
+
+@njit
+def thermal_system_step(mode, q_cabin_request_watts, temp_cabin_c, mass_flow_supply_kgps, q_chiller_request_watts,
+                        temp_coolant_return_c, mass_flow_battery_coolant_kgps, pwr_ptc_watts, temp_amb_c, source,
+                        temp_coolant_whr_c, mass_flow_motor_coolant_kgps, q_whr_set_watts, mass_flow_outdoor_air_kgps,
+                        previous, dt_s, pwr_backup_rated_watts, table, exact, hpc, comp):
+    """The heat pump, the chiller and the cabin backup heater for one step (Eqs. 21-26).
+
+    Cooling (cabin or chiller) runs :func:`cooling_state`, heating
+    :func:`heating_state` with the WHR source; the compressor speed may rise
+    at most ``speed_ramp_rpm_per_second`` from the previous step's.  The
+    air-source heat pump is unavailable below ``temp_amb_heat_pump_min_celsius``;
+    the backup heater (COP 1, up to its rating) covers what the heat pump
+    cannot deliver at full speed or when it is unavailable, never what the
+    start-up ramp holds back.
+
+    Returns
+    -------
+    ThermalSystemStep
+    """
+    n_limit = previous.speed_rpm + comp.speed_ramp_rpm_per_second * dt_s
+    q_cab = 0.0
+    q_bat = pwr_ptc_watts
+    p_backup = 0.0
+    outdoor = False
+    hs = _off_state()
+    if mode == MODE_COOLING or q_chiller_request_watts > 0.0:
+        q_cool = -q_cabin_request_watts if mode == MODE_COOLING else 0.0
+        m_air = mass_flow_supply_kgps if mass_flow_supply_kgps > 0.0 else 1e-3
+        m_coolant = mass_flow_battery_coolant_kgps if mass_flow_battery_coolant_kgps > 0.0 else 1e-3
+        hs = cooling_state(q_cool, temp_cabin_c, m_air, q_chiller_request_watts,
+                           temp_coolant_return_c, m_coolant, temp_amb_c, table, exact,
+                           hpc, comp, previous, mass_flow_outdoor_air_kgps, n_limit)
+        outdoor = True
+        q_cab = -hs.q_evap_cabin_watts
+        q_bat = pwr_ptc_watts - hs.q_evap_battery_watts
+    elif mode == MODE_HEATING:
+        available = source != SOURCE_AIR or temp_amb_c >= hpc.temp_amb_heat_pump_min_celsius
+        if available:
+            hs = heating_state(q_cabin_request_watts, temp_cabin_c, mass_flow_supply_kgps, temp_amb_c, source,
+                               temp_coolant_whr_c, mass_flow_motor_coolant_kgps, q_whr_set_watts, table, exact, hpc,
+                               comp, previous, mass_flow_outdoor_air_kgps, n_limit)
+            outdoor = source != SOURCE_MOTOR
+        q_cab = hs.q_cond_watts
+        short = q_cabin_request_watts - q_cab
+        if short > 1e-6 and (not available or (hs.limited and n_limit >= comp.speed_max_rpm)):
+            p_backup = min(short, pwr_backup_rated_watts)
+            q_cab += p_backup
+    conditioning = mode == MODE_HEATING or mode == MODE_COOLING
+    short_of_demand = hs.limited or (conditioning and abs(q_cab) < abs(q_cabin_request_watts) - 1.0)
+    return ThermalSystemStep(hs, q_cab, q_bat, p_backup, outdoor, short_of_demand and n_limit >= comp.speed_max_rpm)
+
+
+@njit
+def front_end_air_flows(speed_meters_per_second, mass_flow_radiator_air_kgps, hpc):
+    """Air through the front-end module: ram air from vehicle speed, fans for the rest.
+
+    Returns
+    -------
+    tuple of float
+        ``(mass_flow_outdoor_air, mass_flow_outdoor_fan, mass_flow_radiator_air, mass_flow_radiator_fan)``, kg/s:
+        the outdoor exchanger sees at least its rated fan flow and the ram air; its fan supplies only the part
+        ram air does not (the caller switches it off while the exchanger is idle); the radiator sees the ramp's flow or the ram
+        air, whichever is larger, while its ramp is on (shutters closed otherwise), its fan the remainder.
+    """
+    m_ram = hpc.mass_flow_ram_air_per_speed * abs(speed_meters_per_second)
+    m_rated = hpc.mass_flow_outdoor_air_kilograms_per_second
+    m_outdoor_fan = max(m_rated - m_ram, 0.0)
+    m_rad_air = max(mass_flow_radiator_air_kgps, m_ram) if mass_flow_radiator_air_kgps > 0.0 else 0.0
+    return max(m_rated, m_ram), m_outdoor_fan, m_rad_air, max(mass_flow_radiator_air_kgps - m_ram, 0.0)

@@ -1,0 +1,11 @@
+"""Core layer: what every other layer builds on; imports nothing else from evtms.
+
+Modules, in import order (a module imports only from the ones above it):
+"""
+__all__ = [
+    "version",     # the package version
+    "parameters",  # param(): declared parameters with units, bounds, sources; ParameterSet, ParameterError
+    "jit",         # the one numba compilation setting and the on-disk cache folders
+    "paths",       # where packaged data, notebooks, figures and user outputs live
+    "paper",       # every number the paper states, once, with its place in the paper
+]

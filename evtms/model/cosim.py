@@ -1,0 +1,400 @@
+"""Coupled thermal co-simulation: cabin, battery, motor loop and heat pump over a drive trace.
+
+One explicit 1 s loop couples the components (paper, "Model description");
+each step is a sequence of component calls, every one of which owns its
+equations and its control:
+
+1. cabin (:mod:`evtms.components.cabin`, :mod:`evtms.components.control`): a PI controller on the
+   cabin air gives the heat demand; :func:`evtms.components.cabin.cabin_climate_command`
+   turns it into a mode (heating, cooling, ventilation, idle), a supply-air
+   flow and the heat the supply air should carry (Eq. 10), at any ambient;
+2. battery (:func:`evtms.components.battery.battery_coolant_command`): the coolant PTC
+   under the scenario's battery policy, the chiller with its PID on the
+   coolant flow (Eq. 16), or the pump overrun, all on the pack's coolant loop;
+3. motor (:mod:`evtms.components.motor`): the radiator ramp near the 75 °C set point
+   (Eqs. 17-20) and the WHR branch (S1 hysteresis on T_on/T_off, S2
+   regulated Q_whr) while the heat pump heats;
+4. heat pump (:func:`evtms.components.heat_pump.thermal_system_step`, Eqs. 21-26) with
+   its speed ramp, the chiller and the cabin backup heater, fed with ram air
+   and fans (:func:`evtms.components.heat_pump.front_end_air_flows`); the *delivered*
+   heats are applied to the nodes;
+5. node updates: cabin-side exchanger mass, cabin (supply temperature that
+   carries the exchanger's heat), pack and its coolant loop, motor;
+6. fans and pumps (:func:`evtms.components.heat_pump.fan_and_pump_power_watts`, the one
+   place they are computed) and the TMS electrical power, which the next
+   step adds to the battery power (Eqs. 13-14); the orchestrator uses it
+   for SOC and range.
+
+The loop is compiled with numba (:mod:`evtms.core.jit`); it writes one
+:class:`StepRecord` per step, whose field names are the time-series
+columns.  Every node update is energy-consistent: its stored energy equals
+the time integral of the heat flows recorded for it.
+"""
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from evtms.core.jit import njit
+from evtms.components.battery import BatteryParameters, battery_coolant_command, battery_step, coolant_loop_step
+from evtms.components.cabin import CabinParameters, cabin_climate_command, cabin_step, supply_air_temperature
+from evtms.components.control import (MODE_COOLING, MODE_HEATING, MODE_IDLE, MODE_VENTILATION, ControlParameters,
+                           pid_limit_output, pid_state, pid_update)
+from evtms.components.fluids import KELVIN, FluidParameters
+from evtms.components.heat_pump import (SOURCE_AIR, SOURCE_DUAL, SOURCE_MOTOR, CompressorParameters, HeatPumpParameters,
+                             _off_state, cabin_exchanger_step, fan_and_pump_power_watts, front_end_air_flows,
+                             thermal_system_step)
+from evtms.components.motor import MotorParameters, motor_cooling_command, motor_step, waste_heat_command
+from evtms.core.parameters import ParameterError
+from evtms.components.refrigerant import default_table
+
+__all__ = ["ControlParameters", "ThermalConfig", "ThermalResult", "StepRecord", "COLUMNS", "TMS_POWER_COMPONENTS",
+           "run", "time_integrals"]
+
+#: Components of the TMS electrical power, ``summary["pwr_tms_avg_watts"]`` (with their ``total``).
+TMS_POWER_COMPONENTS = ("compressor", "fans", "pumps", "ptc", "backup_heater")
+
+#: Strategy codes of the compiled loop.
+_STRATEGIES = {"S0": 0, "S1": 1, "S2": 2}
+
+
+@dataclasses.dataclass(frozen=True)
+class ThermalConfig:
+    """All thermal parameter sets of one run (defaults: the paper's Model 3)."""
+
+    fluids: FluidParameters = dataclasses.field(default_factory=FluidParameters)
+    cabin: CabinParameters = dataclasses.field(default_factory=CabinParameters)
+    battery: BatteryParameters = dataclasses.field(default_factory=BatteryParameters)
+    motor: MotorParameters = dataclasses.field(default_factory=MotorParameters)
+    heat_pump: HeatPumpParameters = dataclasses.field(default_factory=HeatPumpParameters)
+    compressor: CompressorParameters = dataclasses.field(default_factory=CompressorParameters)
+    control: ControlParameters = dataclasses.field(default_factory=ControlParameters)
+    exact: bool = False
+    """Evaluate refrigerant properties with CoolProp each step (reference path) instead of the table."""
+
+    @classmethod
+    def from_mapping(cls, mapping: dict[str, Any] | None = None) -> "ThermalConfig":
+        """Build from ``{"cabin": {...}, "control": {...}, "exact": bool}``; unknown keys are rejected."""
+        if not mapping:
+            return _DEFAULT_CONFIG
+        mapping = dict(mapping)
+        types = {"fluids": FluidParameters, "cabin": CabinParameters, "battery": BatteryParameters, "motor": MotorParameters,
+                 "heat_pump": HeatPumpParameters, "compressor": CompressorParameters, "control": ControlParameters}
+        unknown = set(mapping) - set(types) - {"exact"}
+        if unknown:
+            raise ParameterError(f"ThermalConfig: unknown section(s) {', '.join(sorted(unknown))}; "
+                                 f"known: {', '.join(sorted(types))}, exact")
+        kw: dict[str, Any] = {}
+        for k, t in types.items():
+            v = mapping.get(k)
+            if v is not None:
+                kw[k] = v if isinstance(v, t) else t.from_mapping(v)
+        if "exact" in mapping:
+            kw["exact"] = bool(mapping["exact"])
+        return cls(**kw)
+
+
+_DEFAULT_CONFIG = ThermalConfig()
+
+
+@dataclasses.dataclass(frozen=True)
+class ThermalResult:
+    """Output of the thermal layer: TMS electrical power, summary entries, time series."""
+
+    pwr_tms_watts: np.ndarray
+    summary: dict[str, Any]
+    timeseries: dict[str, np.ndarray]
+
+
+class StepRecord(NamedTuple):
+    """One time step of the coupled run; the field names are the time-series columns (SI, °C)."""
+
+    temp_amb_celsius: float
+    temp_cabin_celsius: float
+    temp_shell_celsius: float
+    temp_interior_celsius: float
+    temp_battery_celsius: float
+    temp_motor_celsius: float
+    load_shell_watts: float  # Eq. (5), into the cabin air
+    load_interior_mass_watts: float  # Eq. (9)
+    load_occupants_watts: float  # Eq. (11)
+    load_ventilation_watts: float  # Eq. (11)
+    load_electronics_watts: float  # Eq. (11)
+    load_supply_air_watts: float  # Eq. (10)
+    q_shell_solar_watts: float  # Eq. (2)
+    q_shell_exterior_watts: float  # Eq. (3)
+    q_shell_radiation_watts: float  # Eq. (4)
+    q_shell_convection_watts: float  # -Eq. (5)
+    q_interior_solar_watts: float  # Eq. (8)
+    q_interior_convection_watts: float  # -Eq. (9)
+    q_interior_radiation_watts: float  # -Eq. (4)
+    q_battery_generation_watts: float  # Eqs. (13)-(14)
+    q_battery_air_watts: float  # Eq. (15)
+    q_battery_coolant_watts: float  # Eq. (16)
+    q_motor_generation_watts: float  # Eq. (18)
+    q_motor_coolant_watts: float  # Eq. (19)
+    q_motor_radiator_watts: float  # Eq. (20)
+    q_whr_watts: float  # heat recovered from the motor loop
+    mass_flow_supply_air_kilograms_per_second: float
+    mass_flow_battery_coolant_kilograms_per_second: float
+    mass_flow_motor_coolant_kilograms_per_second: float
+    pwr_compressor_watts: float  # Eq. (22)
+    pwr_fans_watts: float
+    pwr_pumps_watts: float
+    pwr_ptc_watts: float  # battery coolant PTC
+    pwr_backup_heater_watts: float  # cabin air PTC (COP 1)
+    pwr_tms_watts: float
+    temp_evap_celsius: float
+    temp_cond_celsius: float
+    speed_compressor_rpm: float  # Eq. (21)
+    temp_supply_celsius: float  # supply air into the cabin
+    q_heat_pump_cabin_watts: float  # heat delivered to the cabin supply air (heat pump + backup; negative = cooling)
+    q_heat_pump_battery_watts: float  # heat into the pack's coolant loop (PTC minus chiller duty)
+    temp_battery_coolant_celsius: float  # pack coolant loop (coolant, plates, chiller, PTC core)
+    q_cabin_exchanger_air_watts: float  # heat the cabin-side exchanger mass hands to the supply air
+    temp_cabin_exchanger_celsius: float  # cabin-side exchanger mass, T_cab + E / C
+    cabin_mode: float  # 0 idle, 1 heating, 2 cooling, 3 ventilation (evtms.components.control.MODE_*)
+    whr_active: float  # 1 while WHR is active
+    heat_pump_limited: float  # 1 while the heat pump is at a capacity limit (speed ramp included)
+    capacity_limited: float  # 1 while the cabin demand is not met (heat pump, backup heater or blower limit)
+
+
+#: Time-series columns written by :func:`run`, in order.
+COLUMNS = StepRecord._fields
+
+
+_TEMP_EVAP = COLUMNS.index("temp_evap_celsius")
+_TEMP_COND = COLUMNS.index("temp_cond_celsius")
+_TEMP_SUPPLY = COLUMNS.index("temp_supply_celsius")
+_TEMP_LOOP = COLUMNS.index("temp_battery_coolant_celsius")
+_TEMP_EXCHANGER = COLUMNS.index("temp_cabin_exchanger_celsius")
+
+
+@njit
+def _store(out, i, rec):
+    for k in range(len(rec)):
+        out[k, i] = rec[k]
+
+
+@njit
+def _store_initial(out, i, temps, temp_loop_c, temp_exchanger_c):
+    """The state of a step without time advance: node temperatures, no flows, heat pump off."""
+    out[:, i] = 0.0
+    for k in range(len(temps)):
+        out[k, i] = temps[k]
+    out[_TEMP_EVAP, i] = math.nan
+    out[_TEMP_COND, i] = math.nan
+    out[_TEMP_SUPPLY, i] = temps[1]
+    out[_TEMP_LOOP, i] = temp_loop_c
+    out[_TEMP_EXCHANGER, i] = temp_exchanger_c
+
+
+@njit
+def _loop(time_s, speed, p_bat_trac, q_mot_gen, t_amb_c, i_dir, i_dif, occupants, active, whr, t_on, t_off,
+          q_whr_set, cc, bc, mc, hpc, comp, ctl, tab, exact, out):
+    """The coupled time loop (see the module docstring); fills ``out[column, step]``."""
+    t_amb = t_amb_c + KELVIN
+    pid_cab = pid_state(ctl.pid_cabin)
+    pid_bat = pid_state(ctl.pid_battery)
+    t_sh = t_m = t_cab = t_bat = t_mot = t_amb
+    ptc_on = active and t_bat < ctl.temp_ptc_target_kelvin
+    chiller_on = False
+    whr_on = False
+    direction = 0
+    mode = mode_last = MODE_IDLE
+    t_loop = t_amb  # pack coolant loop
+    e_hx = 0.0  # heat stored in the cabin-side exchangers, J
+    q_whr_prev = 0.0
+    p_tms_prev = 0.0
+    hs = _off_state()
+    for i in range(time_s.shape[0]):
+        dt = time_s[i] - time_s[i - 1] if i > 0 else 0.0
+        if dt <= 0.0:
+            _store_initial(out, i, (t_amb_c, t_cab - KELVIN, t_sh - KELVIN, t_m - KELVIN, t_bat - KELVIN,
+                                    t_mot - KELVIN), t_loop - KELVIN,
+                           t_cab - KELVIN + e_hx / hpc.capacitance_cabin_exchanger_joules_per_kelvin)
+            continue
+        # 1. cabin: heat demand -> climate mode, supply-air flow and temperature
+        m_sup = q_req = 0.0
+        supply_limited = False
+        if active:
+            demand = pid_update(ctl.pid_cabin, pid_cab, ctl.temp_cabin_setpoint_kelvin, t_cab, dt)
+            cmd = cabin_climate_command(direction, mode, mode_last, demand, t_cab, t_amb, ctl, cc)
+            direction, mode = cmd.direction, cmd.mode
+            if mode == MODE_HEATING or mode == MODE_COOLING:
+                mode_last = mode
+            m_sup, q_req, supply_limited = cmd.mass_flow_supply_kgps, cmd.q_request_watts, cmd.supply_limited
+        heating = mode == MODE_HEATING
+        # 2. battery: PTC (battery policy), chiller or pump overrun on the pack's coolant loop
+        m_bat = q_chiller_req = p_ptc = 0.0
+        t_chiller_return = t_loop
+        if active:
+            bcmd = battery_coolant_command(ptc_on, chiller_on, heating, t_bat, t_loop, pid_bat, dt, ctl, bc)
+            ptc_on, chiller_on, p_ptc = bcmd.ptc_on, bcmd.chiller_on, bcmd.pwr_ptc_watts
+            m_bat, q_chiller_req, t_chiller_return = (bcmd.mass_flow_coolant_kgps, bcmd.q_chiller_request_watts,
+                                                      bcmd.temp_coolant_return_k)
+        # 3. motor loop: radiator ramp and the WHR branch (while the heat pump heats)
+        m_mot = m_rad_cmd = 0.0
+        source = SOURCE_AIR
+        t_cool_whr = t_mot
+        if active:
+            m_mot, m_rad_cmd = motor_cooling_command(t_mot, mc)
+            wcmd = waste_heat_command(whr, whr_on, heating, t_mot, t_on, t_off, q_whr_prev, m_mot,
+                                      ctl.mass_flow_motor_coolant_whr_kilograms_per_second, mc)
+            whr_on, m_mot, t_cool_whr = wcmd.whr_on, wcmd.mass_flow_coolant_kgps, wcmd.temp_coolant_whr_k
+            if wcmd.recovering:
+                source = SOURCE_MOTOR if whr == 1 else SOURCE_DUAL
+        # 4. heat pump (speed ramp), chiller and backup heater; front-end air from ram air and fans
+        m_outdoor, m_outdoor_fan, m_rad_air, m_rad_fan = front_end_air_flows(speed[i], m_rad_cmd, hpc)
+        ts_ = thermal_system_step(mode, q_req, t_cab - KELVIN, m_sup, q_chiller_req, t_chiller_return - KELVIN, m_bat,
+                                  p_ptc, t_amb_c, source, t_cool_whr - KELVIN, m_mot, q_whr_set, m_outdoor, hs, dt,
+                                  ctl.pwr_backup_heater_rated_watts, tab, exact, hpc, comp)
+        hs, q_cab_del, q_bat_del, p_backup = ts_.state, ts_.q_cabin_watts, ts_.q_battery_loop_watts, \
+            ts_.pwr_backup_heater_watts
+        if not ts_.uses_outdoor_exchanger:
+            m_outdoor_fan = 0.0
+        capacity_limited = supply_limited or ts_.capacity_limited
+        # 5. nodes: exchanger mass -> supply air -> cabin, pack and its coolant loop, motor; the cabin PI's
+        #    integral follows what the heat pump and the backup heater deliver (idle delivers nothing)
+        if mode != MODE_VENTILATION:
+            pid_limit_output(ctl.pid_cabin, pid_cab, ctl.temp_cabin_setpoint_kelvin, t_cab, q_cab_del)
+        rx = cabin_exchanger_step(e_hx, q_cab_del, m_sup, dt, hpc)
+        t_sup = supply_air_temperature(mode, rx.q_to_air_watts, m_sup, t_sh, t_m, t_cab, t_amb, occupants, dt, cc)
+        rc = cabin_step(t_sh, t_m, t_cab, t_amb, speed[i], i_dir, i_dif, occupants, m_sup, t_sup, dt, cc)
+        rb = battery_step(t_bat, p_bat_trac[i] + p_tms_prev, t_amb, m_bat, t_loop, dt, bc)
+        t_loop = coolant_loop_step(t_loop, q_bat_del, rb.q_coolant_watts, dt, bc)
+        rm = motor_step(t_mot, q_mot_gen[i], t_amb, m_mot, m_rad_air, hs.q_evap_motor_watts, dt, mc)
+        e_hx = rx.energy_stored_joules
+        t_sh, t_m, t_cab = rc.temp_shell_kelvin, rc.temp_interior_kelvin, rc.temp_cabin_kelvin
+        t_bat, t_mot, q_whr_prev = rb.temp_battery_kelvin, rm.temp_motor_kelvin, rm.q_whr_watts
+        # 6. electrical power, which the next step adds to the battery power (Eqs. 13-14)
+        p_fans, p_pumps = fan_and_pump_power_watts(hpc, m_sup, m_outdoor_fan, m_rad_fan, m_bat, m_mot)
+        p_tms_prev = hs.pwr_compressor_watts + p_fans + p_pumps + p_ptc + p_backup
+        whr_active = 1.0 if source != SOURCE_AIR else 0.0
+        hp_limited = 1.0 if hs.limited else 0.0
+        cap_limited = 1.0 if capacity_limited else 0.0
+        _store(out, i, StepRecord(
+            t_amb_c, t_cab - KELVIN, t_sh - KELVIN, t_m - KELVIN, t_bat - KELVIN, t_mot - KELVIN,
+            rc.load_shell_watts, rc.load_interior_mass_watts, rc.load_occupants_watts, rc.load_ventilation_watts,
+            rc.load_electronics_watts, rc.load_supply_air_watts, rc.q_shell_solar_watts, rc.q_shell_exterior_watts,
+            rc.q_shell_radiation_watts, rc.q_shell_convection_watts, rc.q_interior_solar_watts,
+            rc.q_interior_convection_watts, rc.q_interior_radiation_watts,
+            rb.q_generation_watts, rb.q_air_watts, rb.q_coolant_watts,
+            q_mot_gen[i], rm.q_to_coolant_watts, rm.q_radiator_watts, rm.q_whr_watts,
+            m_sup, m_bat, m_mot, hs.pwr_compressor_watts, p_fans, p_pumps, p_ptc, p_backup, p_tms_prev,
+            hs.temp_evap_celsius, hs.temp_cond_celsius, hs.speed_rpm, t_sup - KELVIN, q_cab_del, q_bat_del,
+            t_loop - KELVIN, rx.q_to_air_watts, t_cab - KELVIN + e_hx / hpc.capacitance_cabin_exchanger_joules_per_kelvin,
+            float(mode), whr_active, hp_limited, cap_limited))
+
+
+def run(trace, scenario, thermal: ThermalConfig | dict | None = None) -> ThermalResult:
+    """Run the thermal layer over a drive trace.
+
+    Parameters
+    ----------
+    trace : evtms.model.powertrain.DriveTrace
+        1 Hz powertrain trace (speed, battery power, motor heat).
+    scenario : evtms.Scenario
+        Season, boundary conditions and WHR strategy.
+    thermal : ThermalConfig or mapping, optional
+        Parameter overrides.
+
+    Returns
+    -------
+    ThermalResult
+    """
+    cfg = thermal if isinstance(thermal, ThermalConfig) else ThermalConfig.from_mapping(thermal)
+    consts = _constants(cfg, float(scenario.absorptivity), float(scenario.transmittance),
+                        scenario.battery_policy)
+    time_s = np.ascontiguousarray(trace.time_seconds, dtype=float)
+    out = np.empty((len(COLUMNS), time_s.shape[0]))
+    _loop(time_s, np.ascontiguousarray(trace.speed_meters_per_second, dtype=float),
+          np.ascontiguousarray(trace.pwr_battery_watts, dtype=float),
+          np.ascontiguousarray(trace.pwr_motor_heat_watts, dtype=float),
+          float(scenario.temp_amb), float(scenario.solar_direct), float(scenario.solar_diffuse),
+          int(scenario.occupants), scenario.thermal_management_on, _STRATEGIES[scenario.whr],
+          (scenario.temp_whr_on_celsius or 0.0) + KELVIN, (scenario.temp_whr_off_celsius or 0.0) + KELVIN,
+          float(scenario.q_whr_watts or 0.0), *consts, bool(cfg.exact), out)
+    ts = dict(zip(COLUMNS, out))
+    active = scenario.thermal_management_on
+    integral = dict(zip(COLUMNS, time_integrals(out, time_s).tolist()))
+    return ThermalResult(pwr_tms_watts=ts["pwr_tms_watts"],
+                         summary=_summary(ts, integral, time_s, cfg.control, active), timeseries=ts)
+
+
+@functools.lru_cache(maxsize=64)
+def _constants(cfg: ThermalConfig, absorptivity: float, transmittance: float, battery_policy: str):
+    """Constants of every component for one configuration (cached: they do not change between runs)."""
+    cabin = cfg.cabin.replace(absorptivity_shell=absorptivity, transmittance_window=transmittance)
+    hp = cfg.heat_pump
+    fl = cfg.fluids
+    return (cabin.constants(fl), cfg.battery.constants(fluids=fl), cfg.motor.constants(fl), hp.constants(fl),
+            cfg.compressor.constants(), cfg.control.constants(battery_policy),
+            default_table(hp.superheat_kelvin, hp.subcool_kelvin).arrays)
+
+
+@njit
+def time_integrals(values, time_s):
+    """Time integral of each row of ``values`` over the sample times, ``sum_i v[i] (t[i] - t[i-1])``.
+
+    The value at a sample holds over the step that ends there (the loop's
+    explicit steps); the first sample carries no time.
+    """
+    out = np.zeros(values.shape[0])
+    for k in range(values.shape[0]):
+        acc = 0.0
+        for i in range(1, time_s.shape[0]):
+            acc += values[k, i] * (time_s[i] - time_s[i - 1])
+        out[k] = acc
+    return out
+
+
+_MODES = {"idle": MODE_IDLE, "heating": MODE_HEATING, "cooling": MODE_COOLING, "ventilation": MODE_VENTILATION}
+
+
+def _summary(ts: dict[str, np.ndarray], integral: dict[str, float], time_s, ctl: ControlParameters,
+             active: bool) -> dict[str, Any]:
+    duration = float(time_s[-1] - time_s[0]) or 1.0
+    dt = np.diff(time_s, prepend=time_s[0])
+
+    def avg(name):
+        return integral[name] / duration
+
+    pwr = {c: avg(f"pwr_{c}_watts") for c in TMS_POWER_COMPONENTS}
+    pwr["total"] = sum(pwr.values())
+    loads = {"shell": avg("load_shell_watts"), "interior_mass": avg("load_interior_mass_watts"),
+             "occupants": avg("load_occupants_watts"), "ventilation": avg("load_ventilation_watts"),
+             "electronics": avg("load_electronics_watts")}
+    loads["total"] = sum(loads.values())
+    cab = ts["temp_cabin_celsius"]
+    bat = ts["temp_battery_celsius"]
+    after = time_s >= time_s[0] + 10.0
+    near = np.flatnonzero(np.abs(cab - ctl.temp_cabin_setpoint_celsius) <= ctl.temp_cabin_comfort_band_kelvin)
+    # comfort after the grace period: time outside set point +- band, and the kelvin-hours beyond the band
+    graced = time_s >= time_s[0] + ctl.time_comfort_grace_seconds
+    excess = np.maximum(np.abs(cab - ctl.temp_cabin_setpoint_celsius) - ctl.temp_cabin_comfort_band_kelvin, 0.0)
+    outside_window = (bat < ctl.temp_battery_window_min_celsius) | (bat > ctl.temp_battery_window_max_celsius)
+    mode = ts["cabin_mode"]
+    return {
+        "pwr_tms_avg_watts": pwr,
+        "pwr_heat_pump_avg_watts": pwr["compressor"] + pwr["fans"] + pwr["pumps"],
+        "load_cabin_avg_watts": loads,
+        "temp_final_celsius": {"cabin": float(cab[-1]), "battery": float(bat[-1]),
+                               "motor": float(ts["temp_motor_celsius"][-1])},
+        "temp_cabin_min_celsius": float(np.min(cab[after])) if after.any() else float(cab.min()),
+        "temp_cabin_max_celsius": float(np.max(cab[after])) if after.any() else float(cab.max()),
+        "temp_motor_max_celsius": float(np.max(ts["temp_motor_celsius"])),
+        "time_to_setpoint_seconds": float(time_s[near[0]] - time_s[0]) if (active and near.size) else None,
+        "whr_active_seconds": integral["whr_active"],
+        "heat_pump_limited_seconds": integral["heat_pump_limited"],
+        "capacity_limited_seconds": integral["capacity_limited"],
+        "energy_backup_heater_joules": integral["pwr_backup_heater_watts"],
+        "time_cabin_outside_band_seconds": float(np.sum(dt[graced & (excess > 0.0)])) if active else None,
+        "unmet_cabin_kelvin_hours": float(np.sum(excess[graced] * dt[graced]) / 3600.0) if active else None,
+        "time_battery_outside_window_seconds": float(np.sum(dt[outside_window])),
+        "cabin_mode_seconds": {k: float(np.sum(dt[mode == v])) for k, v in _MODES.items()},
+    }

@@ -1,0 +1,185 @@
+"""Map ``simulate`` over many scenarios: serially, on local processes, or on a Dask cluster.
+
+Each scenario is independent (scenario in, result out, no global state), so
+sweeps and genetic-algorithm generations parallelise trivially. One
+:class:`Executor` holds one process pool (or one Dask client and cluster)
+for a whole sweep or optimisation; its workers build their FASTSim trace and
+refrigerant table once and reuse them (both are cached per process).
+"""
+from __future__ import annotations
+
+import dataclasses
+import os
+from concurrent.futures import ProcessPoolExecutor
+from typing import Any, Callable, Iterable, Sequence
+
+from evtms.core.parameters import ParameterError, ParameterSet, param
+from evtms.model.simulation import simulate
+
+__all__ = ["BACKENDS", "ParallelConfig", "Executor", "map_parallel", "summary_of"]
+
+BACKENDS = ("serial", "processes", "dask")
+
+
+@dataclasses.dataclass(frozen=True)
+class ParallelConfig(ParameterSet):
+    """Where the simulations of a sweep or optimisation run.
+
+    Parameters
+    ----------
+    backend : {"serial", "processes", "dask"}
+        ``processes``: a local process pool; ``dask``: a Dask distributed
+        cluster (a local one unless an address is given).
+    workers : int, optional
+        Worker processes (default: CPU count).
+    """
+
+    backend: str = param("processes", unit="", choices=BACKENDS, flag="--backend",
+                         help="where the simulations run: in this process, a local process pool, or Dask",
+                         source="evtms choice")
+    workers: int | None = param(None, unit="", bounds=(1, 256), integer=True, optional=True, flag="--workers",
+                                metavar="N", help="worker processes (default: all cores)", source="evtms choice")
+
+    @property
+    def worker_count(self) -> int:
+        """Workers used: ``workers`` or the CPU count."""
+        return self.workers or os.cpu_count() or 1
+
+
+def summary_of(scenario, thermal: Any = None) -> dict:
+    """``simulate(scenario).summary`` (picklable top-level function for workers)."""
+    return simulate(scenario, thermal=thermal).summary
+
+
+def _call(args):
+    fn, item = args
+    return fn(item)
+
+
+class Executor:
+    """One pool of workers for many maps (a context manager).
+
+    The process pool or Dask cluster starts at the first :meth:`map` that
+    has more than one item and lives until :meth:`close`, so a genetic
+    algorithm pays for it once, not once per generation.
+
+    Parameters
+    ----------
+    backend : {"serial", "processes", "dask"}
+        See :class:`ParallelConfig`.
+    workers : int, optional
+        Worker processes (default: CPU count).
+    dask_address : str, optional
+        Address of a running Dask scheduler (``dask`` backend); ``None``
+        starts a local cluster.
+    """
+
+    def __init__(self, backend: str = "processes", workers: int | None = None, dask_address: str | None = None):
+        self.config = ParallelConfig(backend=backend, workers=workers)
+        self.dask_address = dask_address
+        self._pool: ProcessPoolExecutor | None = None
+        self._client = None
+        self._cluster = None
+
+    def __enter__(self) -> "Executor":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Shut the pool (or the Dask client and cluster) down."""
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
+        if self._client is not None:
+            self._client.close()
+            self._client = None
+        if self._cluster is not None:
+            self._cluster.close()
+            self._cluster = None
+
+    def _serial(self, n_items: int) -> bool:
+        backend = self.config.backend
+        return backend == "serial" or n_items <= 1 or (backend == "processes" and self.config.worker_count == 1)
+
+    def _dask_client(self):
+        if self._client is None:
+            try:
+                from distributed import Client, LocalCluster
+            except ImportError:  # pragma: no cover - dask is in the pinned environment
+                raise ParameterError("--backend dask needs the 'dask[distributed]' package") from None
+            if self.dask_address:
+                self._client = Client(self.dask_address)
+            else:
+                self._cluster = LocalCluster(n_workers=self.config.worker_count, threads_per_worker=1,
+                                             processes=True, dashboard_address=":0")
+                self._client = Client(self._cluster)
+        return self._client
+
+    def map(self, fn: Callable[[Any], Any], items: Sequence[Any] | Iterable[Any], *, progress: bool = False,
+            description: str = "") -> list:
+        """Apply ``fn`` (a picklable top-level function) to every item; results in input order."""
+        items = list(items)
+        bar = None
+        if progress:
+            from tqdm.auto import tqdm
+
+            bar = tqdm(total=len(items), desc=description or "simulations", leave=False)
+        try:
+            if self._serial(len(items)):
+                out = []
+                for it in items:
+                    out.append(fn(it))
+                    if bar is not None:
+                        bar.update(1)
+                return out
+            if self.config.backend == "processes":
+                n = self.config.worker_count
+                if self._pool is None:
+                    self._pool = ProcessPoolExecutor(max_workers=n)
+                out = []
+                chunk = max(1, len(items) // (4 * n))
+                for r in self._pool.map(_call, [(fn, it) for it in items], chunksize=chunk):
+                    out.append(r)
+                    if bar is not None:
+                        bar.update(1)
+                return out
+            client = self._dask_client()
+            out = client.gather(client.map(fn, items, pure=False))
+            if bar is not None:
+                bar.update(len(items))
+            return list(out)
+        finally:
+            if bar is not None:
+                bar.close()
+
+
+def map_parallel(
+    fn: Callable[[Any], Any],
+    items: Sequence[Any] | Iterable[Any],
+    *,
+    backend: str = "processes",
+    workers: int | None = None,
+    dask_address: str | None = None,
+    progress: bool = False,
+    description: str = "",
+) -> list:
+    """Apply ``fn`` to every item and return the results in order (one :class:`Executor` for the call).
+
+    Parameters
+    ----------
+    fn : callable
+        A picklable top-level function (e.g. :func:`summary_of`).
+    items : sequence
+        Inputs (e.g. :class:`evtms.Scenario` objects).
+    backend : {"serial", "processes", "dask"}
+        ``processes`` uses a local process pool; ``dask`` submits to a Dask
+        distributed cluster at ``dask_address`` (or a local one if ``None``).
+    workers : int, optional
+        Worker processes for ``processes`` and a local Dask cluster (default: CPU count).
+    progress : bool
+        Show a tqdm progress bar.
+    """
+    with Executor(backend, workers, dask_address) as executor:
+        return executor.map(fn, items, progress=progress, description=description)

@@ -1,0 +1,53 @@
+"""Named thermal parameter sets: ``"estimates"`` (the declared defaults) and ``"paper-calibrated"``.
+
+``"paper-calibrated"`` is the fit of the uncertain inputs to the paper's reported numbers
+(:mod:`evtms.studies.calibration`), stored as ``paper_calibrated.json`` in the package's data:
+the changed values, the residual of every target, the optimiser settings and the seed.  It is
+never the default: select it with ``evtms.simulate(scenario, thermal="paper-calibrated")`` or
+``evtms simulate --parameters paper-calibrated``.
+"""
+from __future__ import annotations
+
+import functools
+import json
+
+from evtms.core.parameters import ParameterError
+from evtms.core.paths import data_file
+from evtms.model.cosim import ThermalConfig
+
+__all__ = ["PARAMETER_SETS", "CALIBRATED_FILE_NAME", "load_calibration", "calibrated_mapping", "parameter_set"]
+
+#: Names of the thermal parameter sets: the default estimates and the fit to the paper.
+PARAMETER_SETS = ("estimates", "paper-calibrated")
+
+#: File name of the paper-calibrated set in the package's data.
+CALIBRATED_FILE_NAME = "paper_calibrated.json"
+
+
+@functools.lru_cache(maxsize=1)
+def load_calibration() -> dict:
+    """The stored calibration record (``paper_calibrated.json`` of the package's data)."""
+    path = data_file(CALIBRATED_FILE_NAME)
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ParameterError(f"paper-calibrated parameters not found ({path}); run: evtms calibrate") from None
+
+
+def calibrated_mapping() -> dict[str, dict[str, float]]:
+    """Overrides ``{section: {name: value}}`` of :class:`~evtms.model.cosim.ThermalConfig` in the paper-calibrated set."""
+    return {s: dict(v) for s, v in load_calibration()["parameters"].items()}
+
+
+def parameter_set(name: str) -> ThermalConfig:
+    """The :class:`~evtms.model.cosim.ThermalConfig` called ``name`` (one of :data:`PARAMETER_SETS`)."""
+    if name == "estimates":
+        return ThermalConfig()
+    if name == "paper-calibrated":
+        return _calibrated_config()
+    raise ParameterError(f"unknown parameter set {name!r}; allowed: {', '.join(PARAMETER_SETS)}")
+
+
+@functools.lru_cache(maxsize=1)
+def _calibrated_config() -> ThermalConfig:
+    return ThermalConfig.from_mapping(calibrated_mapping())

@@ -1,0 +1,235 @@
+"""Orchestrator: ``simulate(scenario)`` couples the powertrain and the thermal layer.
+
+Scenario in, result out, no global state (the FASTSim trace is cached by
+:func:`evtms.model.powertrain.drive_trace` because it does not depend on the
+thermal state).
+"""
+from __future__ import annotations
+
+import dataclasses
+import functools
+import hashlib
+import os
+import tempfile
+from importlib import metadata
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+from evtms.core.jit import SOURCE_HASH, cache_dir
+from evtms.core.parameters import ParameterError
+from evtms.model.powertrain import METERS_PER_MILE, DriveTrace, chemical_power_watts, drive_trace, range_meters
+from evtms.model import cosim
+from evtms.model.parameter_sets import parameter_set
+from evtms.model.scenario import Scenario
+
+__all__ = ["SimulationResult", "simulate", "trace_for", "shortfall_message", "flat_summary", "COMFORT_WARNING_SECONDS"]
+
+#: A run whose cabin spends longer than this outside its comfort band (after the grace period) is reported
+#: by :func:`shortfall_message`; shorter excursions are transients of the controller, not a capacity shortfall.
+COMFORT_WARNING_SECONDS = 60.0
+
+
+@dataclasses.dataclass(frozen=True)
+class SimulationResult:
+    """Result of one simulation.
+
+    Attributes
+    ----------
+    scenario : Scenario
+        The input.
+    summary : dict
+        Scalar results (JSON-serialisable); see the README for the keys.
+    columns : dict of numpy.ndarray
+        The 1 Hz time series, one array per quantity, names with units.
+    timeseries : pandas.DataFrame
+        The same columns as a DataFrame (built on first access).
+    """
+
+    scenario: Scenario
+    summary: dict[str, Any]
+    columns: dict[str, np.ndarray] = dataclasses.field(repr=False)
+
+    @functools.cached_property
+    def timeseries(self):
+        """1 Hz time series as a :class:`pandas.DataFrame`, one column per quantity."""
+        import pandas as pd
+
+        return pd.DataFrame(self.columns, copy=False)
+
+
+def trace_for(scenario: Scenario) -> DriveTrace:
+    """The FASTSim drive trace of a scenario, cached in memory and on disk.
+
+    The trace does not depend on the thermal state.  It is stored in
+    ``<cache_dir()>/traces`` under a key made of the vehicle (its name, or
+    the content hash of its YAML file), the cycle, repeats, duration, the
+    FASTSim version and the hash of evtms's sources, so a later process
+    neither runs nor imports FASTSim for it.
+    """
+    repeats = 1 if scenario.cycle == "parked" else scenario.repeats
+    vehicle = scenario.vehicle
+    path = Path(vehicle)
+    ident = hashlib.sha256(path.read_bytes()).hexdigest() if path.suffix in (".yaml", ".yml") and path.is_file() \
+        else vehicle
+    return _cached_trace(vehicle, ident, scenario.cycle, repeats, scenario.duration_seconds)
+
+
+_TRACE_FLOATS = ("energy_capacity_joules", "soc_min", "soc_max", "battery_efficiency")
+
+
+@functools.lru_cache(maxsize=32)
+def _cached_trace(vehicle: str, ident: str, cycle: str, repeats: int, duration: float | None) -> DriveTrace:
+    key = f"{ident}|{cycle}|{repeats}|{duration}|fastsim{_version('fastsim')}|{SOURCE_HASH}"
+    file = cache_dir() / "traces" / f"{hashlib.sha256(key.encode()).hexdigest()[:24]}.npz"
+    try:
+        with np.load(file) as z:
+            arrays = {k: z[k] for k in z.files if k not in _TRACE_FLOATS}
+            floats = {k: float(z[k]) for k in _TRACE_FLOATS}
+        for a in arrays.values():
+            a.setflags(write=False)
+        return DriveTrace(**arrays, **floats, vehicle=vehicle)
+    except (OSError, KeyError, ValueError, TypeError):
+        pass
+    trace = drive_trace(vehicle, cycle, repeats, duration)
+    data = {f.name: getattr(trace, f.name) for f in dataclasses.fields(trace) if f.name != "vehicle"}
+    try:
+        file.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=file.parent, suffix=".npz.tmp")
+        with os.fdopen(fd, "wb") as f:
+            np.savez(f, **data)
+        os.replace(tmp, file)
+    except OSError:
+        pass  # an unwritable cache only costs the FASTSim run next time
+    return trace
+
+
+def _version(package: str) -> str:
+    try:
+        return metadata.version(package)
+    except metadata.PackageNotFoundError:  # pragma: no cover
+        return "unknown"
+
+
+def shortfall_message(summary: dict[str, Any]) -> str | None:
+    """One line describing where conditioning fell short or the battery ran empty, or ``None``.
+
+    Reported: cabin outside its comfort band for more than
+    :data:`COMFORT_WARNING_SECONDS` after the grace period (with the unmet
+    kelvin-hours, the capacity-limited time and the backup-heater energy),
+    and a drive that empties the battery.
+    """
+    parts = []
+    outside = summary.get("time_cabin_outside_band_seconds") or 0.0
+    if outside > COMFORT_WARNING_SECONDS:
+        parts.append(f"cabin outside its comfort band for {outside:.0f} s "
+                     f"({summary['unmet_cabin_kelvin_hours']:.2f} K h unmet, final "
+                     f"{summary['temp_final_celsius']['cabin']:.1f} °C), capacity limited for "
+                     f"{summary['capacity_limited_seconds']:.0f} s, backup heater "
+                     f"{summary['energy_backup_heater_joules'] / 3.6e6:.2f} kWh")
+    if summary.get("depleted"):
+        parts.append(f"battery empty after {summary['time_depleted_seconds']:.0f} s "
+                     f"({summary['range_miles']:.1f} mi)")
+    return "conditioning fell short: " + "; ".join(parts) if parts else None
+
+
+def _finite_or_none(x: float) -> float | None:
+    return float(x) if np.isfinite(x) else None
+
+
+def simulate(scenario: Scenario, *, thermal: Any = None) -> SimulationResult:
+    """Run one scenario.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        What to simulate.
+    thermal : ThermalConfig, mapping or str, optional
+        Thermal parameter overrides (see :mod:`evtms.model.cosim`), or the name of a
+        parameter set: ``"estimates"`` (the default values) or
+        ``"paper-calibrated"`` (the fit to the paper's numbers,
+        :mod:`evtms.studies.calibration`).
+
+    Returns
+    -------
+    SimulationResult
+        ``.summary`` (dict) and ``.timeseries`` (DataFrame).
+    """
+    if not isinstance(scenario, Scenario):
+        raise ParameterError("simulate: expected an evtms.Scenario")
+    if isinstance(thermal, str):
+        thermal = parameter_set(thermal)
+    trace = trace_for(scenario)
+    th = cosim.run(trace, scenario, thermal)
+    pwr_tms = th.pwr_tms_watts
+    pwr_battery = trace.pwr_battery_watts + pwr_tms
+    e_trac, e_tms = cosim.time_integrals(np.vstack((trace.pwr_battery_watts, pwr_tms)), trace.time_seconds)
+    e_chem = np.cumsum(chemical_power_watts(trace, pwr_battery) * trace.dt_seconds)
+    soc = trace.soc_max - e_chem / trace.energy_capacity_joules
+    # the drive empties the battery where the state of charge reaches the bottom of its window
+    empty = np.flatnonzero(soc < trace.soc_min)
+    depleted = empty.size > 0
+    range_no = range_meters(trace)
+    range_with = float(trace.distance_meters[empty[0]]) if depleted else range_meters(trace, pwr_tms)
+    summary: dict[str, Any] = {
+        "range_miles": _finite_or_none(range_with / METERS_PER_MILE),
+        "range_no_tms_miles": _finite_or_none(range_no / METERS_PER_MILE),
+        "range_reduction_percent": _finite_or_none(100.0 * (1.0 - range_with / range_no))
+        if np.isfinite(range_no) else None,
+        "distance_meters": float(trace.distance_meters[-1]),
+        "duration_seconds": float(trace.time_seconds[-1] - trace.time_seconds[0]),
+        "energy_traction_joules": float(e_trac),
+        "energy_tms_joules": float(e_tms),
+        "energy_battery_chemical_joules": float(e_chem[-1]),
+        "soc_final": float(max(soc[-1], trace.soc_min)),
+        "depleted": bool(depleted),
+        "time_depleted_seconds": float(trace.time_seconds[empty[0]] - trace.time_seconds[0]) if depleted else None,
+    }
+    soc = np.maximum(soc, trace.soc_min)
+    summary.update(th.summary)
+    summary["scenario"] = scenario.resolved()
+    columns = {
+        "time_seconds": trace.time_seconds,
+        "speed_meters_per_second": trace.speed_meters_per_second,
+        "distance_meters": trace.distance_meters,
+        "pwr_battery_traction_watts": trace.pwr_battery_watts,
+        "pwr_motor_in_watts": trace.pwr_motor_in_watts,
+        "pwr_motor_out_watts": trace.pwr_motor_out_watts,
+        "pwr_motor_heat_watts": trace.pwr_motor_heat_watts,
+        "pwr_battery_watts": pwr_battery,
+        "soc": soc,
+        **th.timeseries,
+    }
+    return SimulationResult(scenario=scenario, summary=summary, columns=columns)
+
+
+def flat_summary(summary: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """A summary as one flat record: nested keys joined with ``"."``, the ``scenario`` left out.
+
+    Column naming, shared by ``simulate``, ``sweep`` and ``optimize`` outputs: a column that holds a
+    summary value is named by its summary key, nested keys joined with a dot
+    (``pwr_tms_avg_watts.total``, ``load_cabin_avg_watts.shell``, the path of the value in
+    ``evtms simulate --json``).
+
+    Parameters
+    ----------
+    summary : mapping
+        ``SimulationResult.summary``.
+    prefix : str
+        Put in front of every key (e.g. ``"s0."``).
+
+    Examples
+    --------
+    >>> flat_summary({"range_miles": 300.0, "pwr_tms_avg_watts": {"ptc": 1.0, "total": 2.0}})
+    {'range_miles': 300.0, 'pwr_tms_avg_watts.ptc': 1.0, 'pwr_tms_avg_watts.total': 2.0}
+    """
+    out: dict[str, Any] = {}
+    for key, value in summary.items():
+        if key == "scenario":
+            continue
+        if isinstance(value, Mapping):
+            out.update(flat_summary(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out

@@ -1,0 +1,506 @@
+"""Global sensitivity and uncertainty campaigns over the estimated thermal parameters.
+
+Three campaigns, each over the plausible ranges declared beside the
+parameters (:func:`evtms.studies.uncertainty.uncertain_inputs`, uniform within each
+range):
+
+* ``morris``: Morris elementary-effect screening of every uncertain input
+  (SALib, ``num_levels`` 4); μ*, its bootstrap confidence interval and σ;
+* ``sobol``: Saltelli/Sobol' sampling of the inputs that Morris finds
+  influential (the others at their estimates); first-order and total
+  indices with their 95 % bootstrap confidence intervals;
+* ``mc``: plain Monte Carlo over *all* uncertain inputs; median and 90 %
+  interval of each headline number (:func:`intervals`) and, per paper
+  number, inside or outside.
+
+One sample point runs four simulations (summer, winter S0, and winter S1
+and S2 at the paper's optimum parameters) and yields :data:`OUTPUTS`.
+
+A campaign lives in one directory: ``campaign.json`` (method, seed, sample
+size, the inputs with their ranges, the package versions), ``samples.csv``
+(one row per point, written before any run) and ``results.csv`` (appended
+chunk by chunk, so an interrupted campaign resumes where it stopped).  The
+runs go through :func:`evtms.model.parallel.Executor` (``serial``, ``processes``
+or ``dask``; ``--scheduler ADDRESS`` for a running Dask cluster)::
+
+    python -m evtms.studies.gsa all --workers 2                 # the stored campaigns (data/uncertainty), ~13-20 min
+    python -m evtms.studies.gsa sobol --sobol-n 2048 --backend dask --scheduler tcp://host:8786   # grow Sobol' on Dask
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any, Callable, Mapping, Sequence
+
+import numpy as np
+import pandas as pd
+
+from evtms.core import paper
+from evtms.core.parameters import ParameterError
+from evtms.core.paths import REPO_ROOT
+from evtms.studies.uncertainty import UncertainInput, thermal_mapping, uncertain_inputs
+from evtms.model.cosim import ThermalConfig
+from evtms.model.parallel import Executor
+from evtms.model.parameter_sets import parameter_set
+from evtms.model.scenario import Scenario
+from evtms.model.simulation import simulate
+
+__all__ = [
+    "OUTPUTS", "NEEDS", "SENSITIVITY_OUTPUTS", "DATA_DIR", "evaluate", "outputs_of", "paper_scenarios", "problem",
+    "run_campaign", "load_campaign", "morris_indices", "select_influential", "sobol_indices", "intervals",
+    "main",
+]
+
+#: Where the stored campaigns live.
+DATA_DIR = REPO_ROOT / "data" / "uncertainty"
+
+#: Output name → (label, paper number it is compared with, factor from the paper's unit to ours).
+OUTPUTS: dict[str, tuple[str, str | None, float]] = {
+    "range_reduction_summer_percent": ("summer range reduction (%)", "range_reduction_summer_percent", 1.0),
+    "range_reduction_winter_percent": ("winter range reduction (%)", "range_reduction_winter_percent", 1.0),
+    "range_reduction_summer_miles": ("summer range reduction (mi)", "range_reduction_summer_min_miles", 1.0),
+    "range_reduction_winter_miles": ("winter range reduction (mi)", "range_reduction_winter_min_miles", 1.0),
+    "pwr_tms_summer_watts": ("summer mean TMS power (W)", "pwr_tms_summer_min_watts", 1.0),
+    "compressor_share_summer_percent": ("summer compressor share (%)", "compressor_share_summer_min", 100.0),
+    "pwr_tms_winter_watts": ("winter mean TMS power (W)", None, 1.0),
+    "ptc_share_winter_percent": ("winter PTC share (%)", "ptc_share_winter_min", 100.0),
+    "shell_share_winter_percent": ("winter shell share of cabin load (%)", "shell_share_winter_min", 100.0),
+    "pwr_heat_pump_s0_watts": ("winter heat pump, S0 (W)", "pwr_heat_pump_s0_watts", 1.0),
+    "pwr_heat_pump_s1_watts": ("winter heat pump, S1 at paper optimum (W)", "pwr_heat_pump_s1_watts", 1.0),
+    "pwr_heat_pump_s2_watts": ("winter heat pump, S2 at paper optimum (W)", "pwr_heat_pump_s2_watts", 1.0),
+    "savings_s1_percent": ("S1 heat-pump saving (%)", "savings_s1_percent", 1.0),
+    "savings_s2_percent": ("S2 heat-pump saving (%)", "savings_s2_percent", 1.0),
+}
+
+#: The outputs of the sensitivity analysis (Morris and Sobol).
+SENSITIVITY_OUTPUTS = ("range_reduction_summer_percent", "range_reduction_winter_percent",
+                       "compressor_share_summer_percent", "ptc_share_winter_percent", "pwr_heat_pump_s0_watts",
+                       "savings_s1_percent", "savings_s2_percent")
+
+#: Default sample sizes and seeds of the stored campaigns.
+DEFAULTS = {"morris_trajectories": 40, "sobol_n": 1024, "mc_n": 2000, "seed": 20250513, "max_sobol_inputs": 16,
+            "threshold": 0.1, "chunk": 256}
+
+
+def paper_scenarios():
+    """The four scenarios of one sample point: summer, winter S0, S1 and S2 at the paper's optimum."""
+    return {
+        "summer": Scenario(season="summer"),
+        "s0": Scenario(season="winter"),
+        "s1": Scenario(season="winter", whr="S1", temp_whr_on_celsius=paper.value("temp_whr_on_s1_celsius"),
+                       temp_whr_off_celsius=paper.value("temp_whr_off_s1_celsius")),
+        "s2": Scenario(season="winter", whr="S2", q_whr_watts=paper.value("q_whr_s2_watts")),
+    }
+
+
+def _share(part: float, total: float) -> float:
+    return 100.0 * part / total if total else math.nan
+
+
+#: Runs each output needs (of :func:`paper_scenarios`).
+NEEDS: dict[str, tuple[str, ...]] = {
+    **{k: ("summer",) for k in ("range_reduction_summer_percent", "range_reduction_summer_miles",
+                                "pwr_tms_summer_watts", "compressor_share_summer_percent")},
+    **{k: ("s0",) for k in ("range_reduction_winter_percent", "range_reduction_winter_miles", "pwr_tms_winter_watts",
+                            "ptc_share_winter_percent", "shell_share_winter_percent", "pwr_heat_pump_s0_watts")},
+    "pwr_heat_pump_s1_watts": ("s1",), "pwr_heat_pump_s2_watts": ("s2",),
+    "savings_s1_percent": ("s0", "s1"), "savings_s2_percent": ("s0", "s2"),
+}
+
+
+def outputs_of(summer: Mapping | None, s0: Mapping | None, s1: Mapping | None, s2: Mapping | None) -> dict[str, float]:
+    """:data:`OUTPUTS` from the summaries of the four runs of one point (a run left out: its outputs are NaN)."""
+    out = dict.fromkeys(OUTPUTS, math.nan)
+
+    def miles(s):
+        return s["range_no_tms_miles"] - s["range_miles"]
+
+    def nan(x):
+        return math.nan if x is None else float(x)
+
+    if summer is not None:
+        ps = summer["pwr_tms_avg_watts"]
+        out.update(range_reduction_summer_percent=nan(summer["range_reduction_percent"]),
+                   range_reduction_summer_miles=miles(summer), pwr_tms_summer_watts=ps["total"],
+                   compressor_share_summer_percent=_share(ps["compressor"], ps["total"]))
+    if s0 is not None:
+        pw, lw = s0["pwr_tms_avg_watts"], s0["load_cabin_avg_watts"]
+        out.update(range_reduction_winter_percent=nan(s0["range_reduction_percent"]),
+                   range_reduction_winter_miles=miles(s0), pwr_tms_winter_watts=pw["total"],
+                   ptc_share_winter_percent=_share(pw["ptc"], pw["total"]),
+                   shell_share_winter_percent=_share(lw["shell"], lw["total"]),
+                   pwr_heat_pump_s0_watts=s0["pwr_heat_pump_avg_watts"])
+    for name, s in (("s1", s1), ("s2", s2)):
+        if s is not None:
+            hp = s["pwr_heat_pump_avg_watts"]
+            out[f"pwr_heat_pump_{name}_watts"] = hp
+            if s0 is not None:
+                hp0 = s0["pwr_heat_pump_avg_watts"]
+                out[f"savings_{name}_percent"] = _share(hp0 - hp, hp0)
+    return out
+
+
+def evaluate(thermal: Any = None, outputs: Sequence[str] | None = None) -> dict[str, float]:
+    """:data:`OUTPUTS` of one parameter set (four simulations, or only those ``outputs`` need).
+
+    Parameters
+    ----------
+    thermal : mapping, ThermalConfig or str, optional
+        Thermal parameters (overrides of the estimates; ``None``: the estimates), or the name of a
+        parameter set (:data:`evtms.studies.calibration.PARAMETER_SETS`).
+    outputs : sequence of str, optional
+        Outputs wanted (default: all); the others come back NaN.
+    """
+    if isinstance(thermal, str):
+        config = parameter_set(thermal)
+    else:
+        config = thermal if isinstance(thermal, ThermalConfig) else ThermalConfig.from_mapping(thermal)
+    needed = {run for out in (OUTPUTS if outputs is None else outputs) for run in NEEDS[out]}
+    runs = {k: simulate(s, thermal=config).summary if k in needed else None for k, s in paper_scenarios().items()}
+    return outputs_of(runs["summer"], runs["s0"], runs["s1"], runs["s2"])
+
+
+def _evaluate_point(item: tuple[int, dict]) -> dict[str, float]:
+    """Worker function: ``(index, overrides)`` → one results row."""
+    index, mapping = item
+    try:
+        row = evaluate(mapping)
+    except ParameterError:  # a point whose combination the model rejects (none are known)
+        row = {k: math.nan for k in OUTPUTS}
+    return {"index": index, **row}
+
+
+# --------------------------------------------------------------------------- sampling
+
+
+def problem(inputs: Sequence[UncertainInput]) -> dict:
+    """The SALib problem of ``inputs`` (names ``section.name``, bounds the plausible ranges)."""
+    return {"num_vars": len(inputs), "names": [u.key for u in inputs], "bounds": [[u.low, u.high] for u in inputs]}
+
+
+def _sample(method: str, inputs: Sequence[UncertainInput], size: int, seed: int) -> np.ndarray:
+    prob = problem(inputs)
+    if method == "morris":
+        from SALib.sample import morris
+
+        x = morris.sample(prob, size, num_levels=4, seed=seed)
+    elif method == "sobol":
+        from SALib.sample import sobol
+
+        x = sobol.sample(prob, size, calc_second_order=False, scramble=True, seed=seed)
+    elif method == "mc":
+        rng = np.random.default_rng(seed)
+        lo = np.array([u.low for u in inputs])
+        hi = np.array([u.high for u in inputs])
+        x = lo + (hi - lo) * rng.random((size, len(inputs)))
+    else:
+        raise ParameterError(f"unknown campaign method {method!r}; allowed: morris, sobol, mc")
+    return np.asarray(x, dtype=float)
+
+
+def _versions() -> dict[str, str]:
+    from importlib import metadata
+
+    out = {}
+    for pkg in ("evtms", "SALib", "numpy", "fastsim"):
+        try:
+            out[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:  # pragma: no cover
+            out[pkg] = "unknown"
+    return out
+
+
+def run_campaign(method: str, out_dir: str | Path, *, size: int, seed: int = DEFAULTS["seed"],
+                 inputs: Sequence[UncertainInput] | None = None, backend: str = "processes",
+                 workers: int | None = None, dask_address: str | None = None, progress: bool = False,
+                 chunk: int = DEFAULTS["chunk"], limit: int | None = None, extra: Mapping | None = None) -> Path:
+    """Run (or resume) one campaign and return its directory.
+
+    Parameters
+    ----------
+    method : {"morris", "sobol", "mc"}
+        Sampling design.
+    out_dir : path
+        Campaign directory (created).  If it already holds a campaign with
+        the same design, seed and inputs, the rows already in ``results.csv``
+        are kept and only the missing points run; a Sobol' or Monte Carlo
+        campaign asked for a larger ``size`` grows (its stored sample is the
+        start of the larger one).
+    size : int
+        Morris: trajectories; Sobol: base sample N (N·(D+2) points); MC: points.
+    seed : int
+        Seed of the sampler.
+    inputs : sequence of UncertainInput, optional
+        Inputs to vary (default: all uncertain inputs); the others stay at their estimates.
+    backend, workers, dask_address
+        Where the runs go (:class:`evtms.model.parallel.Executor`).
+    progress : bool
+        Show a progress bar over the points.
+    chunk : int
+        Points per write to ``results.csv``.
+    limit : int, optional
+        Stop after this many new points (for tests); the campaign stays resumable.
+    extra : mapping, optional
+        More metadata for ``campaign.json`` (e.g. how the inputs were selected).
+    """
+    inputs = tuple(uncertain_inputs() if inputs is None else inputs)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    meta = {"method": method, "size": int(size), "seed": int(seed),
+            "distribution": "uniform over each plausible range",
+            "inputs": [{"input": u.key, "default": u.default, "low": u.low, "high": u.high, "unit": u.unit}
+                       for u in inputs],
+            "scenarios": {k: s.resolved() for k, s in paper_scenarios().items()},
+            "outputs": list(OUTPUTS), **(dict(extra) if extra else {})}
+    meta_file, samples_file, results_file = out / "campaign.json", out / "samples.csv", out / "results.csv"
+    design = {k: meta[k] for k in ("method", "size", "seed", "inputs")}
+    if meta_file.exists():
+        old = json.loads(meta_file.read_text())
+        x = pd.read_csv(samples_file, index_col="index")[[u.key for u in inputs]].to_numpy()
+        same = {k: old.get(k) for k in design if k != "size"} == {k: v for k, v in design.items() if k != "size"}
+        if same and method in ("sobol", "mc") and size > old["size"]:
+            # a larger Saltelli (Sobol' sequence) or Monte Carlo sample starts with the smaller one: grow it
+            frame = pd.DataFrame(_sample(method, inputs, size, seed), columns=[u.key for u in inputs])
+            frame.index.name = "index"
+            text = frame.to_csv(float_format="%.10g")
+            head = pd.read_csv(io.StringIO(text), index_col="index").to_numpy()[:len(x)]
+            if not np.array_equal(head, x):
+                raise ParameterError(f"{out}: the stored sample is not the start of the larger one")
+            samples_file.write_text(text)
+            x = pd.read_csv(samples_file, index_col="index").to_numpy()
+            old.update(size=int(size), points=int(len(x)), status="running")
+            meta_file.write_text(json.dumps(old, indent=1, default=float) + "\n")
+        elif {k: old.get(k) for k in design} != design:
+            raise ParameterError(f"{out}: holds a different campaign; use another directory")
+    else:
+        x = _sample(method, inputs, size, seed)
+        frame = pd.DataFrame(x, columns=[u.key for u in inputs])
+        frame.index.name = "index"
+        frame.to_csv(samples_file, float_format="%.10g")
+        x = pd.read_csv(samples_file, index_col="index").to_numpy()  # the stored (rounded) values are what runs
+        meta_file.write_text(json.dumps({**meta, "points": int(len(x)), "versions": _versions(),
+                                         "status": "running"}, indent=1, default=float) + "\n")
+    done: set[int] = set()
+    if results_file.exists():
+        done = set(pd.read_csv(results_file, usecols=["index"])["index"].astype(int))
+    todo = [i for i in range(len(x)) if i not in done]
+    if limit is not None:
+        todo = todo[:limit]
+    bar = None
+    if progress and todo:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=len(x), initial=len(done), desc=f"{method} campaign")
+    columns = ["index", *OUTPUTS]
+    with Executor(backend, workers, dask_address) as executor:
+        for start in range(0, len(todo), chunk):
+            part = todo[start:start + chunk]
+            rows = executor.map(_evaluate_point, [(i, thermal_mapping(x[i], inputs)) for i in part])
+            new = not results_file.exists()
+            with open(results_file, "a", newline="") as fh:
+                writer = csv.writer(fh)
+                if new:
+                    writer.writerow(columns)
+                for r in rows:
+                    writer.writerow([r["index"], *(f"{r[k]:.10g}" for k in OUTPUTS)])
+            if bar is not None:
+                bar.update(len(part))
+    if bar is not None:
+        bar.close()
+    complete = len(done) + len(todo) == len(x)
+    stored = json.loads(meta_file.read_text())
+    if complete and stored.get("status") != "complete":
+        stored["status"] = "complete"
+        meta_file.write_text(json.dumps(stored, indent=1, default=float) + "\n")
+    return out
+
+
+def load_campaign(path: str | Path) -> tuple[dict, pd.DataFrame, pd.DataFrame]:
+    """``(metadata, samples, results)`` of a stored campaign, results sorted by point index."""
+    path = Path(path)
+    meta = json.loads((path / "campaign.json").read_text())
+    samples = pd.read_csv(path / "samples.csv", index_col="index")
+    results = pd.read_csv(path / "results.csv", index_col="index").sort_index()
+    return meta, samples, results
+
+
+# --------------------------------------------------------------------------- analysis
+
+
+def _inputs_of(meta: Mapping) -> list[UncertainInput]:
+    return [UncertainInput(*(d["input"].split(".", 1)), d["default"], d["low"], d["high"], d["unit"], "")
+            for d in meta["inputs"]]
+
+
+def _complete(meta, samples, results) -> None:
+    if len(results) != len(samples) or not results.index.equals(samples.index):
+        raise ParameterError(f"campaign {meta['method']}: {len(results)} of {len(samples)} points have run; "
+                             "resume it first")
+
+
+def morris_indices(path: str | Path, outputs: Sequence[str] = SENSITIVITY_OUTPUTS, seed: int = 1) -> pd.DataFrame:
+    """Morris μ*, its 95 % confidence half-width, μ and σ per (output, input).
+
+    μ* is also given normalised by the largest μ* of its output (``mu_star_relative``).
+    """
+    from SALib.analyze import morris
+
+    meta, samples, results = load_campaign(path)
+    _complete(meta, samples, results)
+    prob = problem(_inputs_of(meta))
+    frames = []
+    for out in outputs:
+        y = results[out].to_numpy()
+        r = morris.analyze(prob, samples.to_numpy(), y, num_levels=4, conf_level=0.95, num_resamples=1000,
+                           seed=seed)
+        df = pd.DataFrame({"input": prob["names"], "mu_star": r["mu_star"], "mu_star_conf": r["mu_star_conf"],
+                           "mu": r["mu"], "sigma": r["sigma"]})
+        df["mu_star_relative"] = df["mu_star"] / df["mu_star"].max() if df["mu_star"].max() > 0 else 0.0
+        df.insert(0, "output", out)
+        frames.append(df)
+    return pd.concat(frames, ignore_index=True)
+
+
+def select_influential(morris: pd.DataFrame, threshold: float = DEFAULTS["threshold"],
+                       max_inputs: int = DEFAULTS["max_sobol_inputs"]) -> list[str]:
+    """Inputs whose μ* reaches ``threshold`` × the largest μ* of some output, most influential first.
+
+    Ranked by their largest relative μ* over the outputs; at most ``max_inputs``.
+    """
+    best = morris.groupby("input")["mu_star_relative"].max().sort_values(ascending=False)
+    return list(best[best >= threshold].index[:max_inputs])
+
+
+def sobol_indices(path: str | Path, outputs: Sequence[str] = SENSITIVITY_OUTPUTS, seed: int = 1) -> pd.DataFrame:
+    """Sobol' first-order (S1) and total (ST) indices with 95 % confidence half-widths per (output, input)."""
+    from SALib.analyze import sobol
+
+    meta, samples, results = load_campaign(path)
+    _complete(meta, samples, results)
+    prob = problem(_inputs_of(meta))
+    frames = []
+    for out in outputs:
+        y = results[out].to_numpy()
+        if not np.all(np.isfinite(y)):
+            raise ParameterError(f"sobol: output {out} has non-finite values")
+        if np.ptp(y) == 0.0:
+            r = {k: np.zeros(prob["num_vars"]) for k in ("S1", "S1_conf", "ST", "ST_conf")}
+        else:
+            r = sobol.analyze(prob, y, calc_second_order=False, conf_level=0.95, num_resamples=1000, seed=seed)
+        df = pd.DataFrame({"input": prob["names"], "S1": r["S1"], "S1_conf": r["S1_conf"], "ST": r["ST"],
+                           "ST_conf": r["ST_conf"]})
+        df.insert(0, "output", out)
+        frames.append(df)
+    return pd.concat(frames, ignore_index=True)
+
+
+def _paper_statement(name: str | None, factor: float):
+    if name is None:
+        return None, math.nan, ""
+    pv = paper.get(name)
+    return pv, pv.value * factor, pv.relation
+
+
+def intervals(results: pd.DataFrame, level: float = 0.90) -> pd.DataFrame:
+    """Median and central ``level`` interval of every output, with the paper's number and inside/outside.
+
+    A paper value stated as ``=`` or ``≈`` is *inside* when it lies within the
+    interval; a bound (``>``/``<``) is *inside* when part of the interval
+    satisfies it.  ``fraction_meeting`` is the share of the sample points that
+    meet the paper's statement (for ``=``/``≈``: within ±5 % of the value).
+    """
+    lo_q, hi_q = (1.0 - level) / 2.0, 1.0 - (1.0 - level) / 2.0
+    rows = []
+    for out, (label, name, factor) in OUTPUTS.items():
+        y = results[out].to_numpy(dtype=float)
+        y = y[np.isfinite(y)]
+        med, lo, hi = (float(np.quantile(y, q)) for q in (0.5, lo_q, hi_q))
+        pv, value, rel = _paper_statement(name, factor)
+        if pv is None:
+            inside, frac, text = "", math.nan, ""
+        else:
+            text = f"{'' if rel == '=' else rel + ' '}{value:g}"
+            if rel == ">":
+                ok, frac = hi > value, float(np.mean(y > value))
+            elif rel == "<":
+                ok, frac = lo < value, float(np.mean(y < value))
+            else:
+                ok, frac = lo <= value <= hi, float(np.mean(np.abs(y - value) <= 0.05 * abs(value)))
+            inside = "inside" if ok else "outside"
+        rows.append({"output": out, "quantity": label, "median": med, "low": lo, "high": hi, "paper": text,
+                     "paper_value": value, "paper_relation": rel, "paper_in_interval": inside,
+                     "fraction_meeting": frac})
+    return pd.DataFrame(rows).set_index("output")
+
+
+# --------------------------------------------------------------------------- stored campaigns
+
+
+def run_all(out_dir: str | Path = DATA_DIR, *, morris_trajectories: int = DEFAULTS["morris_trajectories"],
+            sobol_n: int = DEFAULTS["sobol_n"], mc_n: int = DEFAULTS["mc_n"], seed: int = DEFAULTS["seed"],
+            max_sobol_inputs: int = DEFAULTS["max_sobol_inputs"], threshold: float = DEFAULTS["threshold"],
+            only: Sequence[str] = ("morris", "sobol", "mc"), log: Callable[[str], None] = print,
+            **run_kw) -> dict[str, Path]:
+    """Morris, then Sobol on the inputs Morris selects, then Monte Carlo; returns the campaign directories.
+
+    Writes ``morris_indices.csv``, ``sobol_indices.csv`` and ``intervals.csv`` beside the campaigns.
+    """
+    import time
+
+    out = Path(out_dir)
+    paths = {}
+    if "morris" in only:
+        t0 = time.perf_counter()
+        paths["morris"] = run_campaign("morris", out / "morris", size=morris_trajectories, seed=seed, **run_kw)
+        morris_indices(paths["morris"]).to_csv(out / "morris_indices.csv", index=False, float_format="%.6g")
+        log(f"morris: done in {time.perf_counter() - t0:.0f} s")
+    if "sobol" in only:
+        t0 = time.perf_counter()
+        mi = pd.read_csv(out / "morris_indices.csv")
+        chosen = select_influential(mi, threshold, max_sobol_inputs)
+        by_key = {u.key: u for u in uncertain_inputs()}
+        inputs = [by_key[k] for k in chosen]
+        extra = {"selection": f"inputs whose Morris mu* reaches {threshold:g} x the largest mu* of one of the "
+                              f"sensitivity outputs, at most {max_sobol_inputs}; the others at their estimates",
+                 "second_order": False}
+        paths["sobol"] = run_campaign("sobol", out / "sobol", size=sobol_n, seed=seed, inputs=inputs, extra=extra,
+                                      **run_kw)
+        sobol_indices(paths["sobol"]).to_csv(out / "sobol_indices.csv", index=False, float_format="%.6g")
+        log(f"sobol: {len(inputs)} inputs, done in {time.perf_counter() - t0:.0f} s")
+    if "mc" in only:
+        t0 = time.perf_counter()
+        paths["mc"] = run_campaign("mc", out / "mc", size=mc_n, seed=seed, **run_kw)
+        intervals(load_campaign(paths["mc"])[2]).to_csv(out / "intervals.csv", float_format="%.6g")
+        log(f"mc: done in {time.perf_counter() - t0:.0f} s")
+    return paths
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m evtms.studies.gsa {morris,sobol,mc,all}``: run or resume the campaigns."""
+    p = argparse.ArgumentParser(prog="python -m evtms.studies.gsa", description=__doc__.split("\n\n")[0])
+    p.add_argument("campaign", choices=("morris", "sobol", "mc", "all"))
+    p.add_argument("--out", default=str(DATA_DIR), help="directory of the campaigns (default: data/uncertainty)")
+    p.add_argument("--morris-trajectories", type=int, default=DEFAULTS["morris_trajectories"])
+    p.add_argument("--sobol-n", type=int, default=DEFAULTS["sobol_n"], help="Saltelli base sample N")
+    p.add_argument("--mc-n", type=int, default=DEFAULTS["mc_n"])
+    p.add_argument("--seed", type=int, default=DEFAULTS["seed"])
+    p.add_argument("--backend", choices=("serial", "processes", "dask"), default="processes")
+    p.add_argument("--workers", type=int, default=None)
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="address of a running Dask scheduler")
+    p.add_argument("--no-progress", action="store_true")
+    args = p.parse_args(argv)
+    only = ("morris", "sobol", "mc") if args.campaign == "all" else (args.campaign,)
+    backend = "dask" if args.scheduler else args.backend
+    run_all(args.out, morris_trajectories=args.morris_trajectories, sobol_n=args.sobol_n, mc_n=args.mc_n,
+            seed=args.seed, only=only, backend=backend, workers=args.workers, dask_address=args.scheduler,
+            progress=not args.no_progress, log=lambda m: print(m, file=sys.stderr))
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,723 @@
+"""From offline WHR optima to a deployable map (the paper's contribution 5).
+
+Three parts, each stored under ``data/`` with the command that regenerates it
+(``evtms map``):
+
+1. **GA versus exhaustive search** at the paper's −5 °C case: the S1
+   objective on the full feasible grid of (T_on, T_off) (paper, "Constraints":
+   T_amb + ΔT_min ≤ T_on ≤ T_ref, T_amb ≤ T_off ≤ T_on − ΔT_min), the S2
+   objective on a dense scan of Q_whr, and the GA (paper budget) for several
+   seeds against the grid's best (:func:`s1_grid`, :func:`s2_scan`,
+   :func:`ga_seeds`, :func:`verification_table`).
+2. **The campaign**: the GA optimum of S1 and S2 in every cell of ambient ×
+   cycle × trip, one GA per Dask task, rows appended to a CSV as cells finish so
+   an interrupted campaign resumes (:func:`run_campaign`).  Trips: cold start
+   with 1, 2 or 4 laps, and ``warm``: the laps after a preconditioning drive
+   (:class:`WarmSummary`); and 8 × WLTC cold-start drives (:data:`LONG_DRIVE_CELLS`).
+3. **The rule**: a low-order regression (:data:`RULE_FORMS`; linear shipped) of
+   the optimal parameters of the cold-start cells in ambient, lap mean speed and
+   ln(trip duration) (:func:`fit_rule`),
+   used by ``Scenario(..., temp_whr_on_celsius="auto")``
+   (:func:`rule_parameters`), with its leave-one-condition-out energy penalty and
+   that of simple calibration rules (:func:`evaluate_rules`).
+
+Objective: the paper's J(θ), the mean heat-pump power without the battery PTC
+(``pwr_heat_pump_avg_watts``: compressor + fans + pumps) over the drive (or the
+scored part of a warm drive), for the −5 °C verification; the campaign adds the
+comfort penalty λ_c × ``unmet_cabin_kelvin_hours`` (:data:`MAP_OBJECTIVE`,
+:data:`evtms.studies.optimize.COMFORT_PENALTY_WATTS_PER_KELVIN_HOUR`).  The paper's
+"hard constraints" are the motor limit (the bound T_on ≤ T_ref) and the cabin at
+its set point, which J alone does not enforce; the penalty makes sure an optimum
+never buys power with comfort (with the shipped controller, J alone leaves no
+S1 optimum more than 15 s longer outside the comfort band than S0,
+``data/whr_map_heat_pump_objective.csv``).  At −5 °C no grid point leaves the
+comfort band, so both objectives agree there.  Every grid point and cell stores
+its comfort outcome (``time_cabin_outside_band_seconds``,
+``unmet_cabin_kelvin_hours``) next to J.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import time
+from pathlib import Path
+from typing import Any, Iterable, Sequence
+
+import numpy as np
+import pandas as pd
+
+from evtms.core import paper
+from evtms.model.cosim import TMS_POWER_COMPONENTS
+from evtms.core.parameters import ParameterError
+from evtms.core.paths import DATA_DIR
+from evtms.model.parallel import Executor, map_parallel, summary_of
+from evtms.model.scenario import Scenario
+from evtms.model.simulation import simulate, trace_for
+from evtms.model.whr import (GENE_NAMES, HYSTERESIS_MIN_KELVIN, RULE_FILE_NAME, RULE_FORMS, STRATEGIES, gene_bounds,
+                             predict, project, rule_design)
+from evtms.studies.optimize import OBJECTIVES, GAConfig, optimize_whr, winter_scenario
+from evtms.components.control import ControlParameters
+
+__all__ = [
+    "MAP_AMBIENTS_CELSIUS", "MAP_CYCLES", "MAP_TRIPS", "MAP_OBJECTIVE", "PRECONDITIONING_SECONDS", "RULE_FORM",
+    "GRID_S1_FILE", "GRID_S2_FILE", "LONG_DRIVES_FILE", "LONG_DRIVE_CELLS", "GA_SEEDS_FILE", "GA_PATH_FILE", "MAP_FILE", "RULE_EVALUATION_FILE",
+    "WarmSummary", "grid_row", "cycle_features", "trip_scenario", "s1_grid", "s2_scan", "ga_seeds",
+    "near_optimal_band", "verification_table", "campaign_cells", "run_campaign", "fit_rule",
+    "evaluate_rules", "steady_state_table",
+]
+
+#: Ambient temperatures of the map (°C): −20 … 10 °C in 5 K steps (issue 12).
+MAP_AMBIENTS_CELSIUS = tuple(float(t) for t in range(-20, 11, 5))
+#: Drive cycles of the map.
+MAP_CYCLES = ("wltc3b", "udds", "hwfet")
+#: Trips of the map: cold start with 1, 2 or 4 laps; ``warm`` = laps after a preconditioning drive.
+MAP_TRIPS = ("cold1", "cold2", "cold4", "warm")
+#: A warm trip drives whole laps for at least this long before and again while it is scored (s):
+#: one WLTC (1800 s), two UDDS, three HWFET.
+PRECONDITIONING_SECONDS = 1800.0
+#: Objective of the campaign: heat-pump power plus the comfort penalty (the paper's "cabin at set point" as a
+#: penalty; at −5 °C no grid point leaves the comfort band, so there it equals the paper's objective).
+MAP_OBJECTIVE = "pwr_heat_pump_comfort_watts"
+
+GRID_S1_FILE = DATA_DIR / "whr_grid_s1.csv.gz"
+GRID_S2_FILE = DATA_DIR / "whr_grid_s2.csv"
+GA_SEEDS_FILE = DATA_DIR / "whr_ga_seeds.csv"
+GA_PATH_FILE = DATA_DIR / "whr_ga_path.csv"
+#: Long drives (issue 12's steady-state check): 8 × WLTC from a cold start, every map ambient, S1 and S2.
+LONG_DRIVES_FILE = DATA_DIR / "whr_long_drives.csv"
+#: Cells of the long-drive campaign.
+LONG_DRIVE_CELLS = tuple((s, t, "wltc3b", "cold8") for t in MAP_AMBIENTS_CELSIUS for s in STRATEGIES)
+MAP_FILE = DATA_DIR / "whr_map.csv"
+RULE_EVALUATION_FILE = DATA_DIR / "whr_rule_evaluation.csv"
+
+#: Summary quantities kept per simulation in the grids and rule evaluations.
+_ROW_KEYS = ("pwr_heat_pump_avg_watts", "range_miles", "whr_active_seconds", "time_cabin_outside_band_seconds",
+             "unmet_cabin_kelvin_hours", "energy_backup_heater_joules")
+
+
+# One simulation ------------------------------------------------------------------
+def _kelvin_hours(excess, dt):
+    return float(np.sum(excess * dt) / 3600.0)
+
+
+@dataclasses.dataclass(frozen=True)
+class WarmSummary:
+    """Summary of the part of a drive after ``preconditioning_seconds`` (a warm start without a cold soak).
+
+    The cosimulation starts cold-soaked, so a warm start is made by driving:
+    the scenario's first laps (at least ``preconditioning_seconds``) bring
+    cabin, battery, coolant and motor to their operating temperatures under the
+    same strategy, and only the rest of the drive is scored.  A picklable
+    callable: Scenario → summary dict with the keys the GA scores.
+
+    The range at the warm consumption is ``range_no_tms_miles`` ×
+    E_traction / (E_traction + E_TMS) over the scored part (the battery's
+    efficiency is treated as the same for both energies).
+    """
+
+    preconditioning_seconds: float
+
+    def __call__(self, scenario: Scenario) -> dict[str, Any]:
+        r = simulate(scenario)
+        c = r.columns
+        t = np.asarray(c["time_seconds"], dtype=float)
+        dt = np.diff(t, prepend=t[0])
+        t0 = t[0] + self.preconditioning_seconds
+        w = t > t0 + 1e-9
+        span = float(np.sum(dt[w])) or 1.0
+
+        def avg(name):
+            return float(np.sum(np.asarray(c[name])[w] * dt[w]) / span)
+
+        pwr = {k: avg(f"pwr_{k}_watts") for k in TMS_POWER_COMPONENTS}
+        pwr["total"] = sum(pwr.values())
+        e_trac = float(np.sum(np.asarray(c["pwr_battery_traction_watts"])[w] * dt[w]))
+        e_tms = pwr["total"] * span
+        s = r.summary
+        ctl = ControlParameters()
+        cab = np.asarray(c["temp_cabin_celsius"])
+        excess = np.maximum(np.abs(cab - ctl.temp_cabin_setpoint_celsius) - ctl.temp_cabin_comfort_band_kelvin, 0.0)
+        start = int(np.argmax(w))
+        return {
+            "pwr_tms_avg_watts": pwr,
+            "pwr_heat_pump_avg_watts": pwr["compressor"] + pwr["fans"] + pwr["pumps"],
+            "range_miles": float(s["range_no_tms_miles"] * e_trac / (e_trac + e_tms)),
+            "range_no_tms_miles": s["range_no_tms_miles"],
+            "whr_active_seconds": float(np.sum(np.asarray(c["whr_active"])[w] * dt[w])),
+            "time_cabin_outside_band_seconds": float(np.sum(dt[w & (excess > 0.0)])),
+            "unmet_cabin_kelvin_hours": _kelvin_hours(excess[w], dt[w]),
+            "energy_backup_heater_joules": pwr["backup_heater"] * span,
+            "duration_seconds": span,
+            "temp_start_celsius": {"cabin": float(cab[start]), "battery": float(c["temp_battery_celsius"][start]),
+                                   "motor": float(c["temp_motor_celsius"][start])},
+        }
+
+
+def grid_row(args: tuple[Scenario, Any]) -> dict[str, float]:
+    """The scored quantities of one simulation (picklable; ``args`` = (scenario, evaluate or None))."""
+    scenario, evaluate = args
+    s = (evaluate or summary_of)(scenario)
+    out = {k: (np.nan if s.get(k) is None else float(s[k])) for k in _ROW_KEYS}
+    out["pwr_tms_avg_watts.total"] = float(s["pwr_tms_avg_watts"]["total"])
+    return out
+
+
+def cycle_features(cycle: str) -> dict[str, float]:
+    """Duration (s), distance (m) and mean speed (m/s) of one lap of ``cycle`` (from its FASTSim trace)."""
+    tr = trace_for(Scenario(season="winter", cycle=cycle, repeats=1))
+    duration = float(tr.time_seconds[-1] - tr.time_seconds[0])
+    distance = float(tr.distance_meters[-1])
+    return {"lap_duration_seconds": duration, "lap_distance_meters": distance,
+            "speed_mean_meters_per_second": distance / duration}
+
+
+def _laps_for(seconds: float, lap_seconds: float) -> int:
+    return max(1, int(math.ceil(seconds / lap_seconds - 1e-9)))
+
+
+def trip_scenario(trip: str, cycle: str) -> tuple[int, Any, float]:
+    """Laps to simulate, the evaluation function and the scored duration (s) of a map trip."""
+    if trip not in MAP_TRIPS and not (trip.startswith("cold") and trip[len("cold"):].isdigit()
+                                      and int(trip[len("cold"):]) >= 1):
+        raise ParameterError(f"trip: unknown trip {trip!r}; allowed: {', '.join(MAP_TRIPS)} or cold<N>")
+    lap = cycle_features(cycle)["lap_duration_seconds"]
+    if trip == "warm":
+        n = _laps_for(PRECONDITIONING_SECONDS, lap)
+        return 2 * n, WarmSummary(n * lap), n * lap
+    n = int(trip[len("cold"):])
+    return n, None, n * lap
+
+
+# 1. GA versus exhaustive search -----------------------------------------------------
+def _s1_points(temp_amb_celsius: float, step_kelvin: float) -> list[tuple[float, float]]:
+    (on_lo, on_hi), (off_lo, _) = gene_bounds("S1", temp_amb_celsius)
+    n_on = int(math.floor((on_hi - on_lo) / step_kelvin + 1e-9))
+    points = []
+    for i in range(n_on + 1):
+        t_on = round(on_lo + i * step_kelvin, 6)
+        n_off = int(math.floor((t_on - HYSTERESIS_MIN_KELVIN - off_lo) / step_kelvin + 1e-9))
+        points.extend((t_on, round(off_lo + j * step_kelvin, 6)) for j in range(n_off + 1))
+    return points
+
+
+def _run_grid(strategy, points, temp_amb, cycle, repeats, evaluate, backend, workers, progress, description):
+    items = [(winter_scenario(strategy, p, temp_amb, cycle, repeats), evaluate) for p in points]
+    rows = map_parallel(grid_row, items, backend=backend, workers=workers, progress=progress,
+                        description=description)
+    df = pd.DataFrame([{**dict(zip(GENE_NAMES[strategy], p)), **r} for p, r in zip(points, rows)])
+    base = grid_row((winter_scenario("S0", (), temp_amb, cycle, repeats), evaluate))
+    df.attrs.update(temp_amb_celsius=float(temp_amb), cycle=cycle, repeats=repeats,
+                    pwr_heat_pump_s0_watts=base["pwr_heat_pump_avg_watts"], range_s0_miles=base["range_miles"])
+    df["savings_heat_pump_percent"] = 100.0 * (1.0 - df["pwr_heat_pump_avg_watts"] / base["pwr_heat_pump_avg_watts"])
+    return df
+
+
+def s1_grid(temp_amb_celsius: float = paper.value("temp_amb_winter_celsius"), step_kelvin: float = 0.5, *,
+            cycle: str = "wltc3b", repeats: int = 2, backend: str = "processes", workers: int | None = None,
+            progress: bool = False) -> pd.DataFrame:
+    """J(T_on, T_off) of S1 on the full feasible grid (paper, "Constraints").
+
+    Parameters
+    ----------
+    temp_amb_celsius : float
+        Ambient (°C); paper: −5 °C.
+    step_kelvin : float
+        Grid step of both thresholds (K); T_on from T_amb + ΔT_min to T_ref,
+        T_off from T_amb to T_on − ΔT_min.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per feasible point: the thresholds, ``pwr_heat_pump_avg_watts``
+        (J), ``pwr_tms_avg_watts.total``, range, WHR time, comfort outcome,
+        backup-heater energy and ``savings_heat_pump_percent`` versus S0
+        (``attrs["pwr_heat_pump_s0_watts"]``).
+    """
+    points = _s1_points(temp_amb_celsius, step_kelvin)
+    df = _run_grid("S1", points, temp_amb_celsius, cycle, repeats, None, backend, workers, progress, "S1 grid")
+    df.attrs["step_kelvin"] = float(step_kelvin)
+    return df
+
+
+def s2_scan(temp_amb_celsius: float = paper.value("temp_amb_winter_celsius"), step_watts: float = 5.0, *,
+            cycle: str = "wltc3b", repeats: int = 2, backend: str = "processes", workers: int | None = None,
+            progress: bool = False) -> pd.DataFrame:
+    """J(Q_whr) of S2 on a uniform scan of ``Scenario.bounds("q_whr_watts")`` (columns as :func:`s1_grid`)."""
+    lo, hi = gene_bounds("S2", temp_amb_celsius)[0]
+    n = int(math.floor((hi - lo) / step_watts + 1e-9))
+    points = [(round(lo + i * step_watts, 6),) for i in range(n + 1)]
+    df = _run_grid("S2", points, temp_amb_celsius, cycle, repeats, None, backend, workers, progress, "S2 scan")
+    df.attrs["step_watts"] = float(step_watts)
+    return df
+
+
+def ga_seeds(strategy: str, seeds: Sequence[int], temp_amb_celsius: float = paper.value("temp_amb_winter_celsius"),
+             config: GAConfig = GAConfig(), *, backend: str = "processes", workers: int | None = None,
+             cycle: str = "wltc3b", repeats: int = 2) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The GA at ``config`` (default: the paper's budget) for several seeds.
+
+    Returns
+    -------
+    (pandas.DataFrame, pandas.DataFrame)
+        One row per seed (:meth:`WHRResult.row` without the wall time, plus
+        ``seed``), and the simulated genes of every generation of every seed
+        (``seed``, ``generation``, the simulated genes, ``objective_watts``).
+    """
+    rows, paths = [], []
+    with Executor(backend, workers) as ex:
+        for seed in seeds:
+            res = optimize_whr(strategy, temp_amb_celsius, config.replace(seed=int(seed)), executor=ex,
+                               progress=False, cycle=cycle, repeats=repeats)
+            row = res.row()
+            row.pop("wall_time_seconds")
+            rows.append({"seed": int(seed), "population": config.population, "generations": config.generations,
+                         **row})
+            ev = res.evaluations
+            cols = [f"{n}_simulated" for n in GENE_NAMES[strategy]]
+            p = ev[["generation", *cols, "objective_watts"]].rename(columns=dict(zip(cols, GENE_NAMES[strategy])))
+            p.insert(0, "seed", int(seed))
+            p.insert(0, "strategy", strategy)
+            paths.append(p)
+    return pd.DataFrame(rows), pd.concat(paths, ignore_index=True)
+
+
+def near_optimal_band(grid: pd.DataFrame, tolerance_percent: float = 0.5) -> dict[str, float]:
+    """Extent of the gene values whose J is within ``tolerance_percent`` of the grid's best.
+
+    Returns
+    -------
+    dict
+        ``objective_best_watts``, ``points_near_optimal`` and, per gene,
+        ``<gene>_min`` / ``<gene>_max`` over the near-optimal points.
+    """
+    j = grid["pwr_heat_pump_avg_watts"]
+    best = float(j.min())
+    near = grid[j <= best * (1.0 + tolerance_percent / 100.0)]
+    out: dict[str, float] = {"objective_best_watts": best, "points_near_optimal": int(len(near)),
+                             "tolerance_percent": float(tolerance_percent)}
+    for g in (c for c in ("temp_whr_on_celsius", "temp_whr_off_celsius", "q_whr_watts") if c in grid):
+        out[f"{g}_min"] = float(near[g].min())
+        out[f"{g}_max"] = float(near[g].max())
+    return out
+
+
+def _nearest_on_grid(grid: pd.DataFrame, genes: dict[str, float]) -> pd.Series:
+    names = [g for g in genes if g in grid]
+    d = sum((grid[n] - genes[n]) ** 2 for n in names)
+    return grid.loc[d.idxmin()]
+
+
+def verification_table(grid: pd.DataFrame, seeds: pd.DataFrame, strategy: str) -> pd.DataFrame:
+    """GA best per seed against the grid's best: objective gap (%) and parameter gap.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per seed (and a first row ``seed = "grid"``): genes,
+        ``pwr_heat_pump_avg_watts``, ``objective_gap_percent`` = 100 (J_GA − J_grid) / J_grid
+        (negative: the GA found a point between grid nodes that beats them),
+        and ``<gene>_gap`` = GA − grid.
+    """
+    names = GENE_NAMES[strategy]
+    best = grid.loc[grid["pwr_heat_pump_avg_watts"].idxmin()]
+    j_grid = float(best["pwr_heat_pump_avg_watts"])
+    rows = [{"seed": "grid", **{n: float(best[n]) for n in names}, "pwr_heat_pump_avg_watts": j_grid,
+             "objective_gap_percent": 0.0, **{f"{n}_gap": 0.0 for n in names}}]
+    for _, r in seeds.iterrows():
+        j = float(r["pwr_heat_pump_best_watts"])
+        rows.append({"seed": str(int(r["seed"])), **{n: float(r[n]) for n in names}, "pwr_heat_pump_avg_watts": j,
+                     "objective_gap_percent": 100.0 * (j - j_grid) / j_grid,
+                     **{f"{n}_gap": float(r[n]) - float(best[n]) for n in names}})
+    return pd.DataFrame(rows)
+
+
+def paper_point_on_grid(grid: pd.DataFrame, strategy: str) -> dict[str, float]:
+    """J at the grid node nearest the paper's −5 °C optimum (63.2 / 11.4 °C, 402.6 W) and its gap to the best (%)."""
+    genes = ({"temp_whr_on_celsius": paper.value("temp_whr_on_s1_celsius"),
+              "temp_whr_off_celsius": paper.value("temp_whr_off_s1_celsius")} if strategy == "S1"
+             else {"q_whr_watts": paper.value("q_whr_s2_watts")})
+    node = _nearest_on_grid(grid, genes)
+    best = float(grid["pwr_heat_pump_avg_watts"].min())
+    j = float(node["pwr_heat_pump_avg_watts"])
+    return {**{f"{k}_paper": v for k, v in genes.items()}, **{k: float(node[k]) for k in genes},
+            "pwr_heat_pump_avg_watts": j, "objective_gap_percent": 100.0 * (j - best) / best,
+            "savings_heat_pump_percent": float(node["savings_heat_pump_percent"])}
+
+
+def write_verification(step_kelvin: float = 0.5, step_watts: float = 5.0, seeds: Sequence[int] = range(5),
+                       config: GAConfig = GAConfig(), *, backend: str = "processes", workers: int | None = 2,
+                       progress: bool = False, data_dir: Path = DATA_DIR) -> dict[str, Path]:
+    """Compute and store part 1 (grids, GA seeds, GA paths) under ``data_dir``; return the files."""
+    t_amb = paper.value("temp_amb_winter_celsius")
+    data_dir = Path(data_dir)
+    g1 = s1_grid(t_amb, step_kelvin, backend=backend, workers=workers, progress=progress)
+    g2 = s2_scan(t_amb, step_watts, backend=backend, workers=workers, progress=progress)
+    seed_rows, path_rows = [], []
+    for strategy in STRATEGIES:
+        rows, paths = ga_seeds(strategy, seeds, t_amb, config, backend=backend, workers=workers)
+        seed_rows.append(rows)
+        path_rows.append(paths)
+    files = {"s1": data_dir / GRID_S1_FILE.name, "s2": data_dir / GRID_S2_FILE.name,
+             "seeds": data_dir / GA_SEEDS_FILE.name, "path": data_dir / GA_PATH_FILE.name}
+    for df, key in ((g1, "s1"), (g2, "s2")):
+        s0 = pd.DataFrame([{"pwr_heat_pump_s0_watts": df.attrs["pwr_heat_pump_s0_watts"],
+                            "range_s0_miles": df.attrs["range_s0_miles"]}])
+        out = df.assign(pwr_heat_pump_s0_watts=s0.iloc[0, 0], range_s0_miles=s0.iloc[0, 1])
+        kwargs = {"compression": {"method": "gzip", "mtime": 0}} if files[key].suffix == ".gz" else {}
+        out.to_csv(files[key], index=False, float_format="%.6g", **kwargs)
+    pd.concat(seed_rows, ignore_index=True).to_csv(files["seeds"], index=False, float_format="%.6g")
+    path = pd.concat(path_rows, ignore_index=True)
+    path = path.drop_duplicates(["strategy", "seed", "generation", "temp_whr_on_celsius", "temp_whr_off_celsius",
+                                 "q_whr_watts"] if "q_whr_watts" in path else None)
+    path.to_csv(files["path"], index=False, float_format="%.6g")
+    return files
+
+
+def load_grid(strategy: str, data_dir: Path = DATA_DIR) -> pd.DataFrame:
+    """A stored grid (``attrs`` restored: ``pwr_heat_pump_s0_watts``, ``range_s0_miles``)."""
+    f = Path(data_dir) / (GRID_S1_FILE.name if strategy == "S1" else GRID_S2_FILE.name)
+    df = pd.read_csv(f)
+    df.attrs["pwr_heat_pump_s0_watts"] = float(df.pop("pwr_heat_pump_s0_watts").iloc[0])
+    df.attrs["range_s0_miles"] = float(df.pop("range_s0_miles").iloc[0])
+    return df
+
+
+# 2. The campaign ---------------------------------------------------------------------
+_CELL_KEYS = ("strategy", "temp_amb_celsius", "cycle", "trip")
+
+
+def campaign_cells(ambients: Iterable[float] = MAP_AMBIENTS_CELSIUS, cycles: Iterable[str] = MAP_CYCLES,
+                   trips: Iterable[str] = MAP_TRIPS, strategies: Iterable[str] = STRATEGIES) -> list[tuple]:
+    """Every (strategy, ambient, cycle, trip) cell of a campaign, in a fixed order."""
+    return [(s, float(t), c, trip) for t in ambients for c in cycles for trip in trips for s in strategies]
+
+
+def _comfort(summary: dict, prefix: str) -> dict[str, float]:
+    return {f"time_cabin_outside_band_{prefix}_seconds": float(summary.get("time_cabin_outside_band_seconds") or 0.0),
+            f"unmet_cabin_{prefix}_kelvin_hours": float(summary.get("unmet_cabin_kelvin_hours") or 0.0),
+            f"energy_backup_heater_{prefix}_joules": float(summary.get("energy_backup_heater_joules") or 0.0)}
+
+
+def campaign_cell(cell: tuple, config: GAConfig = GAConfig(), objective: str = MAP_OBJECTIVE) -> dict[str, Any]:
+    """Optimise one cell serially (a Dask task): its row of the map."""
+    strategy, t_amb, cycle, trip = cell
+    repeats, evaluate, scored = trip_scenario(trip, cycle)
+    feats = cycle_features(cycle)
+    t0 = time.perf_counter()
+    res = optimize_whr(strategy, t_amb, config, objective=objective, backend="serial", progress=False, cycle=cycle,
+                       repeats=repeats, evaluate=evaluate or summary_of)
+    row = dict(zip(_CELL_KEYS, cell))
+    row.update(repeats=repeats, trip_duration_seconds=scored, start="warm" if trip == "warm" else "cold",
+               speed_mean_meters_per_second=feats["speed_mean_meters_per_second"],
+               lap_duration_seconds=feats["lap_duration_seconds"], seed=config.seed,
+               population=config.population, generations=config.generations, objective=objective,
+               objective_s0_watts=res.baseline_objective_watts, objective_best_watts=res.best_objective_watts)
+    r = res.row()
+    r.pop("strategy")
+    r.pop("temp_amb_celsius")
+    r.pop("wall_time_seconds")
+    row.update(r)
+    row.update(_comfort(res.baseline_summary, "s0"))
+    row.update(_comfort(res.best_summary, "best"))
+    start = res.baseline_summary.get("temp_start_celsius")
+    for k in ("cabin", "battery", "motor"):
+        row[f"temp_{k}_start_celsius"] = float(start[k]) if start else float(t_amb)
+    row["wall_time_seconds"] = time.perf_counter() - t0
+    return row
+
+
+def _done_cells(path: Path, objective: str | None = None, config: GAConfig | None = None) -> set[tuple]:
+    if not path.is_file() or path.stat().st_size == 0:
+        return set()
+    df = pd.read_csv(path)
+    if objective is not None and "objective" in df and set(df["objective"]) != {objective}:
+        raise ParameterError(f"{path}: holds a campaign with objective {', '.join(sorted(set(df['objective'])))}, "
+                             f"not {objective}; use another --out-dir")
+    if config is not None and {"population", "generations"} <= set(df) and \
+            (set(df["population"]) != {config.population} or set(df["generations"]) != {config.generations}):
+        raise ParameterError(f"{path}: holds a campaign with another GA budget; use another --out-dir")
+    return {(r.strategy, float(r.temp_amb_celsius), r.cycle, r.trip) for r in df.itertuples()}
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # pragma: no cover - another user's process
+        return True
+    return True
+
+
+class _CampaignLock:
+    """``<map>.lock`` holding the writer's PID: two campaigns never append to one file (a stale lock is taken over)."""
+
+    def __init__(self, path: Path):
+        self.file = path.with_name(path.name + ".lock")
+        self.held = False
+
+    def __enter__(self):
+        for _ in range(2):
+            try:
+                fd = os.open(self.file, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+            except FileExistsError:
+                try:
+                    pid = int(self.file.read_text().strip() or 0)
+                except (OSError, ValueError):
+                    pid = 0
+                if pid and pid != os.getpid() and _pid_alive(pid):
+                    raise ParameterError(f"{self.file.with_suffix('')}: another campaign (pid {pid}) is writing it; "
+                                         f"wait for it or remove {self.file}") from None
+                self.file.unlink(missing_ok=True)
+                continue
+            with os.fdopen(fd, "w") as f:
+                f.write(str(os.getpid()))
+            self.held = True
+            return self
+        raise ParameterError(f"{self.file}: cannot take the campaign lock")  # pragma: no cover
+
+    def __exit__(self, *exc):
+        if self.held:
+            self.file.unlink(missing_ok=True)
+            self.held = False
+
+
+def _run_cells(path: Path, todo: list, n_cells: int, config: GAConfig, objective: str,
+               scheduler_address: str | None, workers: int | None, progress: bool) -> None:
+    from distributed import as_completed
+
+    ex = Executor("dask", workers, scheduler_address)
+
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=n_cells, initial=n_cells - len(todo), desc="WHR map", unit="cell")
+    try:
+        client = ex._dask_client()
+        futures = [client.submit(campaign_cell, c, config, objective, pure=False) for c in todo]
+        header = not (path.is_file() and path.stat().st_size > 0)
+        for fut in as_completed(futures):
+            row = fut.result()
+            with open(path, "a", encoding="utf-8") as f:
+                pd.DataFrame([row]).to_csv(f, index=False, header=header, float_format="%.6g")
+            header = False
+            if bar is not None:
+                bar.set_postfix_str(f"{row['strategy']} {row['temp_amb_celsius']:g} C {row['cycle']} {row['trip']}")
+                bar.update(1)
+    finally:
+        if bar is not None:
+            bar.close()
+        ex.close()
+
+
+def run_campaign(path: str | os.PathLike = MAP_FILE, cells: Sequence[tuple] | None = None,
+                 config: GAConfig = GAConfig(), *, objective: str = MAP_OBJECTIVE,
+                 scheduler_address: str | None = None, workers: int | None = 2,
+                 progress: bool = True) -> pd.DataFrame:
+    """Run the GA in every cell not yet in ``path``, one Dask task per cell, appending rows as cells finish.
+
+    Parameters
+    ----------
+    path : path
+        CSV of the map; rows already there are kept and their cells skipped
+        (an interrupted campaign resumes).  Sorted by cell at the end.
+    cells : sequence of (strategy, ambient, cycle, trip), optional
+        Default :func:`campaign_cells` (2 × 7 × 3 × 4 = 168 GAs).
+    config : GAConfig
+        Budget (default: the paper's 50 × 40).
+    objective : str
+        GA objective (:data:`evtms.studies.optimize.OBJECTIVES`); default :data:`MAP_OBJECTIVE`.
+    scheduler_address : str, optional
+        A running ``dask.distributed`` scheduler; ``None`` starts a ``LocalCluster`` of ``workers``.
+    progress : bool
+        tqdm bar over the cells.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The whole map (old and new rows), ``attrs["wall_time_seconds"]`` of this call.
+
+    Raises
+    ------
+    evtms.ParameterError
+        Another live campaign holds ``<path>.lock``, or ``path`` holds a campaign
+        with another objective or GA budget.
+    """
+    path = Path(path)
+    cells = campaign_cells() if cells is None else [tuple(c) for c in cells]
+    done = _done_cells(path, objective, config)
+    todo = [c for c in cells if (c[0], float(c[1]), c[2], c[3]) not in done]
+    t0 = time.perf_counter()
+    if todo:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with _CampaignLock(path):
+            _run_cells(path, todo, len(cells), config, objective, scheduler_address, workers, progress)
+    df = pd.read_csv(path)
+    order = {c: i for i, c in enumerate(campaign_cells(sorted(set(df.temp_amb_celsius)), MAP_CYCLES, MAP_TRIPS))}
+    df["_order"] = [order.get((r.strategy, float(r.temp_amb_celsius), r.cycle, r.trip), 10**9)
+                    for r in df.itertuples()]
+    df = df.sort_values(["_order", "cycle", "trip", "strategy"]).drop(columns="_order").reset_index(drop=True)
+    df.to_csv(path, index=False, float_format="%.6g")
+    df.attrs["wall_time_seconds"] = time.perf_counter() - t0
+    return df
+
+
+# 3. The rule ---------------------------------------------------------------------------
+def fit_rule(map_df: pd.DataFrame, form: str = "linear") -> dict[str, Any]:
+    """Least-squares rule per gene from the cold-start cells of the map.
+
+    ``linear``: θ = c0 + c1 T_amb + c2 v_mean + c3 ln(t_trip); ``quadratic`` adds
+    c4 T_amb² + c5 T_amb ln(t_trip) (:data:`RULE_FORMS`).
+
+    Returns
+    -------
+    dict
+        ``form``, ``features`` (after the intercept), ``coefficients``: gene → list;
+        ``cycles``: cycle → lap duration (s) and mean speed (m/s);
+        ``cells``: number of cells fitted per strategy; the fitted ambient range.
+    """
+    cold = map_df[map_df["start"] == "cold"]
+    coef: dict[str, list[float]] = {}
+    cells: dict[str, int] = {}
+    for strategy in STRATEGIES:
+        sub = cold[cold["strategy"] == strategy]
+        if sub.empty:
+            continue
+        X = rule_design(sub["temp_amb_celsius"], sub["speed_mean_meters_per_second"], sub["trip_duration_seconds"], form)
+        for g in GENE_NAMES[strategy]:
+            c, *_ = np.linalg.lstsq(X, sub[g].to_numpy(dtype=float), rcond=None)
+            coef[g] = [float(x) for x in c]
+        cells[strategy] = int(len(sub))
+    cyc = (cold.groupby("cycle")[["lap_duration_seconds", "speed_mean_meters_per_second"]].first()
+           .to_dict(orient="index"))
+    return {"form": form, "features": list(RULE_FORMS[form]), "coefficients": coef, "cells": cells,
+            "cycles": {k: {kk: float(vv) for kk, vv in v.items()} for k, v in cyc.items()},
+            "temp_amb_range_celsius": [float(cold["temp_amb_celsius"].min()), float(cold["temp_amb_celsius"].max())],
+            "objective": str(cold["objective"].iloc[0]) if "objective" in cold else "pwr_heat_pump_avg_watts"}
+
+
+def _simple_rules(row, fixed: dict[str, dict[str, float]]) -> dict[str, dict[str, float]]:
+    t = float(row.temp_amb_celsius)
+    s = row.strategy
+    out = {"fixed_minus5": fixed[s]}
+    if s == "S1":
+        out["always_on"] = {"temp_whr_on_celsius": t + HYSTERESIS_MIN_KELVIN, "temp_whr_off_celsius": t}
+        out["paper"] = {"temp_whr_on_celsius": paper.value("temp_whr_on_s1_celsius"),
+                        "temp_whr_off_celsius": paper.value("temp_whr_off_s1_celsius")}
+    else:
+        out["always_on"] = {"q_whr_watts": gene_bounds("S2", t)[0][1]}
+        out["paper"] = {"q_whr_watts": paper.value("q_whr_s2_watts")}
+    return {k: dict(zip(GENE_NAMES[s], project(s, [v[g] for g in GENE_NAMES[s]], t))) for k, v in out.items()}
+
+
+def evaluate_rules(map_df: pd.DataFrame, form: str = "linear", *, backend: str = "processes",
+                   workers: int | None = 2, progress: bool = False) -> pd.DataFrame:
+    """Energy penalty of deployable rules in every cold-start cell of the map.
+
+    Rules: ``rule_loo`` (:func:`fit_rule` of ``form`` refitted without the cell's
+    condition — ambient × cycle × trip — and applied to it), ``rule`` (fitted on all
+    cells), ``rule_<other form>_loo`` (the other forms, left out the same way), ``fixed_minus5`` (the cell optimum at −5 °C, WLTC, 2 laps, for every
+    cell), ``always_on`` (S1: T_on = T_amb + ΔT_min, T_off = T_amb, recovery from
+    the first heat; S2: the largest Q_whr) and ``paper`` (63.2 / 11.4 °C, 402.6 W).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per cell and rule: the genes, ``pwr_heat_pump_avg_watts``,
+        ``penalty_heat_pump_watts`` = J(rule) − J(cell optimum),
+        ``penalty_heat_pump_percent`` (of the optimum), ``penalty_heat_pump_watt_hours``
+        over the trip and ``savings_heat_pump_percent`` versus S0.
+    """
+    cold = map_df[map_df["start"] == "cold"].reset_index(drop=True)
+    full = fit_rule(cold, form)
+    t_ref = paper.value("temp_amb_winter_celsius")
+    fixed = {}
+    for s in STRATEGIES:
+        ref = cold[(cold.strategy == s) & (cold.temp_amb_celsius == t_ref) & (cold.cycle == "wltc3b")
+                   & (cold.repeats == 2)]
+        fixed[s] = {g: float(ref.iloc[0][g]) for g in GENE_NAMES[s]}
+    cases = []
+    for row in cold.itertuples():
+        cond = (cold.temp_amb_celsius == row.temp_amb_celsius) & (cold.cycle == row.cycle) & (cold.trip == row.trip)
+        feats = (row.temp_amb_celsius, row.speed_mean_meters_per_second, row.trip_duration_seconds)
+        rules = {"rule_loo": predict(fit_rule(cold[~cond], form), row.strategy, *feats),
+                 "rule": predict(full, row.strategy, *feats)}
+        for other in RULE_FORMS:
+            if other != form:
+                rules[f"rule_{other}_loo"] = predict(fit_rule(cold[~cond], other), row.strategy, *feats)
+        rules.update(_simple_rules(row, fixed))
+        for name, genes in rules.items():
+            cases.append((row, name, genes))
+    items = [(winter_scenario(r.strategy, [g[n] for n in GENE_NAMES[r.strategy]], r.temp_amb_celsius, r.cycle, r.repeats),
+              None) for r, _, g in cases]
+    results = map_parallel(grid_row, items, backend=backend, workers=workers, progress=progress,
+                           description="rules")
+    rows = []
+    objective = OBJECTIVES[str(cold["objective"].iloc[0]) if "objective" in cold else "pwr_heat_pump_avg_watts"]
+    for (r, name, genes), res in zip(cases, results):
+        j = res["pwr_heat_pump_avg_watts"]
+        pen = j - r.pwr_heat_pump_best_watts
+        j_obj = objective({**res, "pwr_tms_avg_watts": {"total": res["pwr_tms_avg_watts.total"]}})
+        j_obj_best = getattr(r, "objective_best_watts", r.pwr_heat_pump_best_watts)
+        rows.append({"strategy": r.strategy, "temp_amb_celsius": r.temp_amb_celsius, "cycle": r.cycle,
+                     "trip": r.trip, "rule": name,
+                     **{g: genes.get(g, np.nan) for g in ("temp_whr_on_celsius", "temp_whr_off_celsius",
+                                                          "q_whr_watts")},
+                     "pwr_heat_pump_avg_watts": j, "pwr_heat_pump_best_watts": r.pwr_heat_pump_best_watts,
+                     "penalty_heat_pump_watts": pen,
+                     "penalty_heat_pump_percent": 100.0 * pen / r.pwr_heat_pump_best_watts,
+                     "penalty_heat_pump_watt_hours": pen * r.trip_duration_seconds / 3600.0,
+                     "savings_heat_pump_percent": 100.0 * (1.0 - j / r.pwr_heat_pump_s0_watts),
+                     "savings_best_heat_pump_percent": r.savings_heat_pump_percent,
+                     "penalty_objective_watts": j_obj - j_obj_best,
+                     "penalty_objective_percent": 100.0 * (j_obj - j_obj_best) / j_obj_best,
+                     "unmet_cabin_kelvin_hours": res["unmet_cabin_kelvin_hours"],
+                     "unmet_cabin_extra_kelvin_hours": res["unmet_cabin_kelvin_hours"]
+                     - getattr(r, "unmet_cabin_best_kelvin_hours", 0.0),
+                     "time_cabin_outside_band_seconds": res["time_cabin_outside_band_seconds"]})
+    return pd.DataFrame(rows)
+
+
+def rule_summary(evaluation: pd.DataFrame) -> pd.DataFrame:
+    """Mean and worst energy penalty per strategy and rule (W, %, Wh per trip), and the mean savings kept."""
+    g = evaluation.groupby(["strategy", "rule"])
+    out = pd.DataFrame({
+        "penalty_mean_watts": g["penalty_heat_pump_watts"].mean(),
+        "penalty_max_watts": g["penalty_heat_pump_watts"].max(),
+        "penalty_mean_percent": g["penalty_heat_pump_percent"].mean(),
+        "penalty_max_percent": g["penalty_heat_pump_percent"].max(),
+        "penalty_total_watt_hours": g["penalty_heat_pump_watt_hours"].sum(),
+        "savings_mean_heat_pump_percent": g["savings_heat_pump_percent"].mean(),
+        "savings_best_mean_heat_pump_percent": g["savings_best_heat_pump_percent"].mean(),
+        "penalty_objective_mean_percent": g["penalty_objective_percent"].mean(),
+        "unmet_cabin_extra_max_kelvin_hours": g["unmet_cabin_extra_kelvin_hours"].max(),
+    })
+    return out.reset_index()
+
+
+#: Form of the shipped rule: on the stored map the linear form loses less heat-pump energy left out
+#: (summed over the cells, and in the worst cell) than the quadratic one, whose mean percentage is lower (notebook 07).
+RULE_FORM = "linear"
+
+
+def write_rule(map_df: pd.DataFrame, form: str = RULE_FORM, *, backend: str = "processes", workers: int | None = 2,
+               progress: bool = False, data_dir: Path = DATA_DIR) -> tuple[dict, pd.DataFrame]:
+    """Fit the rule of ``form`` on the map's cold-start cells, evaluate it, the other forms and the simple rules, store."""
+    rule = fit_rule(map_df, form)
+    rule["campaign"] = {"population": int(map_df["population"].iloc[0]),
+                        "generations": int(map_df["generations"].iloc[0])}
+    data_dir = Path(data_dir)
+    (data_dir / RULE_FILE_NAME).write_text(json.dumps(rule, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+    ev = evaluate_rules(map_df, form, backend=backend, workers=workers, progress=progress)
+    ev.to_csv(data_dir / RULE_EVALUATION_FILE.name, index=False, float_format="%.6g")
+    return rule, ev
+
+
+def steady_state_table(map_df: pd.DataFrame) -> pd.DataFrame:
+    """Savings and range gain at each cell's optimum, trips side by side (cold 1/2/4 laps, warm)."""
+    cols = ["savings_heat_pump_percent", "range_gain_percent", "pwr_heat_pump_s0_watts"]
+    t = map_df.pivot_table(index=["strategy", "cycle", "temp_amb_celsius"], columns="trip", values=cols)
+    return t

@@ -1,0 +1,69 @@
+"""The compiled core: caches, the CoolProp-free fast path, the exact path in threads, component control as used."""
+import concurrent.futures
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import evtms
+from evtms.components.motor import MotorParameters, motor_cooling_command
+from evtms.components.refrigerant import CycleTable, cycle_point, default_table
+
+
+def test_table_cache_round_trip(tmp_path, monkeypatch):
+    """A table read back from the disk cache equals a fresh CoolProp build, bit for bit."""
+    monkeypatch.setenv("EVTMS_CACHE_DIR", str(tmp_path))
+    built = CycleTable(step_k=2.0)
+    assert built.cache_path.is_file() and built.cache_path.parent == tmp_path
+    loaded = CycleTable(step_k=2.0)
+    fresh = CycleTable(step_k=2.0, use_cache=False)
+    for a, b, c in zip(built.arrays, loaded.arrays, fresh.arrays):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(c))
+
+
+def test_table_against_coolprop():
+    """The cached default table still agrees with CoolProp (interpolation error < 0.2 % on the grid interior)."""
+    tab = default_table()
+    for te, tc in [(-30.0, 20.0), (-5.5, 40.2), (0.3, 55.7), (10.0, 70.0)]:
+        c = cycle_point(te, tc)
+        p = tab.point(te, tc, 0.7)
+        assert p.q_evap_j_per_kg == pytest.approx(c["q_evap_j_per_kg"], rel=2e-3)
+        assert p.w_comp_j_per_kg == pytest.approx(c["w_comp_j_per_kg"], rel=2e-3)
+        assert p.p_cond_pa == pytest.approx(c["p_cond_pa"], rel=2e-3)
+
+
+def test_fast_path_does_not_import_coolprop():
+    """import evtms + a tabulated run never imports CoolProp (nor FASTSim once the trace is cached)."""
+    evtms.simulate(evtms.Scenario(season="winter", cycle="udds", repeats=1))  # fills the disk caches
+    code = ("import sys, evtms; evtms.simulate(evtms.Scenario(season='winter', cycle='udds', repeats=1)); "
+            "print('CoolProp' in sys.modules, 'fastsim' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    assert out == ["False", "False"]
+
+
+def test_exact_path_is_thread_safe():
+    """Four threaded exact-CoolProp runs give the TMS energy of a serial exact run (one AbstractState per thread)."""
+    sc = evtms.Scenario(season="winter", cycle="udds", repeats=1)
+    ref = evtms.simulate(sc, thermal={"exact": True}).summary["energy_tms_joules"]
+    with concurrent.futures.ThreadPoolExecutor(4) as ex:
+        got = list(ex.map(lambda _: evtms.simulate(sc, thermal={"exact": True}).summary["energy_tms_joules"],
+                          range(4)))
+    assert got == [ref] * 4
+    table = evtms.simulate(sc).summary["energy_tms_joules"]
+    assert table == pytest.approx(ref, rel=1e-3) and table != ref  # same solver, different property source
+
+
+def test_coupled_run_uses_the_motor_ramp():
+    """The motor coolant and radiator flows of a coupled run are motor_cooling_command of the previous motor
+    temperature (WHR off), so the ramp that is documented is the one that runs."""
+    r = evtms.simulate(evtms.Scenario(season="summer", cycle="hwfet", repeats=4, temp_amb_celsius=45.0))
+    ts = r.timeseries
+    const = MotorParameters().constants()
+    t_prev = ts["temp_motor_celsius"].to_numpy()[:-1] + 273.15
+    expected = np.array([motor_cooling_command(t, const)[0] for t in t_prev])
+    np.testing.assert_allclose(ts["mass_flow_motor_coolant_kilograms_per_second"].to_numpy()[1:], expected,
+                               rtol=1e-12, atol=0.0)
+    assert expected.max() > 0.0, "the run must reach the ramp band for the test to mean something"
+    assert ts["temp_motor_celsius"].max() < 75.0 + 1e-6

@@ -1,0 +1,33 @@
+"""WLTC Class 3b data against UN GTR No. 15 reference sums."""
+import numpy as np
+import pytest
+
+from evtms.model.cycles import cycle_speed_meters_per_second, wltc_class3b_kilometers_per_hour
+from evtms.core.parameters import ParameterError
+
+
+def test_wltc_class3b_reference_sums():
+    v = wltc_class3b_kilometers_per_hour()
+    assert len(v) == 1801
+    assert v.sum() == pytest.approx(83758.6, abs=0.05)
+    assert v.max() == pytest.approx(131.3)
+    assert v.sum() / 3.6 / 1000 == pytest.approx(23.27, abs=0.01)  # km at 1 Hz
+    assert v[0] == 0 and v[-1] == 0
+
+
+def test_repeats_give_3600_seconds():
+    v = cycle_speed_meters_per_second("wltc3b", repeats=2)
+    assert len(v) == 3601  # 0 … 3600 s
+    assert v.sum() == pytest.approx(2 * 83758.6 / 3.6, rel=1e-9)
+
+
+@pytest.mark.parametrize("name", ["udds", "hwfet"])
+def test_fastsim_cycles(name):
+    v = cycle_speed_meters_per_second(name)
+    assert len(v) > 700 and np.all(v >= 0) and v.max() > 20
+
+
+def test_parked_and_unknown():
+    assert np.all(cycle_speed_meters_per_second("parked", duration_seconds=100) == 0)
+    with pytest.raises(ParameterError, match="--cycle"):
+        cycle_speed_meters_per_second("nedc")

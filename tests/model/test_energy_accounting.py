@@ -1,0 +1,52 @@
+"""Range and state of charge from the battery's chemical energy, consistent with FASTSim's SOC."""
+import numpy as np
+import pytest
+
+import evtms
+from evtms.model.powertrain import METERS_PER_MILE, chemical_power_watts
+from evtms.model.simulation import trace_for
+
+
+@pytest.mark.parametrize("cycle,repeats", [("wltc3b", 2), ("udds", 1), ("hwfet", 2)])
+def test_no_tms_range_matches_fastsim_soc(cycle, repeats):
+    """range_no_tms_miles agrees with the range FASTSim's own SOC trace implies (within 0.5 %; measured ~1e-12)."""
+    sc = evtms.Scenario(season="off", cycle=cycle, repeats=repeats)
+    tr = trace_for(sc)
+    fastsim_range = tr.energy_usable_joules * tr.distance_meters[-1] / ((tr.soc[0] - tr.soc[-1]) * tr.energy_capacity_joules)
+    s = evtms.simulate(sc).summary
+    assert s["range_no_tms_miles"] * METERS_PER_MILE == pytest.approx(fastsim_range, rel=5e-3)
+    assert s["range_no_tms_miles"] * METERS_PER_MILE == pytest.approx(fastsim_range, rel=1e-9)
+
+
+def test_chemical_power_reproduces_fastsim_soc():
+    """P/eta discharging, P*eta charging: the SOC of the trace step by step, and more energy than at the terminals."""
+    tr = trace_for(evtms.Scenario())
+    chem = np.cumsum(chemical_power_watts(tr, tr.pwr_battery_watts) * tr.dt_seconds)
+    np.testing.assert_allclose(tr.soc_max - chem / tr.energy_capacity_joules, tr.soc, rtol=0, atol=1e-12)
+    terminal = float(np.sum(tr.pwr_battery_watts * tr.dt_seconds))
+    assert chem[-1] > terminal > 0.0
+    assert 0.9 < tr.battery_efficiency < 1.0
+
+
+def test_simulated_soc_uses_battery_losses(winter_run):
+    """The summary's SOC drop equals the chemical energy of traction + TMS over the pack energy."""
+    r = winter_run
+    s = r.summary
+    tr = trace_for(r.scenario)
+    assert s["energy_battery_chemical_joules"] > s["energy_traction_joules"] + s["energy_tms_joules"]
+    assert tr.soc_max - s["soc_final"] == pytest.approx(s["energy_battery_chemical_joules"] / tr.energy_capacity_joules,
+                                                         rel=1e-12)
+    assert not s["depleted"] and s["time_depleted_seconds"] is None
+
+
+def test_depletion_is_reported_not_negative():
+    """A drive longer than the battery: flagged, SOC held at the bottom of its window, range = distance driven."""
+    r = evtms.simulate(evtms.Scenario(season="winter", repeats=20))
+    s = r.summary
+    tr = trace_for(r.scenario)
+    assert s["depleted"] is True
+    assert s["soc_final"] == tr.soc_min and r.timeseries["soc"].min() == tr.soc_min
+    assert 0.0 < s["time_depleted_seconds"] < s["duration_seconds"]
+    k = int(np.searchsorted(tr.time_seconds, tr.time_seconds[0] + s["time_depleted_seconds"]))
+    assert s["range_miles"] * METERS_PER_MILE == pytest.approx(tr.distance_meters[k], rel=1e-12)
+    assert s["range_miles"] * METERS_PER_MILE < s["distance_meters"]
