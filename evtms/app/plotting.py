@@ -1,7 +1,7 @@
 """Figure helpers: each function returns ``(fig, ax)`` or ``(fig, axes)``.
 
-Every figure uses one style (:func:`apply_style`: seaborn ``whitegrid`` theme, paper context, panel
-letters in bold like the paper's, units in brackets).  Notebooks save the figures with :func:`save`:
+Every figure uses one style (:func:`apply_style`, applied when a figure is made, not on import:
+seaborn ``whitegrid`` theme, paper context, panel letters in bold like the paper's, units in brackets).  Notebooks save the figures with :func:`save`:
 a 300 dpi PNG and a vector PDF of each, both byte-for-byte reproducible.
 """
 from __future__ import annotations
@@ -14,7 +14,7 @@ import numpy as np
 from matplotlib.ticker import MaxNLocator
 
 from evtms.core import paper, paths
-from evtms.model.cosim import TMS_POWER_COMPONENTS
+from evtms.model.cosim import CABIN_LOAD_TERMS, HEAT_PUMP_POWER_COMPONENTS, TMS_POWER_COMPONENTS
 from evtms.studies import validation
 from evtms.studies.all_weather import FASTSIM_COLUMNS, FASTSIM_VARIANTS, SUN_LABELS
 
@@ -61,7 +61,10 @@ def apply_style() -> None:
     })
 
 
-apply_style()
+def _subplots(*args, **kwargs):
+    """``plt.subplots`` in the evtms style (:func:`apply_style`, applied when the first figure is made)."""
+    apply_style()
+    return plt.subplots(*args, **kwargs)
 
 
 def panel_letter(ax, letter: str, x: float = -0.02, y: float = 1.02) -> None:
@@ -105,7 +108,7 @@ def _finish(fig):
 def plot_powertrain(timeseries, title: str = "Tesla Model 3 SR on 2×WLTC Class 3b (FASTSim 3)"):
     """Speed, battery power and motor power/heat over the cycle (three stacked panels A–C)."""
     t = np.asarray(timeseries["time_seconds"])
-    fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
+    fig, axes = _subplots(3, 1, figsize=(9, 7), sharex=True)
     axes[0].plot(t, np.asarray(timeseries["speed_meters_per_second"]) * 3.6, color="k", lw=0.8)
     axes[0].set_ylabel("speed [km/h]")
     axes[1].plot(t, np.asarray(timeseries["pwr_battery_traction_watts"]) / 1e3, color=PAPER_COLORS["battery"], lw=0.6)
@@ -131,7 +134,7 @@ def plot_range_bars(values: dict[str, float], reference: dict[str, float] | None
     """Bar chart of ranges (evtms) with optional paper values as hatched bars next to them."""
     labels = list(values)
     x = np.arange(len(labels))
-    fig, ax = plt.subplots(figsize=(2.0 + 1.5 * len(labels), 4))
+    fig, ax = _subplots(figsize=(2.0 + 1.5 * len(labels), 4))
     w = 0.38 if reference else 0.6
     bars = ax.bar(x - (w / 2 if reference else 0), [values[k] for k in labels], w, label="evtms", color="#4c72b0")
     for b in bars:
@@ -160,7 +163,7 @@ def plot_temperatures(timeseries, title: str = "", ax=None, letter: str = "",
                       setpoint_cabin_celsius: float = 25.0, limit_motor_celsius: float = 75.0):
     """Cabin, battery and motor temperatures over time with the set-point lines (paper Fig. 3)."""
     if ax is None:
-        fig, ax = plt.subplots(figsize=(8, 4.2))
+        fig, ax = _subplots(figsize=(8, 4.2))
     else:
         fig = ax.figure
     t = np.asarray(timeseries["time_seconds"])
@@ -184,7 +187,6 @@ def plot_temperatures(timeseries, title: str = "", ax=None, letter: str = "",
     return _finish(fig), ax
 
 
-CABIN_LOAD_TERMS = ("shell", "interior_mass", "occupants", "ventilation", "electronics")
 CABIN_LOAD_LABELS = {"shell": "cabin shell", "interior_mass": "interior mass", "occupants": "occupants",
                      "ventilation": "ventilation", "electronics": "electronics"}
 
@@ -207,7 +209,7 @@ def plot_cabin_loads(loads_summer: dict, loads_winter: dict):
     each term as a percentage of the net load, so terms that offset it (e.g. occupants in winter)
     are negative and the bars sum to 100 %.
     """
-    fig, axes = plt.subplots(2, 2, figsize=(11, 7.5), gridspec_kw={"width_ratios": [1.15, 1]})
+    fig, axes = _subplots(2, 2, figsize=(11, 7.5), gridspec_kw={"width_ratios": [1.15, 1]})
     colors = dict(zip(CABIN_LOAD_TERMS, sns_palette(len(CABIN_LOAD_TERMS))))
     names = [CABIN_LOAD_LABELS[k] for k in CABIN_LOAD_TERMS]
     for row, (name, loads, sign, kind) in enumerate((("summer", loads_summer, 1.0, "cooling"),
@@ -250,9 +252,6 @@ def sns_palette(n: int):
     return sns.color_palette("muted", n)
 
 
-TMS_COMPONENTS = TMS_POWER_COMPONENTS
-
-
 def _stacked_bars(ax, x, values_by_component: dict, width: float, label_prefix: str = "",
                   skip_empty: bool = False, alpha: float = 1.0) -> np.ndarray:
     """Stack one bar series per component at positions ``x``; return the totals.
@@ -278,12 +277,12 @@ def plot_tms_power(power_by_case: dict[str, dict], ax=None, title: str = "Mean T
     ``power_by_case`` maps a case label to its ``pwr_tms_avg_watts`` summary dict.
     """
     if ax is None:
-        fig, ax = plt.subplots(figsize=(6.4, 4.5))
+        fig, ax = _subplots(figsize=(6.4, 4.5))
     else:
         fig = ax.figure
     labels = list(power_by_case)
     x = np.arange(len(labels))
-    bottom = _stacked_bars(ax, x, {c: [power_by_case[k].get(c, 0.0) for k in labels] for c in TMS_COMPONENTS}, 0.55,
+    bottom = _stacked_bars(ax, x, {c: [power_by_case[k].get(c, 0.0) for k in labels] for c in TMS_POWER_COMPONENTS}, 0.55,
                            skip_empty=True)
     for i, total in enumerate(bottom):
         ax.annotate(f"{total:.0f} W", (i, total), ha="center", va="bottom")
@@ -306,7 +305,7 @@ def plot_parked_validation(df, paper_start_celsius: float = 25.5, paper_end_cels
     marked; the measured series is not available.
     """
     hours = (np.asarray(df["time_seconds"]) / 3600.0)
-    fig, (ax, ax2) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True, gridspec_kw={"height_ratios": [3, 1.3]})
+    fig, (ax, ax2) = _subplots(2, 1, figsize=(8, 6.5), sharex=True, gridspec_kw={"height_ratios": [3, 1.3]})
     ax.plot(hours, df["temp_cabin_celsius"], color=PAPER_COLORS["cabin"], label="cabin air (evtms)")
     ax.plot(hours, df["temp_shell_celsius"], color="0.35", label="shell (evtms)")
     ax.plot(hours, df["temp_interior_celsius"], color="#8c564b", label="interior mass (evtms)")
@@ -332,7 +331,7 @@ SWEEP_COLUMNS = {
     "range": "range_miles",
     "load_total": "load_cabin_avg_watts.total",
     "load_shell": "load_cabin_avg_watts.shell",
-    **{f"pwr_{c}": f"pwr_tms_avg_watts.{c}" for c in TMS_COMPONENTS + ("total",)},
+    **{f"pwr_{c}": f"pwr_tms_avg_watts.{c}" for c in TMS_POWER_COMPONENTS + ("total",)},
 }
 
 
@@ -368,13 +367,13 @@ def plot_sensitivity(df, parameter: str | None = None, title: str = "", label: s
     label = _units_in_brackets(label or df.attrs.get("label", parameter))
     panels = panels if panels is not None else df.attrs.get("panels", "")
     if axes is None:
-        fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
+        fig, axes = _subplots(1, 2, figsize=(11, 3.8))
     fig = axes[0].figure
     d = df.sort_values(parameter)
     x = d[parameter].to_numpy(float)
     width = 0.6 * (np.min(np.diff(x)) if x.size > 1 else 1.0)
     ax = axes[0]
-    _stacked_bars(ax, x, {c: d[col[f"pwr_{c}"]].to_numpy(float) for c in TMS_COMPONENTS}, width,
+    _stacked_bars(ax, x, {c: d[col[f"pwr_{c}"]].to_numpy(float) for c in TMS_POWER_COMPONENTS}, width,
                   label_prefix="TMS: ", skip_empty=True, alpha=0.85)
     load_total = d[col["load_total"]].to_numpy(float)
     sign = 1.0 if load_total.mean() >= 0 else -1.0
@@ -431,7 +430,7 @@ def plot_sensitivity_grid(results: dict, season: str | None = None, title: str =
     keys = [k for k, df in results.items() if season is None or df.attrs.get("season") == season]
     if not keys:
         raise ValueError(f"no sweeps for season {season!r}")
-    fig, axes = plt.subplots(len(keys), 2, figsize=(11, 3.5 * len(keys)), squeeze=False, sharey="col")
+    fig, axes = _subplots(len(keys), 2, figsize=(11, 3.5 * len(keys)), squeeze=False, sharey="col")
     for row, key in enumerate(keys):
         df = results[key]
         plot_sensitivity(df, axes=axes[row], title=df.attrs.get("season", ""))
@@ -453,7 +452,6 @@ def plot_sensitivity_grid(results: dict, season: str | None = None, title: str =
 
 
 # Waste-heat recovery (paper Fig. 7) ---------------------------------------------
-HEAT_PUMP_COMPONENTS = ("compressor", "fans", "pumps")
 
 
 def plot_whr_energy(power_by_case: dict[str, dict], reference_watts: dict[str, float] | None = None,
@@ -465,12 +463,12 @@ def plot_whr_energy(power_by_case: dict[str, dict], reference_watts: dict[str, f
     (label → W) draws the paper's totals as markers.
     """
     if ax is None:
-        fig, ax = plt.subplots(figsize=(7.4, 4.6))
+        fig, ax = _subplots(figsize=(7.4, 4.6))
     else:
         fig = ax.figure
     labels = list(power_by_case)
     x = np.arange(len(labels))
-    bottom = _stacked_bars(ax, x, {c: [power_by_case[k].get(c, 0.0) for k in labels] for c in HEAT_PUMP_COMPONENTS},
+    bottom = _stacked_bars(ax, x, {c: [power_by_case[k].get(c, 0.0) for k in labels] for c in HEAT_PUMP_POWER_COMPONENTS},
                            0.55)
     for i, total in enumerate(bottom):
         text = f"{total:.0f} W"
@@ -496,7 +494,7 @@ def plot_whr_range(range_by_case: dict[str, float], reference_gain_percent: dict
                    ax=None, title: str = "Driving range with WHR"):
     """Range for S0 and the optimal S1/S2 on a zero-based axis, gains versus the first case (paper Fig. 7B)."""
     if ax is None:
-        fig, ax = plt.subplots(figsize=(6.0, 4.4))
+        fig, ax = _subplots(figsize=(6.0, 4.4))
     else:
         fig = ax.figure
     labels = list(range_by_case)
@@ -524,7 +522,7 @@ def plot_s2_sweep(sweep, best_q_watts: float | None = None, reference_q_watts: f
     ``sweep`` is the DataFrame of :func:`evtms.studies.optimize.s2_sweep`.
     """
     if ax is None:
-        fig, ax = plt.subplots(figsize=(6.6, 4.2))
+        fig, ax = _subplots(figsize=(6.6, 4.2))
     else:
         fig = ax.figure
     q = np.asarray(sweep["q_whr_watts"])
@@ -560,7 +558,7 @@ def plot_best_parameters(best, title: str = "Best WHR parameters versus ambient"
     are drawn as grey lines and the axes extend beyond them, so optima on a bound stay visible.
     ``note`` is printed under the panels (e.g. the GA budget).
     """
-    fig, axes = plt.subplots(1, 3, figsize=(13, 4.3))
+    fig, axes = _subplots(1, 3, figsize=(13, 4.3))
     s1 = best[best["strategy"] == "S1"].sort_values("temp_amb_celsius")
     s2 = best[best["strategy"] == "S2"].sort_values("temp_amb_celsius")
     ax = axes[0]
@@ -612,7 +610,7 @@ def plot_ga_convergence(generations_by_case: dict, title: str = "GA convergence"
     ``generations_by_case`` maps a label to ``WHRResult.generations``.
     """
     n = len(generations_by_case)
-    fig, axes = plt.subplots(1, n, figsize=(4.8 * n, 3.8), squeeze=False)
+    fig, axes = _subplots(1, n, figsize=(4.8 * n, 3.8), squeeze=False)
     axes = axes[0]
     for i, (ax, (label, gen)) in enumerate(zip(axes, generations_by_case.items())):
         best = np.asarray(gen["penalised_objective_min_watts"])
@@ -724,7 +722,7 @@ def plot_all_weather(evtms, fastsim=None, reference=None, heat_pump_limit_celsiu
     the winter total implied by the heat pump's 772.9 W and the PTC's
     share of more than 65 %, both as lower bounds (▲).
     """
-    fig, axes = plt.subplots(1, 2, figsize=(12.5, 5.0))
+    fig, axes = _subplots(1, 2, figsize=(12.5, 5.0))
     amb = evtms["temp_amb_celsius"].to_numpy(float)
     t_s, t_w = paper.value("temp_amb_summer_celsius"), paper.value("temp_amb_winter_celsius")
     for ax, column, scale, ylabel, letter in (
@@ -801,7 +799,7 @@ def plot_all_weather_comfort(evtms, fastsim=None, heat_pump_limit_celsius: float
     panels show the paper battery policy only: the policy changes the pack,
     not the cabin.
     """
-    fig, axes = plt.subplots(2, 2, figsize=(12.5, 8.4))
+    fig, axes = _subplots(2, 2, figsize=(12.5, 8.4))
     amb = evtms["temp_amb_celsius"].to_numpy(float)
     panels = (
         (axes[0, 0], "unmet_cabin_kelvin_hours", 1.0, "unmet cabin comfort [K h]", "C",
@@ -863,7 +861,7 @@ def plot_all_weather_breakdown(evtms, battery_policy: str = "paper",
     battery policy changes (the PTC).
     """
     other = "cold-only" if battery_policy == "paper" else "paper"
-    fig, axes = plt.subplots(2, 2, figsize=(12.5, 8.4), sharex=True)
+    fig, axes = _subplots(2, 2, figsize=(12.5, 8.4), sharex=True)
     amb = evtms["temp_amb_celsius"].to_numpy(float)
     top = float(np.nanmax(evtms["pwr_tms_avg_watts.total"])) * 1e-3
     for col, sun in enumerate(("none", "paper")):
@@ -872,7 +870,7 @@ def plot_all_weather_breakdown(evtms, battery_policy: str = "paper",
         ax = axes[0, col]
         _heat_pump_limit(ax, heat_pump_limit_celsius, float(amb.min()))
         base = np.zeros(len(x))
-        for comp in TMS_COMPONENTS:
+        for comp in TMS_POWER_COMPONENTS:
             v = d[f"pwr_tms_avg_watts.{comp}"].to_numpy(float) * 1e-3
             if np.any(v > 5e-4):
                 ax.fill_between(x, base, base + v, color=PAPER_COLORS[comp], alpha=0.85, lw=0,
@@ -935,7 +933,7 @@ def plot_morris(morris, outputs: dict[str, str], top: int = 8, title: str = "Mor
     n = len(outputs)
     cols = 2
     rows = int(np.ceil(n / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(12.5, 2.9 * rows), squeeze=False)
+    fig, axes = _subplots(rows, cols, figsize=(12.5, 2.9 * rows), squeeze=False)
     for k, (ax, (out, label)) in enumerate(zip(axes.flat, outputs.items())):
         df = morris[morris["output"] == out].sort_values("mu_star", ascending=False).head(top)
         y = np.arange(len(df))
@@ -966,7 +964,7 @@ def plot_sobol(sobol, outputs: dict[str, str], title: str = "Sobol' indices (95 
     cols = min(4, n)
     rows = int(np.ceil(n / cols))
     order = sobol.groupby("input")["ST"].max().sort_values(ascending=False).index.tolist()
-    fig, axes = plt.subplots(rows, cols, figsize=(4.1 * cols, 0.25 * len(order) * rows + 1.6 * rows),
+    fig, axes = _subplots(rows, cols, figsize=(4.1 * cols, 0.25 * len(order) * rows + 1.6 * rows),
                              squeeze=False, sharey=True)
     y = np.arange(len(order))
     for k, (ax, (out, label)) in enumerate(zip(axes.flat, outputs.items())):
@@ -1000,7 +998,7 @@ def plot_intervals(table, estimates: dict[str, float] | None = None, calibrated:
     rows = [r for r in table.itertuples()]
     cols = 4
     nrows = int(np.ceil(len(rows) / cols))
-    fig, axes = plt.subplots(nrows, cols, figsize=(3.6 * cols, 1.45 * nrows + 0.6), squeeze=False)
+    fig, axes = _subplots(nrows, cols, figsize=(3.6 * cols, 1.45 * nrows + 0.6), squeeze=False)
     for k, (ax, r) in enumerate(zip(axes.flat, rows)):
         ax.plot([r.low, r.high], [0, 0], color="#1f77b4", lw=6, solid_capstyle="butt", alpha=0.5,
                 label="90 % interval")
@@ -1044,7 +1042,7 @@ def plot_calibration_residuals(table, title: str = "Calibration to the paper: re
     ``table`` is the frame of :func:`evtms.studies.calibration.residual_table`; a met bound has no bar and is
     marked "bound met".
     """
-    fig, ax = plt.subplots(figsize=(9, 0.5 * len(table) + 1.6))
+    fig, ax = _subplots(figsize=(9, 0.5 * len(table) + 1.6))
     y = np.arange(len(table))
     for offset, column, color, label in ((-0.2, "residual_estimates_percent", "0.6", "estimates"),
                                          (0.2, "residual_calibrated_percent", "#2ca02c", "paper-calibrated")):
@@ -1092,7 +1090,7 @@ def plot_s1_landscape(grid, ga_path=None, ga_best=None, paper_point=None, tolera
         The contour encloses the points within this share of the grid's best J.
     """
     if ax is None:
-        fig, ax = plt.subplots(figsize=(7.4, 5.6))
+        fig, ax = _subplots(figsize=(7.4, 5.6))
     else:
         fig = ax.figure
     on = np.sort(grid["temp_whr_on_celsius"].unique())
@@ -1136,7 +1134,7 @@ def plot_whr_map(map_df, title: str = "Optimal WHR parameters over ambient, cycl
     rows = (("S1", "temp_whr_on_celsius", "S1 $T_{on}$ [°C]"), ("S1", "temp_whr_off_celsius", "S1 $T_{off}$ [°C]"),
             ("S2", "q_whr_watts", "S2 $Q_{whr}$ [W]"), ("S1", "savings_heat_pump_percent", "S1 saving [%]"),
             ("S2", "savings_heat_pump_percent", "S2 saving [%]"))
-    fig, axes = plt.subplots(len(rows), len(cycles), figsize=(4.3 * len(cycles), 2.5 * len(rows)), sharex=True,
+    fig, axes = _subplots(len(rows), len(cycles), figsize=(4.3 * len(cycles), 2.5 * len(rows)), sharex=True,
                              sharey="row", squeeze=False)
     for j, cyc in enumerate(cycles):
         for i, (strategy, col, label) in enumerate(rows):
@@ -1190,7 +1188,7 @@ def plot_rule_penalty(evaluation, form: str | None = None,
         labels["rule_loo"] = f"shipped ({form}),\nleave-one-out"
         labels["rule"] = f"shipped ({form}),\nall cells"
     strategies = [s for s in ("S1", "S2") if s in set(evaluation["strategy"])]
-    fig, axes = plt.subplots(1, len(strategies), figsize=(7.2 * len(strategies), 4.4), squeeze=False)
+    fig, axes = _subplots(1, len(strategies), figsize=(7.2 * len(strategies), 4.4), squeeze=False)
     for ax, s in zip(axes[0], strategies):
         d = evaluation[evaluation.strategy == s]
         names = [r for r in labels if r in set(d["rule"])]
@@ -1223,7 +1221,7 @@ def plot_steady_state(map_df, title: str = "WHR saving: cold start versus warm (
 
     With several cycles in ``map_df`` the line is their mean and the band their range.
     """
-    fig, axes = plt.subplots(2, 2, figsize=(11, 7.4), sharex=True)
+    fig, axes = _subplots(2, 2, figsize=(11, 7.4), sharex=True)
     for j, s in enumerate(("S1", "S2")):
         for i, (col, label) in enumerate((("savings_heat_pump_percent", "heat-pump saving [%]"),
                                           ("range_gain_percent", "range gain [%]"))):
@@ -1272,7 +1270,7 @@ def plot_tespy_parity(df, band_percent: float = 5.0, band_kelvin: float = 5.0):
     """
     errs = validation.max_relative_errors(df)
     labels = dict(validation.PARITY_QUANTITIES)
-    fig, axes = plt.subplots(2, 3, figsize=(12.5, 7.6))
+    fig, axes = _subplots(2, 3, figsize=(12.5, 7.6))
     flat = axes.ravel()
 
     def parity(ax, stem, band, band_label, legend):

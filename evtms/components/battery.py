@@ -53,7 +53,6 @@ __all__ = [
     "coolant_loop_step",
     "CoolantCommand",
     "battery_coolant_command",
-    "coolant_effectiveness",
 ]
 
 
@@ -185,19 +184,6 @@ class BatteryStep(NamedTuple):
     q_air_watts: float  # Eq. (15)
     q_coolant_watts: float  # Eq. (16)
     temp_coolant_out_kelvin: float
-
-
-@njit
-def coolant_effectiveness(mass_flow_kgps, conductance_w_per_k, specific_heat):
-    """Effectiveness of an isothermal wall heating/cooling a fluid stream.
-
-    ``eps = 1 - exp(-hA / (m_dot c))`` (:func:`evtms.components.fluids.effectiveness`);
-    equivalent to the LMTD relation of Eqs. (16) and (19).  Returns 0 for
-    zero flow.
-    """
-    if mass_flow_kgps <= 0.0:
-        return 0.0
-    return effectiveness(conductance_w_per_k, mass_flow_kgps * specific_heat)
 
 
 @njit

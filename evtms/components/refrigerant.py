@@ -53,7 +53,6 @@ __all__ = [
     "P_TRIPLE_PASCAL",
     "P_CRITICAL_PASCAL",
     "cycle_point",
-    "saturation_pressure_pa",
     "CyclePoint",
     "CycleTable",
     "TableArrays",
@@ -104,14 +103,6 @@ def __getattr__(name):
     if name in ("T_TRIPLE_CELSIUS", "T_CRITICAL_CELSIUS", "P_CRITICAL_PASCAL", "P_TRIPLE_PASCAL"):
         return _fluid_limits()[name]
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def saturation_pressure_pa(t_sat_c: float) -> float:
-    """Saturation pressure of R134a at ``t_sat_c`` degrees Celsius, in Pa."""
-    t = check_range("t_sat_c", t_sat_c, T_SAT_MIN_CELSIUS, T_SAT_MAX_CELSIUS, "degC")
-    a = _state()
-    a.update(_coolprop().QT_INPUTS, 1.0, t + KELVIN)
-    return a.p()
 
 
 def _suction(a, t_evap_c: float, superheat_k: float):

@@ -17,10 +17,7 @@ import math
 import numbers
 from typing import Any, Mapping, Sequence
 
-__all__ = ["ParameterError", "ParameterSet", "param", "check_range", "check_value", "format_number"]
-
-#: Kinds of declared fields.
-KINDS = ("number", "integer", "choice", "text")
+__all__ = ["ParameterError", "ParameterSet", "param", "check_range", "check_value", "format_number", "inclusive_grid"]
 
 
 class ParameterError(ValueError):
@@ -315,3 +312,9 @@ class ParameterSet:
                 }
             )
         return rows
+
+
+def inclusive_grid(low: float, high: float, step: float) -> tuple[float, ...]:
+    """``low, low + step, …, high`` (both ends included; values rounded to 1e-10 so 0.1 steps print cleanly)."""
+    n = int(round((high - low) / step))
+    return tuple(float(round(low + i * step, 10)) for i in range(n + 1))

@@ -35,7 +35,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-from typing import Any, NamedTuple
+from typing import Any, Callable, NamedTuple
 
 import numpy as np
 
@@ -53,10 +53,15 @@ from evtms.core.parameters import ParameterError
 from evtms.components.refrigerant import default_table
 
 __all__ = ["ControlParameters", "ThermalConfig", "ThermalResult", "StepRecord", "COLUMNS", "TMS_POWER_COMPONENTS",
-           "run", "time_integrals"]
+           "HEAT_PUMP_POWER_COMPONENTS", "CABIN_LOAD_TERMS", "run", "time_integrals", "tms_power_averages",
+           "comfort_excess_kelvin", "kelvin_hours"]
 
 #: Components of the TMS electrical power, ``summary["pwr_tms_avg_watts"]`` (with their ``total``).
 TMS_POWER_COMPONENTS = ("compressor", "fans", "pumps", "ptc", "backup_heater")
+#: The part of the TMS power the paper calls heat-pump power (``summary["pwr_heat_pump_avg_watts"]``): no PTC, no backup heater.
+HEAT_PUMP_POWER_COMPONENTS = ("compressor", "fans", "pumps")
+#: Terms of the cabin air's heat balance, Eqs. (1) and (7)-(11), ``summary["load_cabin_avg_watts"]`` (with their ``total``).
+CABIN_LOAD_TERMS = ("shell", "interior_mass", "occupants", "ventilation", "electronics")
 
 #: Strategy codes of the compiled loop.
 _STRATEGIES = {"S0": 0, "S1": 1, "S2": 2}
@@ -356,6 +361,24 @@ def time_integrals(values, time_s):
 _MODES = {"idle": MODE_IDLE, "heating": MODE_HEATING, "cooling": MODE_COOLING, "ventilation": MODE_VENTILATION}
 
 
+def tms_power_averages(avg: Callable[[str], float]) -> dict[str, float]:
+    """Mean TMS power per component and their ``total`` (W), from ``avg(column) -> mean of the column``."""
+    pwr = {c: avg(f"pwr_{c}_watts") for c in TMS_POWER_COMPONENTS}
+    pwr["total"] = sum(pwr.values())
+    return pwr
+
+
+def comfort_excess_kelvin(temp_cabin_celsius: np.ndarray, ctl: ControlParameters) -> np.ndarray:
+    """How far the cabin air is outside set point ± comfort band (K; 0 inside the band)."""
+    return np.maximum(np.abs(temp_cabin_celsius - ctl.temp_cabin_setpoint_celsius)
+                      - ctl.temp_cabin_comfort_band_kelvin, 0.0)
+
+
+def kelvin_hours(excess_kelvin: np.ndarray, dt_seconds: np.ndarray) -> float:
+    """Time integral of a temperature excess, in K h (``unmet_cabin_kelvin_hours``)."""
+    return float(np.sum(excess_kelvin * dt_seconds) / 3600.0)
+
+
 def _summary(ts: dict[str, np.ndarray], integral: dict[str, float], time_s, ctl: ControlParameters,
              active: bool) -> dict[str, Any]:
     duration = float(time_s[-1] - time_s[0]) or 1.0
@@ -364,11 +387,8 @@ def _summary(ts: dict[str, np.ndarray], integral: dict[str, float], time_s, ctl:
     def avg(name):
         return integral[name] / duration
 
-    pwr = {c: avg(f"pwr_{c}_watts") for c in TMS_POWER_COMPONENTS}
-    pwr["total"] = sum(pwr.values())
-    loads = {"shell": avg("load_shell_watts"), "interior_mass": avg("load_interior_mass_watts"),
-             "occupants": avg("load_occupants_watts"), "ventilation": avg("load_ventilation_watts"),
-             "electronics": avg("load_electronics_watts")}
+    pwr = tms_power_averages(avg)
+    loads = {t: avg(f"load_{t}_watts") for t in CABIN_LOAD_TERMS}
     loads["total"] = sum(loads.values())
     cab = ts["temp_cabin_celsius"]
     bat = ts["temp_battery_celsius"]
@@ -376,12 +396,12 @@ def _summary(ts: dict[str, np.ndarray], integral: dict[str, float], time_s, ctl:
     near = np.flatnonzero(np.abs(cab - ctl.temp_cabin_setpoint_celsius) <= ctl.temp_cabin_comfort_band_kelvin)
     # comfort after the grace period: time outside set point +- band, and the kelvin-hours beyond the band
     graced = time_s >= time_s[0] + ctl.time_comfort_grace_seconds
-    excess = np.maximum(np.abs(cab - ctl.temp_cabin_setpoint_celsius) - ctl.temp_cabin_comfort_band_kelvin, 0.0)
+    excess = comfort_excess_kelvin(cab, ctl)
     outside_window = (bat < ctl.temp_battery_window_min_celsius) | (bat > ctl.temp_battery_window_max_celsius)
     mode = ts["cabin_mode"]
     return {
         "pwr_tms_avg_watts": pwr,
-        "pwr_heat_pump_avg_watts": pwr["compressor"] + pwr["fans"] + pwr["pumps"],
+        "pwr_heat_pump_avg_watts": sum(pwr[c] for c in HEAT_PUMP_POWER_COMPONENTS),
         "load_cabin_avg_watts": loads,
         "temp_final_celsius": {"cabin": float(cab[-1]), "battery": float(bat[-1]),
                                "motor": float(ts["temp_motor_celsius"][-1])},
@@ -394,7 +414,7 @@ def _summary(ts: dict[str, np.ndarray], integral: dict[str, float], time_s, ctl:
         "capacity_limited_seconds": integral["capacity_limited"],
         "energy_backup_heater_joules": integral["pwr_backup_heater_watts"],
         "time_cabin_outside_band_seconds": float(np.sum(dt[graced & (excess > 0.0)])) if active else None,
-        "unmet_cabin_kelvin_hours": float(np.sum(excess[graced] * dt[graced]) / 3600.0) if active else None,
+        "unmet_cabin_kelvin_hours": kelvin_hours(excess[graced], dt[graced]) if active else None,
         "time_battery_outside_window_seconds": float(np.sum(dt[outside_window])),
         "cabin_mode_seconds": {k: float(np.sum(dt[mode == v])) for k, v in _MODES.items()},
     }

@@ -22,7 +22,7 @@ from evtms.components.battery import PackParameters
 from evtms.components.control import ControlParameters
 from evtms.model.powertrain import METERS_PER_MILE
 
-__all__ = ["THERMAL_RESOURCE", "fastsim_thermal_inputs", "run_fastsim_thermal", "thermal_vehicle_parameters",
+__all__ = ["THERMAL_RESOURCE", "fastsim_thermal_inputs", "thermal_vehicle_parameters",
            "fastsim_thermal_summary"]
 
 #: The FASTSim vehicle file with its thermal models on.
@@ -60,43 +60,6 @@ def fastsim_thermal_inputs(temp_amb_celsius: float, cycle: str = "wltc3b", repea
         "grade_interp": 0.0, "elev_interp": 0.0,
     }
     return fastsim.Vehicle.from_dict(d), fastsim.Cycle.from_dict(cyc)
-
-
-def run_fastsim_thermal(temp_amb_celsius: float, cycle: str = "wltc3b", repeats: int = 2,
-                        pwr_solar_load_watts: float = 0.0) -> dict[str, Any]:
-    """Run FASTSim 3 with its cabin, battery-thermal and HVAC models on.
-
-    Returns
-    -------
-    dict
-        ``pwr_hvac_avg_watts`` (auxiliary power of the cabin and battery
-        HVAC, W), ``temp_final_celsius`` (cabin, battery), ``soc_final``,
-        ``distance_meters``, ``energy_battery_joules`` (at the terminals) and
-        ``duration_seconds``.
-    """
-    import fastsim
-
-    veh, cyc = fastsim_thermal_inputs(temp_amb_celsius, cycle, repeats, pwr_solar_load_watts)
-    sd = fastsim.SimDrive(veh, cyc)
-    sd.run()
-    df = sd.to_dataframe()
-    time_s = df["veh.history.time_seconds"].to_numpy(dtype=float)
-    dt = np.diff(time_s, prepend=time_s[0])
-    hvac = df[_HVAC + "pwr_aux_for_cab_hvac_watts"].to_numpy() + df[_HVAC + "pwr_aux_for_res_hvac_watts"].to_numpy()
-    dur = float(time_s[-1] - time_s[0]) or 1.0
-    return {
-        "pwr_hvac_avg_watts": float(np.sum(hvac * dt) / dur),
-        "temp_final_celsius": {
-            "cabin": float(df["veh.cabin.LumpedCabin.history.temperature_kelvin"].iloc[-1]) - KELVIN,
-            "battery": float(df["veh.pt_type.BEV.res.thrml.RESLumpedThermal.history.temperature_kelvin"].iloc[-1])
-            - KELVIN,
-        },
-        "soc_final": float(df["veh.pt_type.BEV.res.history.soc"].iloc[-1]),
-        "distance_meters": float(df["veh.history.dist_meters"].iloc[-1]),
-        "energy_battery_joules": float(np.sum(df["veh.pt_type.BEV.res.history.pwr_out_electrical_watts"].to_numpy()
-                                              * dt)),
-        "duration_seconds": dur,
-    }
 
 
 # All-weather comparison (notebook 06) ---------------------------------------------------------------

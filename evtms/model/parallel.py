@@ -164,8 +164,9 @@ def map_parallel(
     dask_address: str | None = None,
     progress: bool = False,
     description: str = "",
+    executor: Executor | None = None,
 ) -> list:
-    """Apply ``fn`` to every item and return the results in order (one :class:`Executor` for the call).
+    """Apply ``fn`` to every item and return the results in order (on ``executor``, or one :class:`Executor` for the call).
 
     Parameters
     ----------
@@ -180,6 +181,11 @@ def map_parallel(
         Worker processes for ``processes`` and a local Dask cluster (default: CPU count).
     progress : bool
         Show a tqdm progress bar.
+    executor : Executor, optional
+        An open executor to run on (several maps share its workers); ``backend``, ``workers`` and
+        ``dask_address`` are then not used.
     """
-    with Executor(backend, workers, dask_address) as executor:
+    if executor is not None:
         return executor.map(fn, items, progress=progress, description=description)
+    with Executor(backend, workers, dask_address) as own:
+        return own.map(fn, items, progress=progress, description=description)

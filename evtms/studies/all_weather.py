@@ -43,8 +43,8 @@ from evtms.core import paper
 from evtms.components.cabin import CabinParameters
 from evtms.components.control import ControlParameters
 from evtms.model.cosim import TMS_POWER_COMPONENTS
-from evtms.model.parallel import Executor
-from evtms.core.parameters import ParameterError
+from evtms.model.parallel import Executor, map_parallel
+from evtms.core.parameters import ParameterError, inclusive_grid
 from evtms.model.simulation import flat_summary
 from evtms.model.scenario import BATTERY_POLICIES, Scenario
 from evtms.model import fastsim_thermal
@@ -74,13 +74,8 @@ __all__ = [
 ]
 
 
-def _grid(lo: float, hi: float, step: float) -> tuple[float, ...]:
-    n = int(round((hi - lo) / step))
-    return tuple(float(round(lo + i * step, 10)) for i in range(n + 1))
-
-
 #: Ambients of the full assessment (°C): −30 to 45 °C in 5 K steps.
-AMBIENTS_CELSIUS = _grid(-30.0, 45.0, 5.0)
+AMBIENTS_CELSIUS = inclusive_grid(-30.0, 45.0, 5.0)
 #: Coarse subset for quick runs: either side of the heat pump's limit, the paper's two points, the
 #: mild ambients where the controller ventilates, and the hot end.
 QUICK_AMBIENTS_CELSIUS = (-25.0, -20.0, -5.0, 15.0, 20.0, 25.0, 35.0, 45.0)
@@ -275,7 +270,7 @@ def run_evtms(ambients: Iterable[float] = AMBIENTS_CELSIUS, *, policies: Sequenc
         pumps excluded).
     """
     pairs = all_weather_scenarios(ambients, policies, suns, base)
-    records = _map(executor, backend, workers, _evtms_record, [sc for _, sc in pairs])
+    records = map_parallel(_evtms_record, [sc for _, sc in pairs], backend=backend, workers=workers, executor=executor)
     return _evtms_frame(pairs, records)
 
 
@@ -291,7 +286,7 @@ def run_reference_cases(*, policies: Sequence[str] = BATTERY_POLICIES, backend: 
     """
     cases = [(season, Scenario(season=season, battery_policy=pol)) for season in ("summer", "winter")
              for pol in policies]
-    records = _map(executor, backend, workers, _evtms_record, [sc for _, sc in cases])
+    records = map_parallel(_evtms_record, [sc for _, sc in cases], backend=backend, workers=workers, executor=executor)
     df = _evtms_frame([("preset", sc) for _, sc in cases], records)
     df.insert(0, "case", [c for c, _ in cases])
     return df
@@ -349,7 +344,7 @@ def run_fastsim(ambients: Iterable[float] = AMBIENTS_CELSIUS, *,
     tasks = [(t, variants[name], loads[s]) for t, name, s in cases]
     # the run without sun is the check of every sun run: make sure it is there
     extra = sorted({(t, variants[name], 0.0) for t, name, s in cases if loads[s] != 0.0} - set(tasks), key=str)
-    records = _map(executor, backend, workers, _fastsim_task, tasks + extra)
+    records = map_parallel(_fastsim_task, tasks + extra, backend=backend, workers=workers, executor=executor)
     by_task = dict(zip(tasks + extra, records))
     rows = []
     for (t, name, s), task in zip(cases, tasks):
@@ -376,13 +371,6 @@ def _same(a: Any, b: Any) -> bool:
     if math.isnan(a) or math.isnan(b):
         return math.isnan(a) and math.isnan(b)
     return a == b or abs(a - b) <= 1e-9 * max(abs(a), abs(b))
-
-
-def _map(executor: Executor | None, backend: str, workers: int | None, fn, items: list) -> list:
-    if executor is not None:
-        return executor.map(fn, items)
-    with Executor(backend, workers) as ex:
-        return ex.map(fn, items)
 
 
 def run_all_weather(quick: bool = False, *, ambients: Iterable[float] | None = None,

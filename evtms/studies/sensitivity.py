@@ -30,16 +30,14 @@ import numpy as np
 import pandas as pd
 
 from evtms.core import paper
-from evtms.model.cosim import TMS_POWER_COMPONENTS
+from evtms.model.cosim import CABIN_LOAD_TERMS, TMS_POWER_COMPONENTS
 from evtms.model.parallel import map_parallel, summary_of
-from evtms.core.parameters import ParameterError
+from evtms.core.parameters import ParameterError, inclusive_grid
 from evtms.model.simulation import flat_summary
 from evtms.model.scenario import BOUNDS, Scenario
 
 __all__ = [
     "SWEEPABLE",
-    "TMS_COMPONENTS",
-    "LOAD_TERMS",
     "SweepSpec",
     "PAPER_SWEEPS",
     "sweep",
@@ -52,10 +50,6 @@ __all__ = [
 #: Scenario fields that can be swept (numeric fields with stated bounds).
 SWEEPABLE = tuple(BOUNDS) + ("temp_whr_on_celsius", "temp_whr_off_celsius")
 
-#: Components of ``summary["pwr_tms_avg_watts"]`` (→ columns ``pwr_tms_avg_watts.<component>``).
-TMS_COMPONENTS = (*TMS_POWER_COMPONENTS, "total")
-#: Terms of ``summary["load_cabin_avg_watts"]`` (→ columns ``load_cabin_avg_watts.<term>``).
-LOAD_TERMS = ("shell", "interior_mass", "occupants", "ventilation", "electronics", "total")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -92,22 +86,17 @@ class SweepSpec:
         return Scenario(season=self.season)
 
 
-def _grid(lo: float, hi: float, step: float) -> tuple:
-    n = int(round((hi - lo) / step))
-    return tuple(float(round(lo + i * step, 10)) for i in range(n + 1))
-
-
 #: The sweeps of the paper's Fig. 6 (the paper does not state its grids; these span its statements).
 PAPER_SWEEPS: dict[str, SweepSpec] = {
-    "summer_temp_amb": SweepSpec("A & B", "summer", "temp_amb_celsius", _grid(25.0, 45.0, 2.5),
+    "summer_temp_amb": SweepSpec("A & B", "summer", "temp_amb_celsius", inclusive_grid(25.0, 45.0, 2.5),
                                  (30.0, 35.0, 40.0), "ambient temperature (°C)"),
-    "summer_transmittance": SweepSpec("C & D", "summer", "transmittance", _grid(0.2, 0.8, 0.1),
+    "summer_transmittance": SweepSpec("C & D", "summer", "transmittance", inclusive_grid(0.2, 0.8, 0.1),
                                       (0.2, 0.5, 0.8), "window transmittance τ_w (–)"),
-    "summer_absorptivity": SweepSpec("E & F", "summer", "absorptivity", _grid(0.2, 0.8, 0.1),
+    "summer_absorptivity": SweepSpec("E & F", "summer", "absorptivity", inclusive_grid(0.2, 0.8, 0.1),
                                      (0.2, 0.5, 0.8), "shell absorptivity α_sh (–)"),
     "summer_occupants": SweepSpec("G & H", "summer", "occupants", (1, 2, 3, 4, 5),
                                   (1, 3, 5), "occupants incl. driver (persons)"),
-    "winter_temp_amb": SweepSpec("I & J", "winter", "temp_amb_celsius", _grid(-15.0, 5.0, 2.5),
+    "winter_temp_amb": SweepSpec("I & J", "winter", "temp_amb_celsius", inclusive_grid(-15.0, 5.0, 2.5),
                                  (-10.0, -5.0, 0.0), "ambient temperature (°C)"),
     "winter_occupants": SweepSpec("K & L", "winter", "occupants", (1, 2, 3, 4, 5),
                                   (1, 3, 5), "occupants incl. driver (persons)"),
@@ -115,8 +104,8 @@ PAPER_SWEEPS: dict[str, SweepSpec] = {
 
 #: Summary values of a sweep row, as ``flat_summary`` columns (the swept value comes first).
 _COLUMNS = (["range_miles", "range_no_tms_miles", "range_reduction_percent"]
-            + [f"pwr_tms_avg_watts.{c}" for c in TMS_COMPONENTS]
-            + [f"load_cabin_avg_watts.{t}" for t in LOAD_TERMS]
+            + [f"pwr_tms_avg_watts.{c}" for c in (*TMS_POWER_COMPONENTS, "total")]
+            + [f"load_cabin_avg_watts.{t}" for t in (*CABIN_LOAD_TERMS, "total")]
             + ["pwr_heat_pump_avg_watts", "soc_final", "depleted", "capacity_limited_seconds",
                "energy_backup_heater_joules", "time_cabin_outside_band_seconds", "unmet_cabin_kelvin_hours",
                "time_battery_outside_window_seconds"])

@@ -49,7 +49,7 @@ import numpy as np
 import pandas as pd
 
 from evtms.core import paper
-from evtms.model.cosim import TMS_POWER_COMPONENTS
+from evtms.model.cosim import HEAT_PUMP_POWER_COMPONENTS, comfort_excess_kelvin, kelvin_hours, tms_power_averages
 from evtms.core.parameters import ParameterError
 from evtms.core.paths import DATA_DIR
 from evtms.model.parallel import Executor, map_parallel, summary_of
@@ -68,7 +68,7 @@ __all__ = [
     "evaluate_rules", "steady_state_table",
 ]
 
-#: Ambient temperatures of the map (°C): −20 … 10 °C in 5 K steps (issue 12).
+#: Ambient temperatures of the map (°C): −20 … 10 °C in 5 K steps.
 MAP_AMBIENTS_CELSIUS = tuple(float(t) for t in range(-20, 11, 5))
 #: Drive cycles of the map.
 MAP_CYCLES = ("wltc3b", "udds", "hwfet")
@@ -85,7 +85,7 @@ GRID_S1_FILE = DATA_DIR / "whr_grid_s1.csv.gz"
 GRID_S2_FILE = DATA_DIR / "whr_grid_s2.csv"
 GA_SEEDS_FILE = DATA_DIR / "whr_ga_seeds.csv"
 GA_PATH_FILE = DATA_DIR / "whr_ga_path.csv"
-#: Long drives (issue 12's steady-state check): 8 × WLTC from a cold start, every map ambient, S1 and S2.
+#: Long drives (the check that the drive has reached a periodic state): 8 × WLTC from a cold start, every map ambient, S1 and S2.
 LONG_DRIVES_FILE = DATA_DIR / "whr_long_drives.csv"
 #: Cells of the long-drive campaign.
 LONG_DRIVE_CELLS = tuple((s, t, "wltc3b", "cold8") for t in MAP_AMBIENTS_CELSIUS for s in STRATEGIES)
@@ -98,10 +98,6 @@ _ROW_KEYS = ("pwr_heat_pump_avg_watts", "range_miles", "whr_active_seconds", "ti
 
 
 # One simulation ------------------------------------------------------------------
-def _kelvin_hours(excess, dt):
-    return float(np.sum(excess * dt) / 3600.0)
-
-
 @dataclasses.dataclass(frozen=True)
 class WarmSummary:
     """Summary of the part of a drive after ``preconditioning_seconds`` (a warm start without a cold soak).
@@ -131,23 +127,21 @@ class WarmSummary:
         def avg(name):
             return float(np.sum(np.asarray(c[name])[w] * dt[w]) / span)
 
-        pwr = {k: avg(f"pwr_{k}_watts") for k in TMS_POWER_COMPONENTS}
-        pwr["total"] = sum(pwr.values())
+        pwr = tms_power_averages(avg)
         e_trac = float(np.sum(np.asarray(c["pwr_battery_traction_watts"])[w] * dt[w]))
         e_tms = pwr["total"] * span
         s = r.summary
-        ctl = ControlParameters()
         cab = np.asarray(c["temp_cabin_celsius"])
-        excess = np.maximum(np.abs(cab - ctl.temp_cabin_setpoint_celsius) - ctl.temp_cabin_comfort_band_kelvin, 0.0)
+        excess = comfort_excess_kelvin(cab, ControlParameters())
         start = int(np.argmax(w))
         return {
             "pwr_tms_avg_watts": pwr,
-            "pwr_heat_pump_avg_watts": pwr["compressor"] + pwr["fans"] + pwr["pumps"],
+            "pwr_heat_pump_avg_watts": sum(pwr[k] for k in HEAT_PUMP_POWER_COMPONENTS),
             "range_miles": float(s["range_no_tms_miles"] * e_trac / (e_trac + e_tms)),
             "range_no_tms_miles": s["range_no_tms_miles"],
             "whr_active_seconds": float(np.sum(np.asarray(c["whr_active"])[w] * dt[w])),
             "time_cabin_outside_band_seconds": float(np.sum(dt[w & (excess > 0.0)])),
-            "unmet_cabin_kelvin_hours": _kelvin_hours(excess[w], dt[w]),
+            "unmet_cabin_kelvin_hours": kelvin_hours(excess[w], dt[w]),
             "energy_backup_heater_joules": pwr["backup_heater"] * span,
             "duration_seconds": span,
             "temp_start_celsius": {"cabin": float(cab[start]), "battery": float(c["temp_battery_celsius"][start]),
