@@ -171,42 +171,47 @@ class CabinParameters(ParameterSet):
         cp_air = fluids.specific_heat_air_joules_per_kilogram_kelvin
         rho_air = fluids.density_air_kilograms_per_cubic_meter
         return CabinConstants(
-            capacitance_shell=self.mass_shell_kilograms * self.specific_heat_shell_joules_per_kilogram_kelvin,
-            capacitance_interior=self.mass_interior_kilograms * self.specific_heat_interior_joules_per_kilogram_kelvin,
-            capacitance_air=rho_air * self.volume_cabin_air_cubic_meters * cp_air,
-            solar_shell=self.absorptivity_shell * self.area_shell_sunlit_square_meters,
-            solar_interior=self.absorptivity_interior * self.transmittance_window * self.area_window_sunlit_square_meters,
-            area_shell_outer=self.area_shell_outer_square_meters,
-            conductance_air_shell=self.h_air_shell_watts_per_square_meter_kelvin * self.area_shell_inner_square_meters,
-            conductance_air_interior=self.h_air_interior_watts_per_square_meter_kelvin * self.area_interior_square_meters,
-            radiation_interior_shell=STEFAN_BOLTZMANN_WATTS_PER_SQUARE_METER_KELVIN4
+            capacitance_shell_joules_per_kelvin=self.mass_shell_kilograms
+            * self.specific_heat_shell_joules_per_kilogram_kelvin,
+            capacitance_interior_joules_per_kelvin=self.mass_interior_kilograms
+            * self.specific_heat_interior_joules_per_kilogram_kelvin,
+            capacitance_air_joules_per_kelvin=rho_air * self.volume_cabin_air_cubic_meters * cp_air,
+            solar_shell_square_meters=self.absorptivity_shell * self.area_shell_sunlit_square_meters,
+            solar_interior_square_meters=self.absorptivity_interior * self.transmittance_window
+            * self.area_window_sunlit_square_meters,
+            area_shell_outer_square_meters=self.area_shell_outer_square_meters,
+            conductance_air_shell_watts_per_kelvin=self.h_air_shell_watts_per_square_meter_kelvin
+            * self.area_shell_inner_square_meters,
+            conductance_air_interior_watts_per_kelvin=self.h_air_interior_watts_per_square_meter_kelvin
+            * self.area_interior_square_meters,
+            radiation_interior_shell_watts_per_kelvin4=STEFAN_BOLTZMANN_WATTS_PER_SQUARE_METER_KELVIN4
             * self.area_interior_square_meters * self.view_factor_interior_shell,
-            specific_heat_air=cp_air,
-            conductance_vent_per_person=rho_air
+            specific_heat_air_joules_per_kilogram_kelvin=cp_air,
+            conductance_vent_per_person_watts_per_kelvin=rho_air
             * self.flow_fresh_air_per_person_cubic_meters_per_second * cp_air,
-            pwr_driver=self.pwr_driver_watts,
-            pwr_passenger=self.pwr_passenger_watts,
-            pwr_electronics=self.pwr_electronics_watts,
+            pwr_driver_watts=self.pwr_driver_watts,
+            pwr_passenger_watts=self.pwr_passenger_watts,
+            pwr_electronics_watts=self.pwr_electronics_watts,
         )
 
 
 class CabinConstants(NamedTuple):
-    """Derived cabin constants (SI): J/K, W/K, m2, W/(K4) and W."""
+    """Derived cabin constants (SI), read by field name by the step functions."""
 
-    capacitance_shell: float
-    capacitance_interior: float
-    capacitance_air: float
-    solar_shell: float  # alpha_sh A_rad,sh, m2 (Eq. 2)
-    solar_interior: float  # alpha_m tau_w A_w, m2 (Eq. 8)
-    area_shell_outer: float  # A_sh,out, m2 (Eq. 3)
-    conductance_air_shell: float  # h_a-sh A_sh,in, W/K (Eq. 5)
-    conductance_air_interior: float  # h_a-m A_a-m, W/K (Eq. 9)
-    radiation_interior_shell: float  # sigma A_m F_m-sh, W/K4 (Eq. 4)
-    specific_heat_air: float
-    conductance_vent_per_person: float  # rho V_dot c, W/K per person
-    pwr_driver: float
-    pwr_passenger: float
-    pwr_electronics: float
+    capacitance_shell_joules_per_kelvin: float  # m_sh c_sh (Eq. 1)
+    capacitance_interior_joules_per_kelvin: float  # m_m c_m (Eq. 7)
+    capacitance_air_joules_per_kelvin: float  # rho V c_air (Eq. 10)
+    solar_shell_square_meters: float  # alpha_sh A_rad,sh (Eq. 2)
+    solar_interior_square_meters: float  # alpha_m tau_w A_w (Eq. 8)
+    area_shell_outer_square_meters: float  # A_sh,out (Eq. 3)
+    conductance_air_shell_watts_per_kelvin: float  # h_a-sh A_sh,in (Eq. 5)
+    conductance_air_interior_watts_per_kelvin: float  # h_a-m A_a-m (Eq. 9)
+    radiation_interior_shell_watts_per_kelvin4: float  # sigma A_m F_m-sh (Eq. 4)
+    specific_heat_air_joules_per_kilogram_kelvin: float
+    conductance_vent_per_person_watts_per_kelvin: float  # rho V_dot c per person (Eq. 11)
+    pwr_driver_watts: float
+    pwr_passenger_watts: float
+    pwr_electronics_watts: float
 
 
 class CabinStep(NamedTuple):
@@ -269,8 +274,27 @@ def occupant_terms(occupants, const):
     """
     if occupants <= 0:
         return 0.0, 0.0
-    return (const.pwr_driver + (occupants - 1) * const.pwr_passenger,
-            const.conductance_vent_per_person * occupants)
+    return (const.pwr_driver_watts + (occupants - 1) * const.pwr_passenger_watts,
+            const.conductance_vent_per_person_watts_per_kelvin * occupants)
+
+
+@njit
+def _air_node_kelvin(temp_shell_k, temp_interior_k, temp_cabin_k, temp_amb_k, occupants, q_source_watts,
+                     conductance_source_watts_per_kelvin, dt_s, const):
+    """Cabin-air temperature after one backward-Euler step of Eqs. (10)-(11).
+
+    ``C/dt (T_new - T) = G_sh (T_sh - T_new) + G_m (T_m - T_new) + Q_occ + Q_elec + G_vent (T_amb - T_new)
+    + q_source - G_source T_new``, linear in ``T_new``: the supply air enters either as a stream
+    (``q_source = G_sup T_sup``, ``G_source = G_sup``, :func:`cabin_step`) or as a fixed heat
+    (``q_source = Q_sup``, ``G_source = 0``, :func:`supply_temperature_for_heat`).
+    """
+    q_occ, g_vent = occupant_terms(occupants, const)
+    g_ash = const.conductance_air_shell_watts_per_kelvin
+    g_am = const.conductance_air_interior_watts_per_kelvin
+    k = const.capacitance_air_joules_per_kelvin / dt_s
+    return ((k * temp_cabin_k + g_ash * temp_shell_k + g_am * temp_interior_k + q_occ + const.pwr_electronics_watts
+             + g_vent * temp_amb_k + q_source_watts)
+            / (k + g_ash + g_am + g_vent + conductance_source_watts_per_kelvin))
 
 
 @njit
@@ -316,16 +340,15 @@ def cabin_step(temp_shell_k, temp_interior_k, temp_cabin_k, temp_amb_k, speed_mp
         when heating the receiving node).  The air-node flows are evaluated at
         the new air temperature (backward Euler).
     """
-    (c_sh, c_m, c_a, sol_sh, sol_m, a_out, g_ash, g_am, rad, cp_air, _,
-     _, _, p_el) = const
+    g_ash = const.conductance_air_shell_watts_per_kelvin
+    g_am = const.conductance_air_interior_watts_per_kelvin
+    p_el = const.pwr_electronics_watts
 
     # --- cabin air, Eqs. (10)-(11), backward Euler (linear in T_cab) ---
     q_occ, g_vent = occupant_terms(occupants, const)
-    g_sup = mass_flow_supply_kgps * cp_air
-    k = c_a / dt_s
-    t_cab = ((k * temp_cabin_k + g_ash * temp_shell_k + g_am * temp_interior_k + q_occ + p_el
-              + g_vent * temp_amb_k + g_sup * temp_supply_k)
-             / (k + g_ash + g_am + g_vent + g_sup))
+    g_sup = mass_flow_supply_kgps * const.specific_heat_air_joules_per_kilogram_kelvin
+    t_cab = _air_node_kelvin(temp_shell_k, temp_interior_k, temp_cabin_k, temp_amb_k, occupants,
+                             g_sup * temp_supply_k, g_sup, dt_s, const)
     q_a_sh = g_ash * (temp_shell_k - t_cab)
     q_a_m = g_am * (temp_interior_k - t_cab)
     q_vent = g_vent * (temp_amb_k - t_cab)
@@ -333,23 +356,28 @@ def cabin_step(temp_shell_k, temp_interior_k, temp_cabin_k, temp_amb_k, speed_mp
 
     # --- shell, Eqs. (1)-(6), forward Euler ---
     irr = solar_direct_w_m2 + solar_diffuse_w_m2
-    q_sol_sh = sol_sh * irr
+    q_sol_sh = const.solar_shell_square_meters * irr
     h_e = h_exterior_watts_per_square_meter_kelvin(speed_mps)
-    q_e_sh = h_e * a_out * (temp_amb_k - temp_shell_k)
+    q_e_sh = h_e * const.area_shell_outer_square_meters * (temp_amb_k - temp_shell_k)
     ts2 = temp_shell_k * temp_shell_k
     tm2 = temp_interior_k * temp_interior_k
-    q_m_sh = rad * (tm2 * tm2 - ts2 * ts2)
+    q_m_sh = const.radiation_interior_shell_watts_per_kelvin4 * (tm2 * tm2 - ts2 * ts2)
     q_sh_conv = -q_a_sh
-    t_sh = temp_shell_k + (q_sol_sh + q_e_sh + q_m_sh + q_sh_conv) * dt_s / c_sh
+    t_sh = temp_shell_k + (q_sol_sh + q_e_sh + q_m_sh + q_sh_conv) * dt_s / const.capacitance_shell_joules_per_kelvin
 
     # --- interior mass, Eqs. (7)-(9), forward Euler ---
-    q_sol_m = sol_m * irr
+    q_sol_m = const.solar_interior_square_meters * irr
     q_m_conv = -q_a_m
     q_m_rad = -q_m_sh
-    t_m = temp_interior_k + (q_sol_m + q_m_conv + q_m_rad) * dt_s / c_m
+    t_m = temp_interior_k + (q_sol_m + q_m_conv + q_m_rad) * dt_s / const.capacitance_interior_joules_per_kelvin
 
-    return CabinStep(t_sh, t_m, t_cab, q_a_sh, q_a_m, q_occ, q_vent, p_el, q_sup,
-                     q_sol_sh, q_e_sh, q_m_sh, q_sh_conv, q_sol_m, q_m_conv, q_m_rad)
+    return CabinStep(
+        temp_shell_kelvin=t_sh, temp_interior_kelvin=t_m, temp_cabin_kelvin=t_cab,
+        load_shell_watts=q_a_sh, load_interior_mass_watts=q_a_m, load_occupants_watts=q_occ,
+        load_ventilation_watts=q_vent, load_electronics_watts=p_el, load_supply_air_watts=q_sup,
+        q_shell_solar_watts=q_sol_sh, q_shell_exterior_watts=q_e_sh, q_shell_radiation_watts=q_m_sh,
+        q_shell_convection_watts=q_sh_conv, q_interior_solar_watts=q_sol_m, q_interior_convection_watts=q_m_conv,
+        q_interior_radiation_watts=q_m_rad)
 
 
 @njit
@@ -384,12 +412,12 @@ def cabin_air_heat_demand(temp_shell_k, temp_interior_k, temp_cabin_k, temp_amb_
         (T_sup - T_set))`` with the same ``T_sup`` into :func:`cabin_step`
         reproduces ``T_cab = T_set`` (for ``Q / (T_sup - T_set) >= 0``).
     """
-    (_, _, c_a, _, _, _, g_ash, g_am, _, _, _, _, _, p_el) = const
     q_occ, g_vent = occupant_terms(occupants, const)
     t = temp_setpoint_k
-    q_other = (g_ash * (temp_shell_k - t) + g_am * (temp_interior_k - t) + q_occ + p_el
-               + g_vent * (temp_amb_k - t))
-    storage = 0.0 if math.isinf(dt_s) else c_a * (t - temp_cabin_k) / dt_s
+    q_other = (const.conductance_air_shell_watts_per_kelvin * (temp_shell_k - t)
+               + const.conductance_air_interior_watts_per_kelvin * (temp_interior_k - t) + q_occ
+               + const.pwr_electronics_watts + g_vent * (temp_amb_k - t))
+    storage = 0.0 if math.isinf(dt_s) else const.capacitance_air_joules_per_kelvin * (t - temp_cabin_k) / dt_s
     return storage - q_other
 
 
@@ -423,12 +451,9 @@ def supply_temperature_for_heat(temp_shell_k, temp_interior_k, temp_cabin_k, tem
     float
         Supply-air temperature, K.
     """
-    (_, _, c_a, _, _, _, g_ash, g_am, _, cp_air, _, _, _, p_el) = const
-    q_occ, g_vent = occupant_terms(occupants, const)
-    k = c_a / dt_s
-    t_cab = ((k * temp_cabin_k + g_ash * temp_shell_k + g_am * temp_interior_k + q_occ + p_el
-              + g_vent * temp_amb_k + q_supply_watts) / (k + g_ash + g_am + g_vent))
-    return t_cab + q_supply_watts / (mass_flow_supply_kgps * cp_air)
+    t_cab = _air_node_kelvin(temp_shell_k, temp_interior_k, temp_cabin_k, temp_amb_k, occupants, q_supply_watts,
+                             0.0, dt_s, const)
+    return t_cab + q_supply_watts / (mass_flow_supply_kgps * const.specific_heat_air_joules_per_kilogram_kelvin)
 
 
 class ClimateCommand(NamedTuple):
@@ -483,7 +508,7 @@ def cabin_climate_command(direction_prev, mode_prev, mode_last_conditioning, dem
     the minimum flow the supply temperature approaches the cabin instead; at
     the maximum flow the delivered heat is capped (``supply_limited``).
     """
-    cp = const.specific_heat_air
+    cp = const.specific_heat_air_joules_per_kilogram_kelvin
     q_on = ctl.pwr_cabin_mode_on_watts
     direction = 0
     if direction_prev != 0 and demand_watts * direction_prev > 0.0:
@@ -540,6 +565,6 @@ def supply_air_temperature(mode, q_to_air_watts, mass_flow_supply_kgps, temp_she
     if mass_flow_supply_kgps <= 0.0:
         return temp_cabin_k
     if mode == MODE_VENTILATION:
-        return temp_amb_k + q_to_air_watts / (mass_flow_supply_kgps * const.specific_heat_air)
+        return temp_amb_k + q_to_air_watts / (mass_flow_supply_kgps * const.specific_heat_air_joules_per_kilogram_kelvin)
     return supply_temperature_for_heat(temp_shell_k, temp_interior_k, temp_cabin_k, temp_amb_k, occupants,
                                        q_to_air_watts, mass_flow_supply_kgps, dt_s, const)

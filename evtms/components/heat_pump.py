@@ -41,35 +41,47 @@ import dataclasses
 import math
 from typing import NamedTuple
 
-from evtms.core.jit import njit
+from evtms.core.jit import compiled_overload, njit
 from evtms.components.control import MODE_COOLING, MODE_HEATING
 from evtms.components.fluids import FluidParameters, affinity_power_watts, effectiveness
-from evtms.core.parameters import ParameterError, ParameterSet, check_range, param
-from evtms.components.refrigerant import CycleTable, cycle_point, default_table, raw_properties, saturation_temperature
+from evtms.core.parameters import ParameterError, ParameterSet, cached_constants, check_range, param
+from evtms.components.refrigerant import (CycleTable, TableArrays, default_table, raw_properties,
+                                          saturation_temperature)
 
 __all__ = [
     "CompressorParameters",
     "CompressorConstants",
     "HeatPumpParameters",
+    "HeatPumpConstants",
+    "HeatPumpCircuit",
+    "HeatPumpState",
+    "off_state",
     "ExchangerStep",
     "cabin_exchanger_step",
+    "HeatingRequest",
+    "CoolingRequest",
+    "HeatingProblem",
+    "CoolingProblem",
+    "CompressorPoint",
+    "CycleSolution",
+    "ThermalRequest",
     "ThermalSystemStep",
     "thermal_system_step",
+    "FrontEndAirFlows",
     "front_end_air_flows",
-    "HeatPumpConstants",
-    "HeatPumpState",
     "fan_and_pump_power_watts",
     "heating_state",
     "cooling_state",
-    "affinity_power_watts",
     "compressor_efficiencies",
     "compressor_speed_rpm",
     "compressor_power_watts",
-    "cycle_point",
     "heating_step",
     "cooling_step",
     "solve_steady",
     "SOURCES",
+    "SOURCE_AIR",
+    "SOURCE_MOTOR",
+    "SOURCE_DUAL",
 ]
 
 SOURCES = ("air", "motor", "dual")
@@ -166,12 +178,17 @@ class CompressorParameters(ParameterSet):
                "; plausible range: ceiling of the volumetric map")
 
     def constants(self) -> "CompressorConstants":
-        """Coefficients and limits as a flat tuple for the compiled solver."""
+        """Coefficients and limits as a record for the compiled solver."""
         return CompressorConstants(
-            self.a1, self.a2, self.a3, self.a4, self.a5, self.a6, self.b1, self.b2, self.b3, self.b4, self.b5,
-            self.b6, self.eta_is_min, self.eta_is_max, self.eta_vol_min, self.eta_vol_max,
-            self.speed_min_rpm * 1e-3, 60.0 / self.displacement_cubic_meters, self.pressure_ratio_min,
-            self.speed_max_rpm, self.speed_ramp_rpm_per_second)
+            a1=self.a1, a2=self.a2, a3=self.a3, a4=self.a4, a5=self.a5, a6=self.a6,
+            b1=self.b1, b2=self.b2, b3=self.b3, b4=self.b4, b5=self.b5, b6=self.b6,
+            eta_is_min=self.eta_is_min, eta_is_max=self.eta_is_max,
+            eta_vol_min=self.eta_vol_min, eta_vol_max=self.eta_vol_max,
+            speed_min_krpm=self.speed_min_rpm * 1e-3,
+            rpm_per_volume_flow=60.0 / self.displacement_cubic_meters,
+            pressure_ratio_min=self.pressure_ratio_min,
+            speed_max_rpm=self.speed_max_rpm,
+            speed_ramp_rpm_per_second=self.speed_ramp_rpm_per_second)
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -296,13 +313,15 @@ class HeatPumpParameters(ParameterSet):
                                                       "; plausible range: rated flow 10-20 L/min")
 
     def constants(self, fluids: FluidParameters | None = None) -> "HeatPumpConstants":
-        """Values as a flat tuple for the compiled solver, with the air and coolant properties of ``fluids``."""
+        """Every value, by name, as a record for the compiled solver, with the air and coolant properties of
+        ``fluids`` (default :class:`evtms.components.fluids.FluidParameters`)."""
         fluids = fluids or FluidParameters()
-        return HeatPumpConstants(*(getattr(self, f) for f in HeatPumpConstants._fields[:-3]),
-                                 fluids.specific_heat_air_joules_per_kilogram_kelvin,
-                                 fluids.specific_heat_coolant_joules_per_kilogram_kelvin,
-                                 fluids.density_air_kilograms_per_cubic_meter
-                                 * self.area_front_heat_exchanger_square_meters * self.ram_air_velocity_ratio)
+        return HeatPumpConstants(
+            **self.values(),
+            specific_heat_air_joules_per_kilogram_kelvin=fluids.specific_heat_air_joules_per_kilogram_kelvin,
+            specific_heat_coolant_joules_per_kilogram_kelvin=fluids.specific_heat_coolant_joules_per_kilogram_kelvin,
+            mass_flow_ram_air_per_speed=fluids.density_air_kilograms_per_cubic_meter
+            * self.area_front_heat_exchanger_square_meters * self.ram_air_velocity_ratio)
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -313,7 +332,7 @@ class HeatPumpParameters(ParameterSet):
 
 
 class CompressorConstants(NamedTuple):
-    """:class:`CompressorParameters` as a flat tuple (speed minimum in krpm, ``60 / V_disp``)."""
+    """:class:`CompressorParameters` for the compiled solver (speed minimum in krpm, ``60 / V_disp``)."""
 
     a1: float
     a2: float
@@ -339,7 +358,8 @@ class CompressorConstants(NamedTuple):
 
 
 class HeatPumpConstants(NamedTuple):
-    """:class:`HeatPumpParameters` as a flat tuple (same names, same units)."""
+    """:class:`HeatPumpParameters` for the compiled solver (same names, same units) and the fluid properties it
+    needs."""
 
     ua_cabin_condenser_watts_per_kelvin: float
     ua_cabin_evaporator_watts_per_kelvin: float
@@ -414,18 +434,114 @@ class HeatPumpState(NamedTuple):
 #: Evaporator source codes of the compiled solver (order of :data:`SOURCES`).
 SOURCE_AIR, SOURCE_MOTOR, SOURCE_DUAL = 0, 1, 2
 
-# solver modes of _core / _reduce
-_HEATING, _COOLING = 0, 1
+
+class HeatPumpCircuit(NamedTuple):
+    """Constants of the compiled solver: heat exchangers, compressor and refrigerant properties."""
+
+    heat_pump: HeatPumpConstants
+    compressor: CompressorConstants
+    table: TableArrays  # refrigerant property table (evtms.components.refrigerant.CycleTable.arrays)
+    exact: bool  # evaluate refrigerant properties with CoolProp instead of the table
+
+
+class HeatingRequest(NamedTuple):
+    """Inputs of :func:`heating_state` (Fig. 1C), in the units of :func:`heating_step`."""
+
+    q_supply_watts: float  # heat asked for the cabin supply air
+    temp_air_in_celsius: float  # air entering the cabin heat exchanger
+    mass_flow_air_kilograms_per_second: float  # supply air through the cabin heat exchanger
+    temp_amb_celsius: float  # air at the outdoor heat exchanger
+    source: int  # SOURCE_AIR (S0), SOURCE_MOTOR (S1) or SOURCE_DUAL (S2)
+    temp_motor_coolant_celsius: float  # motor coolant entering the WHR heat exchanger (S1, S2)
+    mass_flow_motor_coolant_kilograms_per_second: float  # motor coolant through it (S1, S2)
+    q_whr_watts: float  # S2 set point of the heat drawn from the motor loop
+    mass_flow_outdoor_air_kilograms_per_second: float  # fan and ram air through the outdoor heat exchanger
+
+
+class CoolingRequest(NamedTuple):
+    """Inputs of :func:`cooling_state` (Fig. 1B), in the units of :func:`cooling_step`."""
+
+    q_cabin_watts: float  # sensible heat to take from the cabin supply air
+    temp_air_in_celsius: float  # air entering the cabin evaporator
+    mass_flow_air_kilograms_per_second: float
+    q_chiller_watts: float  # heat to take from the battery coolant
+    temp_battery_coolant_celsius: float  # coolant entering the chiller
+    mass_flow_battery_coolant_kilograms_per_second: float
+    temp_amb_celsius: float  # air at the outdoor heat exchanger (condenser)
+    mass_flow_outdoor_air_kilograms_per_second: float  # fan and ram air through it
+
+
+class HeatingProblem(NamedTuple):
+    """What the heating solver solves: its heat exchangers in effectiveness form (Eqs. 25-26), start and limit."""
+
+    temp_air_in_celsius: float
+    capacity_rate_air_watts_per_kelvin: float  # m_air c_air through the cabin condenser
+    effectiveness_condenser: float  # 1 - exp(-UA / (m_air c_air)), Eq. (25)
+    temp_amb_celsius: float
+    conductance_air_source_watts_per_kelvin: float  # eps_o C_o of the outdoor evaporator (0: closed), Eq. (26)
+    temp_motor_coolant_celsius: float
+    conductance_motor_source_watts_per_kelvin: float  # eps_m C_m of the WHR evaporator (0: closed), Eq. (26)
+    q_motor_max_watts: float  # cap of the motor branch: q_whr in S2, infinite in S1
+    pwr_compressor_start_watts: float  # compressor power of a nearby solution (warm start), NaN for none
+    speed_start_rpm: float  # its speed, NaN for none
+    speed_max_rpm: float  # highest speed of this step (compressor limit, speed ramp)
+
+
+class CoolingProblem(NamedTuple):
+    """What the cooling solver solves: both evaporators and the outdoor condenser (Eqs. 25-26), start and limit."""
+
+    q_cabin_watts: float
+    temp_cabin_air_in_celsius: float
+    capacity_rate_cabin_air_watts_per_kelvin: float  # m_air c_air (1 while the cabin branch is closed)
+    effectiveness_cabin_evaporator: float  # Eq. (26)
+    q_chiller_watts: float
+    temp_battery_coolant_celsius: float
+    capacity_rate_coolant_watts_per_kelvin: float  # m_cool c_cool (1 while the chiller is closed)
+    effectiveness_chiller: float  # Eq. (26)
+    temp_amb_celsius: float
+    conductance_outdoor_watts_per_kelvin: float  # eps_o C_o of the outdoor condenser, Eq. (25)
+    pwr_compressor_start_watts: float  # as in HeatingProblem
+    speed_start_rpm: float
+    speed_max_rpm: float
+
+
+class CompressorPoint(NamedTuple):
+    """The compressor at fixed saturation temperatures, Eqs. (21)-(24) (SI)."""
+
+    p_evap_pa: float
+    p_cond_pa: float
+    mass_flow_kilograms_per_second: float
+    speed_rpm: float  # Eq. (21)
+    eta_is: float  # Eq. (23)
+    eta_vol: float  # Eq. (24)
+    pwr_compressor_watts: float  # Eq. (22)
+    q_evap_watts: float  # m (h_suction - h_liquid), refrigerant side of the evaporators
+
+
+class CycleSolution(NamedTuple):
+    """A steady cycle of the heating or the cooling solver for one duty."""
+
+    temp_evap_celsius: float
+    temp_cond_celsius: float
+    compressor: CompressorPoint
+    q_evap_cabin_watts: float  # cooling: duty of the cabin evaporator (0 in heating)
+    q_evap_battery_watts: float  # cooling: duty of the chiller (0 in heating)
+    feasible: bool  # within the speed, pressure-ratio and saturation-temperature limits
 
 
 # --------------------------------------------------------------------------- #
 # Component relations
 # --------------------------------------------------------------------------- #
 @njit
-def _off_state():
+def off_state():
+    """The state of a heat pump that does not run: NaN temperatures and pressures, zeros elsewhere."""
     nan = math.nan
-    return HeatPumpState(nan, nan, nan, nan, 0.0, 0.0, 0.0, 0.0, 0.0,
-                         0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False, 0.0, 0.0)
+    return HeatPumpState(
+        temp_evap_celsius=nan, temp_cond_celsius=nan, p_evap_pa=nan, p_cond_pa=nan,
+        mass_flow_kilograms_per_second=0.0, speed_rpm=0.0, eta_is=0.0, eta_vol=0.0, pwr_compressor_watts=0.0,
+        q_cond_watts=0.0, q_evap_air_watts=0.0, q_evap_motor_watts=0.0, q_evap_battery_watts=0.0,
+        q_evap_cabin_watts=0.0, pwr_fans_watts=0.0, cop=0.0, limited=False, pwr_pumps_watts=0.0,
+        pressure_ratio=0.0)
 
 
 class ExchangerStep(NamedTuple):
@@ -540,7 +656,7 @@ def compressor_efficiencies(pressure_ratio: float, speed_rpm: float, comp: Compr
     at the minimum speed, so the efficiencies are evaluated there.  This is
     the function the solver uses.
     """
-    return _efficiencies(comp.constants(), float(pressure_ratio), float(speed_rpm))
+    return _efficiencies(cached_constants(comp), float(pressure_ratio), float(speed_rpm))
 
 
 def compressor_speed_rpm(mass_flow_kilograms_per_second: float, rho_suction_kg_per_m3: float,
@@ -563,14 +679,21 @@ def compressor_power_watts(mass_flow_kilograms_per_second: float, dh_isentropic_
 # Solver
 # --------------------------------------------------------------------------- #
 @njit
-def _compressor(tab, exact, hpc, te, tc, q_cond, q_evap, cc, n):
+def _compressor(circuit, te, tc, q_cond, q_evap, n):
     """Compressor at fixed saturation temperatures, Eqs. (21)-(24).
 
     Exactly one of ``q_cond`` / ``q_evap`` (W) is finite (the other NaN);
     the speed ``n`` (rpm) is a warm start for the efficiency/speed fixed
-    point.  Returns (p_e, p_c, m, N, eta_is, eta_vol, W, q_evap_refrigerant).
+    point.
+
+    Returns
+    -------
+    CompressorPoint
     """
-    p_e, p_c, h_suc, h_liq, rho, dh = raw_properties(tab, exact, hpc.superheat_kelvin, hpc.subcool_kelvin, te, tc)
+    hpc = circuit.heat_pump
+    cc = circuit.compressor
+    p_e, p_c, h_suc, h_liq, rho, dh = raw_properties(circuit.table, circuit.exact, hpc.superheat_kelvin,
+                                                     hpc.subcool_kelvin, te, tc)
     pr = p_c / p_e
     given_cond = not math.isnan(q_cond)
     dq = h_suc - h_liq
@@ -588,33 +711,49 @@ def _compressor(tab, exact, hpc, te, tc, q_cond, q_evap, cc, n):
             n = n_new
             break
         n = n_new
-    return p_e, p_c, m, n, e, v, _power(m, dh, e), m * dq
+    return CompressorPoint(p_evap_pa=p_e, p_cond_pa=p_c, mass_flow_kilograms_per_second=m, speed_rpm=n, eta_is=e,
+                           eta_vol=v, pwr_compressor_watts=_power(m, dh, e), q_evap_watts=m * dq)
 
 
 @njit
-def _dual_source(t, t_amb, k_air, t_mot, k_mot, q_whr):
-    """(q_air, q_motor) the parallel evaporators give at saturation temperature t."""
-    qa = k_air * (t_amb - t) if k_air > 0.0 else 0.0
+def _no_compressor_point():
+    """A placeholder :class:`CompressorPoint` (zeros) before the first solver iteration."""
+    return CompressorPoint(p_evap_pa=0.0, p_cond_pa=0.0, mass_flow_kilograms_per_second=0.0, speed_rpm=0.0,
+                           eta_is=0.0, eta_vol=0.0, pwr_compressor_watts=0.0, q_evap_watts=0.0)
+
+
+@njit
+def _source_heat(prob, t):
+    """(q_air, q_motor) the parallel evaporators of :class:`HeatingProblem` ``prob`` give at saturation
+    temperature ``t`` (Eq. 26; a branch colder than the refrigerant gives nothing, the motor branch is capped)."""
+    k_air = prob.conductance_air_source_watts_per_kelvin
+    k_mot = prob.conductance_motor_source_watts_per_kelvin
+    qa = k_air * (prob.temp_amb_celsius - t) if k_air > 0.0 else 0.0
     if qa < 0.0:
         qa = 0.0
-    qm = k_mot * (t_mot - t) if k_mot > 0.0 else 0.0
+    qm = k_mot * (prob.temp_motor_coolant_celsius - t) if k_mot > 0.0 else 0.0
     if qm < 0.0:
         qm = 0.0
-    if qm > q_whr:
-        qm = q_whr
+    if qm > prob.q_motor_max_watts:
+        qm = prob.q_motor_max_watts
     return qa, qm
 
 
 @njit
-def _invert_source(q_need, t_amb, k_air, t_mot, k_mot, q_whr):
-    """Saturation temperature at which the evaporator side supplies ``q_need``.
+def _source_temperature(prob, q_need):
+    """Saturation temperature at which the evaporator side of ``prob`` supplies ``q_need``.
 
-    The supply is continuous, piecewise linear and non-increasing in the
-    saturation temperature; it is inverted segment by segment.  Returns
-    ``+inf`` if ``q_need <= 0``.
+    The supply (:func:`_source_heat`) is continuous, piecewise linear and
+    non-increasing in the saturation temperature; it is inverted segment by
+    segment.  Returns ``+inf`` if ``q_need <= 0``.
     """
     if q_need <= 0.0:
         return math.inf
+    t_amb = prob.temp_amb_celsius
+    k_air = prob.conductance_air_source_watts_per_kelvin
+    t_mot = prob.temp_motor_coolant_celsius
+    k_mot = prob.conductance_motor_source_watts_per_kelvin
+    q_whr = prob.q_motor_max_watts
     # break points of the piecewise-linear supply (at most three), sorted descending
     p0 = p1 = p2 = -math.inf
     npts = 0
@@ -647,7 +786,7 @@ def _invert_source(q_need, t_amb, k_air, t_mot, k_mot, q_whr):
     q_hi = 0.0
     for k in range(1, npts):
         t_lo = p1 if k == 1 else p2
-        qa, qm = _dual_source(t_lo, t_amb, k_air, t_mot, k_mot, q_whr)
+        qa, qm = _source_heat(prob, t_lo)
         q_lo = qa + qm
         if q_lo >= q_need:
             if q_lo == q_hi:
@@ -662,15 +801,20 @@ def _invert_source(q_need, t_amb, k_air, t_mot, k_mot, q_whr):
 
 
 @njit
-def _heating_core(q, a, tab, exact, hpc, cc, w0, n0):
-    """Steady heating state for supply heat ``q``; returns (11-tuple, feasible).
+def _heating_core(q, prob, circuit):
+    """Steady heating cycle for supply heat ``q`` (W) of :class:`HeatingProblem` ``prob``.
 
-    ``a = (t_air_in, c_air, eps_c, t_amb, k_air, t_mot, k_mot, q_whr, 0, 0)``;
-    ``w0`` (compressor power, W) and ``n0`` (speed, rpm), if finite, are a
-    nearby solution that starts the iterations (warm start).
+    The warm start of ``prob`` (compressor power and speed of a nearby
+    solution), if finite, starts the iterations.
+
+    Returns
+    -------
+    CycleSolution
     """
-    t_air_in, c_air, eps_c, t_amb, k_air, t_mot, k_mot, q_whr = a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7]
-    tc = t_air_in + q / (c_air * eps_c)           # Eq. (25), eps-NTU form
+    hpc = circuit.heat_pump
+    cc = circuit.compressor
+    tc = prob.temp_air_in_celsius + q / (prob.capacity_rate_air_watts_per_kelvin
+                                         * prob.effectiveness_condenser)  # Eq. (25), eps-NTU form
     feasible = tc <= hpc.temp_cond_max_celsius
     if not feasible:
         tc = hpc.temp_cond_max_celsius
@@ -681,48 +825,56 @@ def _heating_core(q, a, tab, exact, hpc, cc, w0, n0):
         t_max = hpc.temp_evap_max_celsius
     t_min = hpc.temp_evap_min_celsius
     # first guess: compressor work ~ 1/3.5 of the heat, or the warm-start work
+    w0 = prob.pwr_compressor_start_watts
     w_guess = q / 3.5 if math.isnan(w0) else w0
-    te = _invert_source(q - w_guess, t_amb, k_air, t_mot, k_mot, q_whr)
+    te = _source_temperature(prob, q - w_guess)
     te = t_min if te < t_min else (t_max if te > t_max else te)
-    n = 3000.0 if math.isnan(n0) else n0
+    n = 3000.0 if math.isnan(prob.speed_start_rpm) else prob.speed_start_rpm
     floor_short = False
     first = True
-    sol = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    point = _no_compressor_point()
     for _ in range(40):
-        sol = _compressor(tab, exact, hpc, te, tc, q, math.nan, cc, n)
-        n = sol[3]
+        point = _compressor(circuit, te, tc, q, math.nan, n)
+        n = point.speed_rpm
         if first:
             # minimum pressure ratio caps the evaporating pressure
-            t_pr = saturation_temperature(tab, exact, sol[1] / cc.pressure_ratio_min)
+            t_pr = saturation_temperature(circuit.table, circuit.exact, point.p_cond_pa / cc.pressure_ratio_min)
             if t_pr < t_max:
                 t_max = t_pr
             first = False
-        te_new = _invert_source(sol[7], t_amb, k_air, t_mot, k_mot, q_whr)
+        te_new = _source_temperature(prob, point.q_evap_watts)
         floor_short = te_new < t_min
         te_new = t_min if te_new < t_min else (t_max if te_new > t_max else te_new)
         if -2e-3 < te_new - te < 2e-3:
             break
         te = te_new
-    if floor_short or n > cc.speed_max_rpm:
+    if floor_short or n > prob.speed_max_rpm:
         feasible = False
-    return (te, tc, sol[0], sol[1], sol[2], sol[3], sol[4], sol[5], sol[6], sol[7], 0.0), feasible
+    return CycleSolution(temp_evap_celsius=te, temp_cond_celsius=tc, compressor=point, q_evap_cabin_watts=0.0,
+                         q_evap_battery_watts=0.0, feasible=feasible)
 
 
 @njit
-def _cooling_core(s, a, tab, exact, hpc, cc, w0, n0):
-    """Steady cooling state with both loads scaled by ``s``; returns (11-tuple, feasible).
+def _cooling_core(s, prob, circuit):
+    """Steady cooling cycle of :class:`CoolingProblem` ``prob`` with both duties scaled by ``s``.
 
-    ``a = (q_cab, t_cab, k_cab_c, eps_cab, q_ch, t_bat, k_bat_c, eps_bat, t_amb, k_out)``;
-    ``w0``/``n0`` as in :func:`_heating_core`.
+    Warm start as in :func:`_heating_core`.
+
+    Returns
+    -------
+    CycleSolution
     """
-    q_cab, t_cab, k_cab_c, eps_cab, q_ch, t_bat, k_bat_c, eps_bat, t_amb, k_out = a
-    qc = s * q_cab
-    qb = s * q_ch
+    hpc = circuit.heat_pump
+    cc = circuit.compressor
+    qc = s * prob.q_cabin_watts
+    qb = s * prob.q_chiller_watts
     te = math.inf
     if qc > 0.0:
-        te = t_cab - qc / (eps_cab * k_cab_c)      # Eq. (26), cabin evaporator
+        te = prob.temp_cabin_air_in_celsius - qc / (prob.effectiveness_cabin_evaporator
+                                                    * prob.capacity_rate_cabin_air_watts_per_kelvin)  # Eq. (26)
     if qb > 0.0:
-        t_b = t_bat - qb / (eps_bat * k_bat_c)      # Eq. (26), chiller (glycol side)
+        t_b = prob.temp_battery_coolant_celsius - qb / (prob.effectiveness_chiller
+                                                        * prob.capacity_rate_coolant_watts_per_kelvin)  # Eq. (26)
         if t_b < te:
             te = t_b
     feasible = True
@@ -736,55 +888,67 @@ def _cooling_core(s, a, tab, exact, hpc, cc, w0, n0):
     if tc_min < hpc.temp_cond_min_celsius:
         tc_min = hpc.temp_cond_min_celsius
     tc_max = hpc.temp_cond_max_celsius
+    t_amb = prob.temp_amb_celsius
+    k_out = prob.conductance_outdoor_watts_per_kelvin
     # first guess: compressor work ~ 1/4 of the evaporator duty, or the warm-start work
+    w0 = prob.pwr_compressor_start_watts
     tc = t_amb + (q_e * 1.25 if math.isnan(w0) else q_e + w0) / k_out
-    n = 3000.0 if math.isnan(n0) else n0
+    n = 3000.0 if math.isnan(prob.speed_start_rpm) else prob.speed_start_rpm
     first = True
     over = False
-    sol = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    point = _no_compressor_point()
     for _ in range(40):
         tc = tc_min if tc < tc_min else (tc_max if tc > tc_max else tc)
-        sol = _compressor(tab, exact, hpc, te, tc, math.nan, q_e, cc, n)
-        n = sol[3]
+        point = _compressor(circuit, te, tc, math.nan, q_e, n)
+        n = point.speed_rpm
         if first:
             # minimum pressure ratio keeps the condensing pressure up
             first = False
-            t_pr = saturation_temperature(tab, exact, sol[0] * cc.pressure_ratio_min)
+            t_pr = saturation_temperature(circuit.table, circuit.exact, point.p_evap_pa * cc.pressure_ratio_min)
             if t_pr > tc_min:
                 tc_min = t_pr
                 if tc < tc_min:
                     continue
-        tc_new = t_amb + (q_e + sol[6]) / k_out    # Eq. (25), outdoor condenser
+        tc_new = t_amb + (q_e + point.pwr_compressor_watts) / k_out    # Eq. (25), outdoor condenser
         over = tc_new > tc_max
         tc_new = tc_min if tc_new < tc_min else (tc_max if tc_new > tc_max else tc_new)
         if -2e-3 < tc_new - tc < 2e-3:
             break
         tc = tc_new
-    if over or n > cc.speed_max_rpm:
+    if over or n > prob.speed_max_rpm:
         feasible = False
-    return (te, tc, sol[0], sol[1], sol[2], sol[3], sol[4], sol[5], sol[6], qc, qb), feasible
+    return CycleSolution(temp_evap_celsius=te, temp_cond_celsius=tc, compressor=point, q_evap_cabin_watts=qc,
+                         q_evap_battery_watts=qb, feasible=feasible)
+
+
+def _cycle(duty, prob, circuit):
+    """Steady cycle of ``prob`` at ``duty``: :func:`_heating_core` for a :class:`HeatingProblem` (duty = heat, W),
+    :func:`_cooling_core` for a :class:`CoolingProblem` (duty = load scale factor)."""
+    core = _heating_core if isinstance(prob, HeatingProblem) else _cooling_core
+    return core(duty, prob, circuit)
+
+
+@compiled_overload(_cycle)
+def _cycle_compiled(duty, prob, circuit):
+    """:func:`_cycle` in compiled code, the solver chosen by the type of ``prob`` at compile time."""
+    if prob.instance_class is HeatingProblem:
+        return lambda duty, prob, circuit: _heating_core(duty, prob, circuit)
+    if prob.instance_class is CoolingProblem:
+        return lambda duty, prob, circuit: _cooling_core(duty, prob, circuit)
+    return None
 
 
 @njit
-def _core(mode, q, a, tab, exact, hpc, cc, w0, n0):
-    if mode == _HEATING:
-        return _heating_core(q, a, tab, exact, hpc, cc, w0, n0)
-    return _cooling_core(q, a, tab, exact, hpc, cc, w0, n0)
-
-
-@njit
-def _reduce(mode, q_req, a, tab, exact, hpc, cc, w0, n0, sol_req, q0):
+def _reduce(q_req, prob, circuit, sol_req, q0):
     """Largest feasible duty below ``q_req``.
 
     Parameters
     ----------
-    mode : int
-        Heating (duty = heat in W) or cooling (duty = load scale factor).
     q_req : float
-        Requested duty.
-    a, tab, exact, hpc, cc, w0, n0
-        Remaining arguments of the core solver.
-    sol_req : tuple
+        Requested duty (:func:`_cycle`).
+    prob : HeatingProblem or CoolingProblem
+    circuit : HeatPumpCircuit
+    sol_req : CycleSolution
         Solution at ``q_req`` (already computed by the caller).
     q0 : float
         Estimate of the limited duty (e.g. from the previous time step),
@@ -792,7 +956,7 @@ def _reduce(mode, q_req, a, tab, exact, hpc, cc, w0, n0, sol_req, q0):
 
     Returns
     -------
-    tuple
+    CycleSolution
         The feasible solution at the lower bracket end.
 
     Notes
@@ -804,11 +968,11 @@ def _reduce(mode, q_req, a, tab, exact, hpc, cc, w0, n0, sol_req, q0):
     bisection otherwise.  A trial is accepted when feasible and within
     2 rpm of the maximum speed.
     """
-    n_max = cc.speed_max_rpm
+    n_max = prob.speed_max_rpm
     n_aim = n_max - 1.0
     lo, hi = 0.0, q_req
     f_lo = -n_max
-    f_hi = sol_req[5] - n_max
+    f_hi = sol_req.compressor.speed_rpm - n_max
     sol_lo = sol_req
     have_lo = False
     side = 0
@@ -822,9 +986,10 @@ def _reduce(mode, q_req, a, tab, exact, hpc, cc, w0, n0, sol_req, q0):
                 q_try = min(max(q_try, lo + 1e-3 * (hi - lo)), hi - 1e-3 * (hi - lo))
             else:
                 q_try = 0.5 * (lo + hi)
-        sol, ok = _core(mode, q_try, a, tab, exact, hpc, cc, w0, n0)
-        f = sol[5] - n_max
-        if ok:
+        sol = _cycle(q_try, prob, circuit)
+        n_try = sol.compressor.speed_rpm
+        f = n_try - n_max
+        if sol.feasible:
             lo, f_lo, sol_lo, have_lo = q_try, f, sol, True
             if side == -1:
                 f_hi *= 0.5
@@ -839,7 +1004,7 @@ def _reduce(mode, q_req, a, tab, exact, hpc, cc, w0, n0, sol_req, q0):
             side = 1
         if hi - lo <= 1e-4 * q_req:
             break
-        q_cur, f_cur = q_try, sol[5] - n_aim
+        q_cur, f_cur = q_try, n_try - n_aim
         q_try = math.nan
         if f_hi > 0.0 and not math.isnan(q_prev) and f_cur != f_prev:
             q_sec = q_cur - f_cur * (q_cur - q_prev) / (f_cur - f_prev)
@@ -847,17 +1012,14 @@ def _reduce(mode, q_req, a, tab, exact, hpc, cc, w0, n0, sol_req, q0):
                 q_try = q_sec
         q_prev, f_prev = q_cur, f_cur
     if not have_lo:
-        sol_lo, _ = _core(mode, max(lo, 1e-6 * q_req), a, tab, exact, hpc, cc, w0, n0)
+        sol_lo = _cycle(max(lo, 1e-6 * q_req), prob, circuit)
     return sol_lo
 
 
 @njit
-def _with_speed_limit(cc, speed_limit_rpm):
-    """``cc`` with its maximum speed lowered to ``speed_limit_rpm`` (e.g. by the speed ramp)."""
-    n = speed_limit_rpm if speed_limit_rpm < cc.speed_max_rpm else cc.speed_max_rpm
-    return CompressorConstants(cc.a1, cc.a2, cc.a3, cc.a4, cc.a5, cc.a6, cc.b1, cc.b2, cc.b3, cc.b4, cc.b5, cc.b6,
-                               cc.eta_is_min, cc.eta_is_max, cc.eta_vol_min, cc.eta_vol_max, cc.speed_min_krpm,
-                               cc.rpm_per_volume_flow, cc.pressure_ratio_min, n, cc.speed_ramp_rpm_per_second)
+def _speed_max_rpm(cc, speed_limit_rpm):
+    """Highest compressor speed of a step: the compressor's maximum or ``speed_limit_rpm`` (speed ramp)."""
+    return speed_limit_rpm if speed_limit_rpm < cc.speed_max_rpm else cc.speed_max_rpm
 
 
 @njit
@@ -869,21 +1031,29 @@ def _warm(guess):
 
 
 @njit
-def heating_state(q_supply, temp_air_in, mass_flow_air, temp_amb, source, temp_motor_coolant,
-                  mass_flow_motor_coolant, q_whr, tab, exact, hpc, cc, guess, mass_flow_outdoor_air, speed_limit_rpm):
+def heating_state(request, guess, speed_limit_rpm, circuit):
     """Compiled heating step (no argument validation): see :func:`heating_step`.
 
-    ``source`` is :data:`SOURCE_AIR`, :data:`SOURCE_MOTOR` or
-    :data:`SOURCE_DUAL`; ``guess`` a :class:`HeatPumpState` (the previous
-    step's, or an off state); ``mass_flow_outdoor_air`` the air through the
-    outdoor heat exchanger (fan and ram air, kg/s); ``speed_limit_rpm`` the
-    speed the compressor may reach in this step (its speed ramp).
+    Parameters
+    ----------
+    request : HeatingRequest
+    guess : HeatPumpState
+        The previous step's state, or :func:`off_state` (warm start).
+    speed_limit_rpm : float
+        The speed the compressor may reach in this step (its speed ramp).
+    circuit : HeatPumpCircuit
+
+    Returns
+    -------
+    HeatPumpState
     """
+    q_supply = request.q_supply_watts
     if q_supply == 0.0:
-        return _off_state()
-    cc = _with_speed_limit(cc, speed_limit_rpm)
+        return off_state()
+    hpc = circuit.heat_pump
+    source = request.source
+    mass_flow_air = request.mass_flow_air_kilograms_per_second
     c_air = mass_flow_air * hpc.specific_heat_air_joules_per_kilogram_kelvin
-    eps_c = effectiveness(hpc.ua_cabin_condenser_watts_per_kelvin, c_air)
     k_air = 0.0
     k_mot = 0.0
     t_mot = 0.0
@@ -891,82 +1061,122 @@ def heating_state(q_supply, temp_air_in, mass_flow_air, temp_amb, source, temp_m
     m_cool = 0.0
     m_out = 0.0
     if source != SOURCE_MOTOR:
-        m_out = mass_flow_outdoor_air
+        m_out = request.mass_flow_outdoor_air_kilograms_per_second
         c_o = m_out * hpc.specific_heat_air_joules_per_kilogram_kelvin
         k_air = effectiveness(hpc.ua_outdoor_hx_watts_per_kelvin, c_o) * c_o
     if source != SOURCE_AIR:
-        t_mot = temp_motor_coolant
-        m_cool = mass_flow_motor_coolant
+        t_mot = request.temp_motor_coolant_celsius
+        m_cool = request.mass_flow_motor_coolant_kilograms_per_second
         c_m = m_cool * hpc.specific_heat_coolant_joules_per_kilogram_kelvin
         k_mot = effectiveness(hpc.ua_motor_hx_watts_per_kelvin, c_m) * c_m
-        q_cap = q_whr if source == SOURCE_DUAL else math.inf
+        q_cap = request.q_whr_watts if source == SOURCE_DUAL else math.inf
     w0, n0 = _warm(guess)
-    a = (temp_air_in, c_air, eps_c, temp_amb, k_air, t_mot, k_mot, q_cap, 0.0, 0.0)
-    sol, ok = _heating_core(q_supply, a, tab, exact, hpc, cc, w0, n0)
+    prob = HeatingProblem(
+        temp_air_in_celsius=request.temp_air_in_celsius, capacity_rate_air_watts_per_kelvin=c_air,
+        effectiveness_condenser=effectiveness(hpc.ua_cabin_condenser_watts_per_kelvin, c_air),
+        temp_amb_celsius=request.temp_amb_celsius, conductance_air_source_watts_per_kelvin=k_air,
+        temp_motor_coolant_celsius=t_mot, conductance_motor_source_watts_per_kelvin=k_mot, q_motor_max_watts=q_cap,
+        pwr_compressor_start_watts=w0, speed_start_rpm=n0,
+        speed_max_rpm=_speed_max_rpm(circuit.compressor, speed_limit_rpm))
+    sol = _heating_core(q_supply, prob, circuit)
     limited = False
-    if not ok:
+    if not sol.feasible:
         limited = True
         q0 = guess.q_cond_watts if not math.isnan(w0) else math.nan
-        sol = _reduce(_HEATING, q_supply, a, tab, exact, hpc, cc, w0, n0, sol, q0)
-    te, tc, p_e, p_c, m, n, e, v, w, qe = sol[0], sol[1], sol[2], sol[3], sol[4], sol[5], sol[6], sol[7], sol[8], sol[9]
+        sol = _reduce(q_supply, prob, circuit, sol, q0)
+    pt = sol.compressor
+    qe = pt.q_evap_watts
+    w = pt.pwr_compressor_watts
     q_del = qe + w
     if source == SOURCE_AIR:
         qa, qm = qe, 0.0
     elif source == SOURCE_MOTOR:
         qa, qm = 0.0, qe
     else:
-        qa, qm = _dual_source(te, temp_amb, k_air, t_mot, k_mot, q_cap)
+        qa, qm = _source_heat(prob, sol.temp_evap_celsius)
         tot = qa + qm
         if tot > 0.0:
             qa, qm = qe * qa / tot, qe * qm / tot
         else:
             qa, qm = qe, 0.0
     fans, pumps = fan_and_pump_power_watts(hpc, mass_flow_air, m_out, 0.0, 0.0, m_cool)
-    return HeatPumpState(te, tc, p_e, p_c, m, n, e, v, w, q_del, qa, qm, 0.0, 0.0,
-                         fans, q_del / w, limited, pumps, p_c / p_e)
+    return HeatPumpState(
+        temp_evap_celsius=sol.temp_evap_celsius, temp_cond_celsius=sol.temp_cond_celsius, p_evap_pa=pt.p_evap_pa,
+        p_cond_pa=pt.p_cond_pa, mass_flow_kilograms_per_second=pt.mass_flow_kilograms_per_second,
+        speed_rpm=pt.speed_rpm, eta_is=pt.eta_is, eta_vol=pt.eta_vol, pwr_compressor_watts=w, q_cond_watts=q_del,
+        q_evap_air_watts=qa, q_evap_motor_watts=qm, q_evap_battery_watts=0.0, q_evap_cabin_watts=0.0,
+        pwr_fans_watts=fans, cop=q_del / w, limited=limited, pwr_pumps_watts=pumps,
+        pressure_ratio=pt.p_cond_pa / pt.p_evap_pa)
 
 
 @njit
-def cooling_state(q_cabin, temp_air_in, mass_flow_air, q_chiller, temp_battery_coolant,
-                  mass_flow_battery_coolant, temp_amb, tab, exact, hpc, cc, guess, mass_flow_outdoor_air,
-                  speed_limit_rpm):
-    """Compiled cooling step (no argument validation): see :func:`cooling_step` and :func:`heating_state`."""
+def cooling_state(request, guess, speed_limit_rpm, circuit):
+    """Compiled cooling step (no argument validation): see :func:`cooling_step`.
+
+    Parameters
+    ----------
+    request : CoolingRequest
+    guess, speed_limit_rpm, circuit
+        As in :func:`heating_state`.
+
+    Returns
+    -------
+    HeatPumpState
+    """
+    q_cabin = request.q_cabin_watts
+    q_chiller = request.q_chiller_watts
     if q_cabin == 0.0 and q_chiller == 0.0:
-        return _off_state()
-    cc = _with_speed_limit(cc, speed_limit_rpm)
+        return off_state()
+    hpc = circuit.heat_pump
     k_cab_c = 1.0
     eps_cab = 1.0
     m_air = 0.0
     if q_cabin > 0.0:
-        m_air = mass_flow_air
+        m_air = request.mass_flow_air_kilograms_per_second
         k_cab_c = m_air * hpc.specific_heat_air_joules_per_kilogram_kelvin
         eps_cab = effectiveness(hpc.ua_cabin_evaporator_watts_per_kelvin, k_cab_c)
     k_bat_c = 1.0
     eps_bat = 1.0
     m_bat = 0.0
     if q_chiller > 0.0:
-        m_bat = mass_flow_battery_coolant
+        m_bat = request.mass_flow_battery_coolant_kilograms_per_second
         k_bat_c = m_bat * hpc.specific_heat_coolant_joules_per_kilogram_kelvin
         eps_bat = effectiveness(hpc.ua_chiller_watts_per_kelvin, k_bat_c)
-    m_out = mass_flow_outdoor_air
+    m_out = request.mass_flow_outdoor_air_kilograms_per_second
     c_o = m_out * hpc.specific_heat_air_joules_per_kilogram_kelvin
-    k_out = effectiveness(hpc.ua_outdoor_hx_watts_per_kelvin, c_o) * c_o
     w0, n0 = _warm(guess)
-    a = (q_cabin, temp_air_in, k_cab_c, eps_cab, q_chiller, temp_battery_coolant, k_bat_c, eps_bat, temp_amb, k_out)
-    sol, ok = _cooling_core(1.0, a, tab, exact, hpc, cc, w0, n0)
+    prob = CoolingProblem(
+        q_cabin_watts=q_cabin, temp_cabin_air_in_celsius=request.temp_air_in_celsius,
+        capacity_rate_cabin_air_watts_per_kelvin=k_cab_c, effectiveness_cabin_evaporator=eps_cab,
+        q_chiller_watts=q_chiller, temp_battery_coolant_celsius=request.temp_battery_coolant_celsius,
+        capacity_rate_coolant_watts_per_kelvin=k_bat_c, effectiveness_chiller=eps_bat,
+        temp_amb_celsius=request.temp_amb_celsius,
+        conductance_outdoor_watts_per_kelvin=effectiveness(hpc.ua_outdoor_hx_watts_per_kelvin, c_o) * c_o,
+        pwr_compressor_start_watts=w0, speed_start_rpm=n0,
+        speed_max_rpm=_speed_max_rpm(circuit.compressor, speed_limit_rpm))
+    sol = _cooling_core(1.0, prob, circuit)
     limited = False
-    if not ok:
+    if not sol.feasible:
         limited = True
         s0 = math.nan
         if not math.isnan(w0):
             # scale factor that reproduces the guess's delivered evaporator duty
             s0 = (guess.q_evap_cabin_watts + guess.q_evap_battery_watts) / (q_cabin + q_chiller)
-        sol = _reduce(_COOLING, 1.0, a, tab, exact, hpc, cc, w0, n0, sol, s0)
-    te, tc, p_e, p_c, m, n, e, v, w, qc, qb = sol
+        sol = _reduce(1.0, prob, circuit, sol, s0)
+    pt = sol.compressor
+    qc = sol.q_evap_cabin_watts
+    qb = sol.q_evap_battery_watts
+    w = pt.pwr_compressor_watts
     q_e = qc + qb
+    cop = q_e / w if w > 0.0 else 0.0
     fans, pumps = fan_and_pump_power_watts(hpc, m_air, m_out, 0.0, m_bat if qb > 0.0 else 0.0, 0.0)
-    return HeatPumpState(te, tc, p_e, p_c, m, n, e, v, w, q_e + w, 0.0, 0.0, qb, qc,
-                         fans, q_e / w if w > 0.0 else 0.0, limited, pumps, p_c / p_e)
+    return HeatPumpState(
+        temp_evap_celsius=sol.temp_evap_celsius, temp_cond_celsius=sol.temp_cond_celsius, p_evap_pa=pt.p_evap_pa,
+        p_cond_pa=pt.p_cond_pa, mass_flow_kilograms_per_second=pt.mass_flow_kilograms_per_second,
+        speed_rpm=pt.speed_rpm, eta_is=pt.eta_is, eta_vol=pt.eta_vol, pwr_compressor_watts=w, q_cond_watts=q_e + w,
+        q_evap_air_watts=0.0, q_evap_motor_watts=0.0, q_evap_battery_watts=qb, q_evap_cabin_watts=qc,
+        pwr_fans_watts=fans, cop=cop, limited=limited, pwr_pumps_watts=pumps,
+        pressure_ratio=pt.p_cond_pa / pt.p_evap_pa)
 
 
 # --------------------------------------------------------------------------- #
@@ -986,28 +1196,18 @@ def _table_arrays(table: CycleTable | None, hp: HeatPumpParameters):
     return table.arrays
 
 
-_CONST_CACHE: dict = {}
+def _circuit(hp: HeatPumpParameters, comp: CompressorParameters, table: CycleTable | None, exact: bool,
+             fluids: FluidParameters | None) -> HeatPumpCircuit:
+    return HeatPumpCircuit(heat_pump=cached_constants(hp, fluids), compressor=cached_constants(comp),
+                           table=_table_arrays(table, hp), exact=bool(exact))
 
 
-def _constants(params):
-    """``params.constants()``, cached per parameter object."""
-    hit = _CONST_CACHE.get(id(params))
-    if hit is not None and hit[0] is params:
-        return hit[1]
-    if len(_CONST_CACHE) > 64:
-        _CONST_CACHE.clear()
-    c = params.constants()
-    _CONST_CACHE[id(params)] = (params, c)
-    return c
-
-
-def _hp_constants(hp, fluids):
-    return _constants(hp) if fluids is None else hp.constants(fluids)
-
-
-def _guess(guess):
-    return _off_state() if guess is None else HeatPumpState(*(float(x) if i != 16 else bool(x)
-                                                               for i, x in enumerate(guess)))
+def _guess(guess) -> HeatPumpState:
+    """``guess`` as the compiled solver reads it (floats, a bool ``limited``), or the off state."""
+    if guess is None:
+        return off_state()
+    return HeatPumpState(**{name: float(getattr(guess, name)) for name in HeatPumpState._fields if name != "limited"},
+                         limited=bool(guess.limited))
 
 
 def heating_step(
@@ -1087,7 +1287,7 @@ def heating_step(
     if source not in SOURCES:
         raise ParameterError(f"source = {source!r} must be one of {', '.join(SOURCES)}")
     if q == 0.0:
-        return _off_state()
+        return off_state()
     m_air = _fast_range("mass_flow_air_kilograms_per_second", mass_flow_air_kilograms_per_second, 1e-4, 5.0, "kg/s")
     t_mot = 0.0
     m_cool = 0.0
@@ -1101,9 +1301,12 @@ def heating_step(
                              mass_flow_motor_coolant_kilograms_per_second, 1e-4, 5.0, "kg/s")
         if source == "dual":
             q_whr = _fast_range("q_whr_watts", q_whr_watts, 0.0, 50000.0, "W")
-    return heating_state(q, t_in, m_air, t_amb, SOURCES.index(source), t_mot, m_cool, q_whr,
-                         _table_arrays(table, hp), bool(exact), _hp_constants(hp, fluids), _constants(comp), _guess(guess),
-                         hp.mass_flow_outdoor_air_kilograms_per_second, comp.speed_max_rpm)
+    request = HeatingRequest(
+        q_supply_watts=q, temp_air_in_celsius=t_in, mass_flow_air_kilograms_per_second=m_air, temp_amb_celsius=t_amb,
+        source=SOURCES.index(source), temp_motor_coolant_celsius=t_mot,
+        mass_flow_motor_coolant_kilograms_per_second=m_cool, q_whr_watts=q_whr,
+        mass_flow_outdoor_air_kilograms_per_second=hp.mass_flow_outdoor_air_kilograms_per_second)
+    return heating_state(request, _guess(guess), comp.speed_max_rpm, _circuit(hp, comp, table, exact, fluids))
 
 
 def cooling_step(
@@ -1162,7 +1365,7 @@ def cooling_step(
     q_ch = _fast_range("q_chiller_watts", q_chiller_watts, 0.0, 50000.0, "W")
     t_amb = _fast_range("temp_amb_celsius", temp_amb_celsius, -50.0, 60.0, "degC")
     if q_cab == 0.0 and q_ch == 0.0:
-        return _off_state()
+        return off_state()
     t_cab = _fast_range("temp_air_in_celsius", temp_air_in_celsius, -50.0, 80.0, "degC")
     t_bat = _fast_range("temp_battery_coolant_celsius", temp_battery_coolant_celsius, -50.0, 80.0, "degC")
     m_air = 0.0
@@ -1172,9 +1375,11 @@ def cooling_step(
     if q_ch > 0.0:
         m_bat = _fast_range("mass_flow_battery_coolant_kilograms_per_second",
                             mass_flow_battery_coolant_kilograms_per_second, 1e-4, 5.0, "kg/s")
-    return cooling_state(q_cab, t_cab, m_air, q_ch, t_bat, m_bat, t_amb, _table_arrays(table, hp), bool(exact),
-                         _hp_constants(hp, fluids), _constants(comp), _guess(guess),
-                         hp.mass_flow_outdoor_air_kilograms_per_second, comp.speed_max_rpm)
+    request = CoolingRequest(
+        q_cabin_watts=q_cab, temp_air_in_celsius=t_cab, mass_flow_air_kilograms_per_second=m_air, q_chiller_watts=q_ch,
+        temp_battery_coolant_celsius=t_bat, mass_flow_battery_coolant_kilograms_per_second=m_bat,
+        temp_amb_celsius=t_amb, mass_flow_outdoor_air_kilograms_per_second=hp.mass_flow_outdoor_air_kilograms_per_second)
+    return cooling_state(request, _guess(guess), comp.speed_max_rpm, _circuit(hp, comp, table, exact, fluids))
 
 
 def solve_steady(mode: str, **conditions) -> HeatPumpState:
@@ -1191,6 +1396,25 @@ def solve_steady(mode: str, **conditions) -> HeatPumpState:
     raise ParameterError(f"mode = {mode!r} must be 'heating' or 'cooling'")
 
 
+class ThermalRequest(NamedTuple):
+    """Inputs of :func:`thermal_system_step`: what cabin, pack and motor loop ask of the heat pump in one step."""
+
+    mode: int  # cabin climate mode (evtms.components.control.MODE_*)
+    q_cabin_request_watts: float  # heat for the cabin supply air: > 0 heating, < 0 cooling
+    temp_cabin_celsius: float  # air entering the cabin-side exchanger
+    mass_flow_supply_air_kilograms_per_second: float
+    q_chiller_request_watts: float  # heat the chiller should take from the pack's coolant loop
+    temp_battery_coolant_return_celsius: float  # coolant entering the chiller
+    mass_flow_battery_coolant_kilograms_per_second: float
+    pwr_ptc_watts: float  # battery coolant PTC heat into the pack's loop
+    temp_amb_celsius: float
+    source: int  # evaporator side while heating: SOURCE_AIR, SOURCE_MOTOR or SOURCE_DUAL
+    temp_motor_coolant_whr_celsius: float  # motor coolant entering the WHR heat exchanger
+    mass_flow_motor_coolant_kilograms_per_second: float
+    q_whr_set_watts: float  # S2 set point of the heat drawn from the motor loop
+    mass_flow_outdoor_air_kilograms_per_second: float  # fan and ram air through the outdoor heat exchanger
+
+
 class ThermalSystemStep(NamedTuple):
     """Result of :func:`thermal_system_step`."""
 
@@ -1203,10 +1427,7 @@ class ThermalSystemStep(NamedTuple):
 
 
 @njit
-def thermal_system_step(mode, q_cabin_request_watts, temp_cabin_c, mass_flow_supply_kgps, q_chiller_request_watts,
-                        temp_coolant_return_c, mass_flow_battery_coolant_kgps, pwr_ptc_watts, temp_amb_c, source,
-                        temp_coolant_whr_c, mass_flow_motor_coolant_kgps, q_whr_set_watts, mass_flow_outdoor_air_kgps,
-                        previous, dt_s, pwr_backup_rated_watts, table, exact, hpc, comp):
+def thermal_system_step(request, previous, dt_s, circuit, pwr_backup_heater_rated_watts):
     """The heat pump, the chiller and the cabin backup heater for one step (Eqs. 21-26).
 
     Cooling (cabin or chiller) runs :func:`cooling_state`, heating
@@ -1217,57 +1438,101 @@ def thermal_system_step(mode, q_cabin_request_watts, temp_cabin_c, mass_flow_sup
     cannot deliver at full speed or when it is unavailable, never what the
     start-up ramp holds back.
 
+    Parameters
+    ----------
+    request : ThermalRequest
+    previous : HeatPumpState
+        The previous step's state (speed ramp, warm start).
+    dt_s : float
+        Time step, s.
+    circuit : HeatPumpCircuit
+    pwr_backup_heater_rated_watts : float
+        Rating of the cabin backup heater, W.
+
     Returns
     -------
     ThermalSystemStep
     """
+    comp = circuit.compressor
+    mode = request.mode
+    q_request = request.q_cabin_request_watts
+    pwr_ptc = request.pwr_ptc_watts
     n_limit = previous.speed_rpm + comp.speed_ramp_rpm_per_second * dt_s
     q_cab = 0.0
-    q_bat = pwr_ptc_watts
+    q_bat = pwr_ptc
     p_backup = 0.0
     outdoor = False
-    hs = _off_state()
-    if mode == MODE_COOLING or q_chiller_request_watts > 0.0:
-        q_cool = -q_cabin_request_watts if mode == MODE_COOLING else 0.0
-        m_air = mass_flow_supply_kgps if mass_flow_supply_kgps > 0.0 else 1e-3
-        m_coolant = mass_flow_battery_coolant_kgps if mass_flow_battery_coolant_kgps > 0.0 else 1e-3
-        hs = cooling_state(q_cool, temp_cabin_c, m_air, q_chiller_request_watts,
-                           temp_coolant_return_c, m_coolant, temp_amb_c, table, exact,
-                           hpc, comp, previous, mass_flow_outdoor_air_kgps, n_limit)
+    hs = off_state()
+    if mode == MODE_COOLING or request.q_chiller_request_watts > 0.0:
+        q_cool = -q_request if mode == MODE_COOLING else 0.0
+        m_air = request.mass_flow_supply_air_kilograms_per_second
+        m_air = m_air if m_air > 0.0 else 1e-3
+        m_coolant = request.mass_flow_battery_coolant_kilograms_per_second
+        m_coolant = m_coolant if m_coolant > 0.0 else 1e-3
+        cooling = CoolingRequest(
+            q_cabin_watts=q_cool, temp_air_in_celsius=request.temp_cabin_celsius,
+            mass_flow_air_kilograms_per_second=m_air, q_chiller_watts=request.q_chiller_request_watts,
+            temp_battery_coolant_celsius=request.temp_battery_coolant_return_celsius,
+            mass_flow_battery_coolant_kilograms_per_second=m_coolant,
+            temp_amb_celsius=request.temp_amb_celsius,
+            mass_flow_outdoor_air_kilograms_per_second=request.mass_flow_outdoor_air_kilograms_per_second)
+        hs = cooling_state(cooling, previous, n_limit, circuit)
         outdoor = True
         q_cab = -hs.q_evap_cabin_watts
-        q_bat = pwr_ptc_watts - hs.q_evap_battery_watts
+        q_bat = pwr_ptc - hs.q_evap_battery_watts
     elif mode == MODE_HEATING:
-        available = source != SOURCE_AIR or temp_amb_c >= hpc.temp_amb_heat_pump_min_celsius
+        source = request.source
+        available = (source != SOURCE_AIR
+                     or request.temp_amb_celsius >= circuit.heat_pump.temp_amb_heat_pump_min_celsius)
         if available:
-            hs = heating_state(q_cabin_request_watts, temp_cabin_c, mass_flow_supply_kgps, temp_amb_c, source,
-                               temp_coolant_whr_c, mass_flow_motor_coolant_kgps, q_whr_set_watts, table, exact, hpc,
-                               comp, previous, mass_flow_outdoor_air_kgps, n_limit)
+            heating = HeatingRequest(
+                q_supply_watts=q_request, temp_air_in_celsius=request.temp_cabin_celsius,
+                mass_flow_air_kilograms_per_second=request.mass_flow_supply_air_kilograms_per_second,
+                temp_amb_celsius=request.temp_amb_celsius, source=source,
+                temp_motor_coolant_celsius=request.temp_motor_coolant_whr_celsius,
+                mass_flow_motor_coolant_kilograms_per_second=request.mass_flow_motor_coolant_kilograms_per_second,
+                q_whr_watts=request.q_whr_set_watts,
+                mass_flow_outdoor_air_kilograms_per_second=request.mass_flow_outdoor_air_kilograms_per_second)
+            hs = heating_state(heating, previous, n_limit, circuit)
             outdoor = source != SOURCE_MOTOR
         q_cab = hs.q_cond_watts
-        short = q_cabin_request_watts - q_cab
+        short = q_request - q_cab
         if short > 1e-6 and (not available or (hs.limited and n_limit >= comp.speed_max_rpm)):
-            p_backup = min(short, pwr_backup_rated_watts)
+            p_backup = min(short, pwr_backup_heater_rated_watts)
             q_cab += p_backup
     conditioning = mode == MODE_HEATING or mode == MODE_COOLING
-    short_of_demand = hs.limited or (conditioning and abs(q_cab) < abs(q_cabin_request_watts) - 1.0)
-    return ThermalSystemStep(hs, q_cab, q_bat, p_backup, outdoor, short_of_demand and n_limit >= comp.speed_max_rpm)
+    short_of_demand = hs.limited or (conditioning and abs(q_cab) < abs(q_request) - 1.0)
+    capacity_limited = short_of_demand and n_limit >= comp.speed_max_rpm
+    return ThermalSystemStep(state=hs, q_cabin_watts=q_cab, q_battery_loop_watts=q_bat, pwr_backup_heater_watts=p_backup,
+                             uses_outdoor_exchanger=outdoor, capacity_limited=capacity_limited)
+
+
+class FrontEndAirFlows(NamedTuple):
+    """Result of :func:`front_end_air_flows` (kg/s)."""
+
+    mass_flow_outdoor_air_kilograms_per_second: float  # through the outdoor heat exchanger while it is in use
+    mass_flow_outdoor_fan_kilograms_per_second: float  # the part of it the fan supplies
+    mass_flow_radiator_air_kilograms_per_second: float  # through the motor radiator
+    mass_flow_radiator_fan_kilograms_per_second: float  # the part of it the fan supplies
 
 
 @njit
 def front_end_air_flows(speed_meters_per_second, mass_flow_radiator_air_kgps, hpc):
     """Air through the front-end module: ram air from vehicle speed, fans for the rest.
 
+    The outdoor exchanger sees at least its rated fan flow and the ram air; its fan supplies only the part ram
+    air does not (the caller switches it off while the exchanger is idle); the radiator sees the ramp's flow or
+    the ram air, whichever is larger, while its ramp is on (shutters closed otherwise), its fan the remainder.
+
     Returns
     -------
-    tuple of float
-        ``(mass_flow_outdoor_air, mass_flow_outdoor_fan, mass_flow_radiator_air, mass_flow_radiator_fan)``, kg/s:
-        the outdoor exchanger sees at least its rated fan flow and the ram air; its fan supplies only the part
-        ram air does not (the caller switches it off while the exchanger is idle); the radiator sees the ramp's flow or the ram
-        air, whichever is larger, while its ramp is on (shutters closed otherwise), its fan the remainder.
+    FrontEndAirFlows
     """
     m_ram = hpc.mass_flow_ram_air_per_speed * abs(speed_meters_per_second)
     m_rated = hpc.mass_flow_outdoor_air_kilograms_per_second
-    m_outdoor_fan = max(m_rated - m_ram, 0.0)
     m_rad_air = max(mass_flow_radiator_air_kgps, m_ram) if mass_flow_radiator_air_kgps > 0.0 else 0.0
-    return max(m_rated, m_ram), m_outdoor_fan, m_rad_air, max(mass_flow_radiator_air_kgps - m_ram, 0.0)
+    return FrontEndAirFlows(
+        mass_flow_outdoor_air_kilograms_per_second=max(m_rated, m_ram),
+        mass_flow_outdoor_fan_kilograms_per_second=max(m_rated - m_ram, 0.0),
+        mass_flow_radiator_air_kilograms_per_second=m_rad_air,
+        mass_flow_radiator_fan_kilograms_per_second=max(mass_flow_radiator_air_kgps - m_ram, 0.0))

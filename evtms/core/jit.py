@@ -20,8 +20,9 @@ import os
 import pathlib
 
 import numba
+import numba.extending
 
-__all__ = ["njit", "cache_dir", "SOURCE_HASH"]
+__all__ = ["njit", "compiled_overload", "cache_dir", "SOURCE_HASH"]
 
 
 def cache_dir() -> pathlib.Path:
@@ -49,9 +50,19 @@ if not os.environ.get("NUMBA_CACHE_DIR"):
     numba.config.CACHE_DIR = str(cache_dir() / f"numba-{SOURCE_HASH}")
 
 
+#: The compilation setting of every compiled function.
+_OPTIONS = {"cache": True}
+
+
 def njit(fn=None, **kw):
     """``numba.njit(cache=True)`` (decorator, with or without arguments)."""
-    opts = {"cache": True, **kw}
+    opts = {**_OPTIONS, **kw}
     if fn is None:
         return lambda f: numba.njit(**opts)(f)
     return numba.njit(**opts)(fn)
+
+
+def compiled_overload(python_fn):
+    """``numba.extending.overload(python_fn)`` with the same setting: the decorated function receives the
+    argument types and returns the implementation compiled code calls for them (static dispatch by type)."""
+    return numba.extending.overload(python_fn, jit_options=dict(_OPTIONS))

@@ -13,11 +13,13 @@ genetic algorithm's search box and ``data/thermal_parameters.md``
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import numbers
 from typing import Any, Mapping, Sequence
 
-__all__ = ["ParameterError", "ParameterSet", "param", "check_range", "check_value", "format_number"]
+__all__ = ["ParameterError", "ParameterSet", "param", "check_range", "check_value", "format_number",
+           "cached_constants"]
 
 #: Kinds of declared fields.
 KINDS = ("number", "integer", "choice", "text")
@@ -276,11 +278,13 @@ class ParameterSet:
             )
         return cls(**mapping)
 
+    def values(self) -> dict[str, Any]:
+        """Field name → value, for every field of the set."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
     def replace(self, **changes: Any):
         """Return a copy with some values changed (validated, unknown keys rejected)."""
-        data = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
-        data.update(changes)
-        return type(self).from_mapping(data)
+        return type(self).from_mapping({**self.values(), **changes})
 
     @classmethod
     def bounds(cls, name: str) -> tuple[float, float] | None:
@@ -315,3 +319,15 @@ class ParameterSet:
                 }
             )
         return rows
+
+
+@functools.lru_cache(maxsize=128)
+def cached_constants(owner: Any, *args: Any) -> Any:
+    """``owner.constants(*args)``, computed once per equal owner and arguments.
+
+    ``owner`` is a frozen (hashable) parameter set or configuration whose
+    ``constants`` method derives the plain records the compiled model reads;
+    these do not change for equal values, so repeated runs and steps with
+    the same parameters share one record.
+    """
+    return owner.constants(*args)

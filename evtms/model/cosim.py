@@ -33,27 +33,29 @@ the time integral of the heat flows recorded for it.
 from __future__ import annotations
 
 import dataclasses
-import functools
 import math
 from typing import Any, NamedTuple
 
 import numpy as np
 
 from evtms.core.jit import njit
-from evtms.components.battery import BatteryParameters, battery_coolant_command, battery_step, coolant_loop_step
-from evtms.components.cabin import CabinParameters, cabin_climate_command, cabin_step, supply_air_temperature
-from evtms.components.control import (MODE_COOLING, MODE_HEATING, MODE_IDLE, MODE_VENTILATION, ControlParameters,
-                           pid_limit_output, pid_state, pid_update)
+from evtms.components.battery import (BatteryConstants, BatteryParameters, battery_coolant_command, battery_step,
+                                      coolant_loop_step)
+from evtms.components.cabin import (CabinConstants, CabinParameters, cabin_climate_command, cabin_step,
+                                    supply_air_temperature)
+from evtms.components.control import (MODE_COOLING, MODE_HEATING, MODE_IDLE, MODE_VENTILATION, ControlConstants,
+                                      ControlParameters, pid_limit_output, pid_state, pid_update)
 from evtms.components.fluids import KELVIN, FluidParameters
-from evtms.components.heat_pump import (SOURCE_AIR, SOURCE_DUAL, SOURCE_MOTOR, CompressorParameters, HeatPumpParameters,
-                             _off_state, cabin_exchanger_step, fan_and_pump_power_watts, front_end_air_flows,
-                             thermal_system_step)
-from evtms.components.motor import MotorParameters, motor_cooling_command, motor_step, waste_heat_command
-from evtms.core.parameters import ParameterError
+from evtms.components.heat_pump import (SOURCE_AIR, SOURCE_DUAL, SOURCE_MOTOR, CompressorParameters, HeatPumpCircuit,
+                                        HeatPumpParameters, ThermalRequest, cabin_exchanger_step,
+                                        fan_and_pump_power_watts, front_end_air_flows, off_state, thermal_system_step)
+from evtms.components.motor import (MotorConstants, MotorParameters, motor_cooling_command, motor_step,
+                                    waste_heat_command)
+from evtms.core.parameters import ParameterError, cached_constants
 from evtms.components.refrigerant import default_table
 
-__all__ = ["ControlParameters", "ThermalConfig", "ThermalResult", "StepRecord", "COLUMNS", "TMS_POWER_COMPONENTS",
-           "run", "time_integrals"]
+__all__ = ["ThermalConfig", "ThermalConstants", "DriveInputs", "RunConditions", "ThermalResult", "StepRecord",
+           "NodeTemperatures", "COLUMNS", "TMS_POWER_COMPONENTS", "run", "time_integrals"]
 
 #: Components of the TMS electrical power, ``summary["pwr_tms_avg_watts"]`` (with their ``total``).
 TMS_POWER_COMPONENTS = ("compressor", "fans", "pumps", "ptc", "backup_heater")
@@ -97,6 +99,21 @@ class ThermalConfig:
             kw["exact"] = bool(mapping["exact"])
         return cls(**kw)
 
+    def constants(self, absorptivity_shell: float, transmittance_window: float,
+                  battery_policy: str) -> "ThermalConstants":
+        """Constants of every component for a run with the scenario's shell absorptivity (Eq. 2), window
+        transmittance (Eq. 8) and battery policy; read them through
+        :func:`evtms.core.parameters.cached_constants` (they do not change between runs)."""
+        cabin = self.cabin.replace(absorptivity_shell=absorptivity_shell, transmittance_window=transmittance_window)
+        hp = self.heat_pump
+        fl = self.fluids
+        circuit = HeatPumpCircuit(heat_pump=hp.constants(fl), compressor=self.compressor.constants(),
+                                  table=default_table(hp.superheat_kelvin, hp.subcool_kelvin).arrays,
+                                  exact=self.exact)
+        return ThermalConstants(cabin=cabin.constants(fl), battery=self.battery.constants(fluids=fl),
+                                motor=self.motor.constants(fl), control=self.control.constants(battery_policy),
+                                circuit=circuit)
+
 
 _DEFAULT_CONFIG = ThermalConfig()
 
@@ -108,6 +125,39 @@ class ThermalResult:
     pwr_tms_watts: np.ndarray
     summary: dict[str, Any]
     timeseries: dict[str, np.ndarray]
+
+
+class ThermalConstants(NamedTuple):
+    """Constants of every component for one run (:meth:`ThermalConfig.constants`)."""
+
+    cabin: CabinConstants
+    battery: BatteryConstants
+    motor: MotorConstants
+    control: ControlConstants
+    circuit: HeatPumpCircuit  # heat pump, compressor and refrigerant properties
+
+
+class DriveInputs(NamedTuple):
+    """The drive trace as the compiled loop reads it (one sample per step)."""
+
+    time_seconds: np.ndarray
+    speed_meters_per_second: np.ndarray
+    pwr_battery_traction_watts: np.ndarray  # battery power of the drive, without the TMS
+    pwr_motor_heat_watts: np.ndarray  # Eq. (18)
+
+
+class RunConditions(NamedTuple):
+    """Boundary conditions and WHR strategy of one run, from the scenario."""
+
+    temp_amb_celsius: float
+    solar_direct_watts_per_square_meter: float
+    solar_diffuse_watts_per_square_meter: float
+    occupants: int
+    thermal_management_on: bool
+    whr_strategy: int  # 0 S0, 1 S1, 2 S2
+    temp_whr_on_kelvin: float  # S1: WHR switches on at this motor temperature
+    temp_whr_off_kelvin: float  # S1: and off at this one
+    q_whr_set_watts: float  # S2 set point of the heat drawn from the motor loop
 
 
 class StepRecord(NamedTuple):
@@ -167,36 +217,69 @@ class StepRecord(NamedTuple):
 COLUMNS = StepRecord._fields
 
 
+class NodeTemperatures(NamedTuple):
+    """The temperatures of a step without time advance (°C); each name is a column of :class:`StepRecord`."""
+
+    temp_amb_celsius: float
+    temp_cabin_celsius: float
+    temp_shell_celsius: float
+    temp_interior_celsius: float
+    temp_battery_celsius: float
+    temp_motor_celsius: float
+    temp_supply_celsius: float
+    temp_battery_coolant_celsius: float
+    temp_cabin_exchanger_celsius: float
+
+
+#: Column of each field of NodeTemperatures, and of the refrigerant temperatures (NaN while the heat pump is off).
+_NODE_COLUMNS = tuple(COLUMNS.index(name) for name in NodeTemperatures._fields)
 _TEMP_EVAP = COLUMNS.index("temp_evap_celsius")
 _TEMP_COND = COLUMNS.index("temp_cond_celsius")
-_TEMP_SUPPLY = COLUMNS.index("temp_supply_celsius")
-_TEMP_LOOP = COLUMNS.index("temp_battery_coolant_celsius")
-_TEMP_EXCHANGER = COLUMNS.index("temp_cabin_exchanger_celsius")
 
 
 @njit
 def _store(out, i, rec):
+    """Write the :class:`StepRecord` ``rec`` into step ``i`` of ``out`` (its fields are the columns, in order)."""
     for k in range(len(rec)):
         out[k, i] = rec[k]
 
 
 @njit
-def _store_initial(out, i, temps, temp_loop_c, temp_exchanger_c):
-    """The state of a step without time advance: node temperatures, no flows, heat pump off."""
+def _store_initial(out, i, temps):
+    """The state of a step without time advance: node temperatures (:class:`NodeTemperatures`), no flows,
+    heat pump off."""
     out[:, i] = 0.0
     for k in range(len(temps)):
-        out[k, i] = temps[k]
+        out[_NODE_COLUMNS[k], i] = temps[k]
     out[_TEMP_EVAP, i] = math.nan
     out[_TEMP_COND, i] = math.nan
-    out[_TEMP_SUPPLY, i] = temps[1]
-    out[_TEMP_LOOP, i] = temp_loop_c
-    out[_TEMP_EXCHANGER, i] = temp_exchanger_c
 
 
 @njit
-def _loop(time_s, speed, p_bat_trac, q_mot_gen, t_amb_c, i_dir, i_dif, occupants, active, whr, t_on, t_off,
-          q_whr_set, cc, bc, mc, hpc, comp, ctl, tab, exact, out):
-    """The coupled time loop (see the module docstring); fills ``out[column, step]``."""
+def _loop(drive, conditions, consts, out):
+    """The coupled time loop (see the module docstring); fills ``out[column, step]``.
+
+    Parameters
+    ----------
+    drive : DriveInputs
+    conditions : RunConditions
+    consts : ThermalConstants
+    out : numpy.ndarray
+        ``(len(COLUMNS), steps)``.
+    """
+    cc, bc, mc, ctl, circuit = consts.cabin, consts.battery, consts.motor, consts.control, consts.circuit
+    hpc = circuit.heat_pump
+    time_s = drive.time_seconds
+    speed = drive.speed_meters_per_second
+    p_bat_trac = drive.pwr_battery_traction_watts
+    q_mot_gen = drive.pwr_motor_heat_watts
+    t_amb_c = conditions.temp_amb_celsius
+    i_dir = conditions.solar_direct_watts_per_square_meter
+    i_dif = conditions.solar_diffuse_watts_per_square_meter
+    occupants = conditions.occupants
+    active = conditions.thermal_management_on
+    whr = conditions.whr_strategy
+    c_hx = hpc.capacitance_cabin_exchanger_joules_per_kelvin
     t_amb = t_amb_c + KELVIN
     pid_cab = pid_state(ctl.pid_cabin)
     pid_bat = pid_state(ctl.pid_battery)
@@ -210,13 +293,16 @@ def _loop(time_s, speed, p_bat_trac, q_mot_gen, t_amb_c, i_dir, i_dif, occupants
     e_hx = 0.0  # heat stored in the cabin-side exchangers, J
     q_whr_prev = 0.0
     p_tms_prev = 0.0
-    hs = _off_state()
+    hs = off_state()
     for i in range(time_s.shape[0]):
         dt = time_s[i] - time_s[i - 1] if i > 0 else 0.0
         if dt <= 0.0:
-            _store_initial(out, i, (t_amb_c, t_cab - KELVIN, t_sh - KELVIN, t_m - KELVIN, t_bat - KELVIN,
-                                    t_mot - KELVIN), t_loop - KELVIN,
-                           t_cab - KELVIN + e_hx / hpc.capacitance_cabin_exchanger_joules_per_kelvin)
+            _store_initial(out, i, NodeTemperatures(
+                temp_amb_celsius=t_amb_c, temp_cabin_celsius=t_cab - KELVIN, temp_shell_celsius=t_sh - KELVIN,
+                temp_interior_celsius=t_m - KELVIN, temp_battery_celsius=t_bat - KELVIN,
+                temp_motor_celsius=t_mot - KELVIN, temp_supply_celsius=t_cab - KELVIN,
+                temp_battery_coolant_celsius=t_loop - KELVIN,
+                temp_cabin_exchanger_celsius=t_cab - KELVIN + e_hx / c_hx))
             continue
         # 1. cabin: heat demand -> climate mode, supply-air flow and temperature
         m_sup = q_req = 0.0
@@ -243,20 +329,26 @@ def _loop(time_s, speed, p_bat_trac, q_mot_gen, t_amb_c, i_dir, i_dif, occupants
         t_cool_whr = t_mot
         if active:
             m_mot, m_rad_cmd = motor_cooling_command(t_mot, mc)
-            wcmd = waste_heat_command(whr, whr_on, heating, t_mot, t_on, t_off, q_whr_prev, m_mot,
+            wcmd = waste_heat_command(whr, whr_on, heating, t_mot, conditions.temp_whr_on_kelvin,
+                                      conditions.temp_whr_off_kelvin, q_whr_prev, m_mot,
                                       ctl.mass_flow_motor_coolant_whr_kilograms_per_second, mc)
             whr_on, m_mot, t_cool_whr = wcmd.whr_on, wcmd.mass_flow_coolant_kgps, wcmd.temp_coolant_whr_k
             if wcmd.recovering:
                 source = SOURCE_MOTOR if whr == 1 else SOURCE_DUAL
         # 4. heat pump (speed ramp), chiller and backup heater; front-end air from ram air and fans
-        m_outdoor, m_outdoor_fan, m_rad_air, m_rad_fan = front_end_air_flows(speed[i], m_rad_cmd, hpc)
-        ts_ = thermal_system_step(mode, q_req, t_cab - KELVIN, m_sup, q_chiller_req, t_chiller_return - KELVIN, m_bat,
-                                  p_ptc, t_amb_c, source, t_cool_whr - KELVIN, m_mot, q_whr_set, m_outdoor, hs, dt,
-                                  ctl.pwr_backup_heater_rated_watts, tab, exact, hpc, comp)
+        air = front_end_air_flows(speed[i], m_rad_cmd, hpc)
+        request = ThermalRequest(
+            mode=mode, q_cabin_request_watts=q_req, temp_cabin_celsius=t_cab - KELVIN,
+            mass_flow_supply_air_kilograms_per_second=m_sup, q_chiller_request_watts=q_chiller_req,
+            temp_battery_coolant_return_celsius=t_chiller_return - KELVIN,
+            mass_flow_battery_coolant_kilograms_per_second=m_bat, pwr_ptc_watts=p_ptc, temp_amb_celsius=t_amb_c,
+            source=source, temp_motor_coolant_whr_celsius=t_cool_whr - KELVIN,
+            mass_flow_motor_coolant_kilograms_per_second=m_mot, q_whr_set_watts=conditions.q_whr_set_watts,
+            mass_flow_outdoor_air_kilograms_per_second=air.mass_flow_outdoor_air_kilograms_per_second)
+        ts_ = thermal_system_step(request, hs, dt, circuit, ctl.pwr_backup_heater_rated_watts)
         hs, q_cab_del, q_bat_del, p_backup = ts_.state, ts_.q_cabin_watts, ts_.q_battery_loop_watts, \
             ts_.pwr_backup_heater_watts
-        if not ts_.uses_outdoor_exchanger:
-            m_outdoor_fan = 0.0
+        m_outdoor_fan = air.mass_flow_outdoor_fan_kilograms_per_second if ts_.uses_outdoor_exchanger else 0.0
         capacity_limited = supply_limited or ts_.capacity_limited
         # 5. nodes: exchanger mass -> supply air -> cabin, pack and its coolant loop, motor; the cabin PI's
         #    integral follows what the heat pump and the backup heater deliver (idle delivers nothing)
@@ -267,28 +359,45 @@ def _loop(time_s, speed, p_bat_trac, q_mot_gen, t_amb_c, i_dir, i_dif, occupants
         rc = cabin_step(t_sh, t_m, t_cab, t_amb, speed[i], i_dir, i_dif, occupants, m_sup, t_sup, dt, cc)
         rb = battery_step(t_bat, p_bat_trac[i] + p_tms_prev, t_amb, m_bat, t_loop, dt, bc)
         t_loop = coolant_loop_step(t_loop, q_bat_del, rb.q_coolant_watts, dt, bc)
-        rm = motor_step(t_mot, q_mot_gen[i], t_amb, m_mot, m_rad_air, hs.q_evap_motor_watts, dt, mc)
+        rm = motor_step(t_mot, q_mot_gen[i], t_amb, m_mot, air.mass_flow_radiator_air_kilograms_per_second,
+                        hs.q_evap_motor_watts, dt, mc)
         e_hx = rx.energy_stored_joules
         t_sh, t_m, t_cab = rc.temp_shell_kelvin, rc.temp_interior_kelvin, rc.temp_cabin_kelvin
         t_bat, t_mot, q_whr_prev = rb.temp_battery_kelvin, rm.temp_motor_kelvin, rm.q_whr_watts
         # 6. electrical power, which the next step adds to the battery power (Eqs. 13-14)
-        p_fans, p_pumps = fan_and_pump_power_watts(hpc, m_sup, m_outdoor_fan, m_rad_fan, m_bat, m_mot)
+        p_fans, p_pumps = fan_and_pump_power_watts(hpc, m_sup, m_outdoor_fan,
+                                                   air.mass_flow_radiator_fan_kilograms_per_second, m_bat, m_mot)
         p_tms_prev = hs.pwr_compressor_watts + p_fans + p_pumps + p_ptc + p_backup
         whr_active = 1.0 if source != SOURCE_AIR else 0.0
         hp_limited = 1.0 if hs.limited else 0.0
         cap_limited = 1.0 if capacity_limited else 0.0
         _store(out, i, StepRecord(
-            t_amb_c, t_cab - KELVIN, t_sh - KELVIN, t_m - KELVIN, t_bat - KELVIN, t_mot - KELVIN,
-            rc.load_shell_watts, rc.load_interior_mass_watts, rc.load_occupants_watts, rc.load_ventilation_watts,
-            rc.load_electronics_watts, rc.load_supply_air_watts, rc.q_shell_solar_watts, rc.q_shell_exterior_watts,
-            rc.q_shell_radiation_watts, rc.q_shell_convection_watts, rc.q_interior_solar_watts,
-            rc.q_interior_convection_watts, rc.q_interior_radiation_watts,
-            rb.q_generation_watts, rb.q_air_watts, rb.q_coolant_watts,
-            q_mot_gen[i], rm.q_to_coolant_watts, rm.q_radiator_watts, rm.q_whr_watts,
-            m_sup, m_bat, m_mot, hs.pwr_compressor_watts, p_fans, p_pumps, p_ptc, p_backup, p_tms_prev,
-            hs.temp_evap_celsius, hs.temp_cond_celsius, hs.speed_rpm, t_sup - KELVIN, q_cab_del, q_bat_del,
-            t_loop - KELVIN, rx.q_to_air_watts, t_cab - KELVIN + e_hx / hpc.capacitance_cabin_exchanger_joules_per_kelvin,
-            float(mode), whr_active, hp_limited, cap_limited))
+            temp_amb_celsius=t_amb_c, temp_cabin_celsius=t_cab - KELVIN, temp_shell_celsius=t_sh - KELVIN,
+            temp_interior_celsius=t_m - KELVIN, temp_battery_celsius=t_bat - KELVIN,
+            temp_motor_celsius=t_mot - KELVIN,
+            load_shell_watts=rc.load_shell_watts, load_interior_mass_watts=rc.load_interior_mass_watts,
+            load_occupants_watts=rc.load_occupants_watts, load_ventilation_watts=rc.load_ventilation_watts,
+            load_electronics_watts=rc.load_electronics_watts, load_supply_air_watts=rc.load_supply_air_watts,
+            q_shell_solar_watts=rc.q_shell_solar_watts, q_shell_exterior_watts=rc.q_shell_exterior_watts,
+            q_shell_radiation_watts=rc.q_shell_radiation_watts, q_shell_convection_watts=rc.q_shell_convection_watts,
+            q_interior_solar_watts=rc.q_interior_solar_watts,
+            q_interior_convection_watts=rc.q_interior_convection_watts,
+            q_interior_radiation_watts=rc.q_interior_radiation_watts,
+            q_battery_generation_watts=rb.q_generation_watts, q_battery_air_watts=rb.q_air_watts,
+            q_battery_coolant_watts=rb.q_coolant_watts,
+            q_motor_generation_watts=q_mot_gen[i], q_motor_coolant_watts=rm.q_to_coolant_watts,
+            q_motor_radiator_watts=rm.q_radiator_watts, q_whr_watts=rm.q_whr_watts,
+            mass_flow_supply_air_kilograms_per_second=m_sup, mass_flow_battery_coolant_kilograms_per_second=m_bat,
+            mass_flow_motor_coolant_kilograms_per_second=m_mot,
+            pwr_compressor_watts=hs.pwr_compressor_watts, pwr_fans_watts=p_fans, pwr_pumps_watts=p_pumps,
+            pwr_ptc_watts=p_ptc, pwr_backup_heater_watts=p_backup, pwr_tms_watts=p_tms_prev,
+            temp_evap_celsius=hs.temp_evap_celsius, temp_cond_celsius=hs.temp_cond_celsius,
+            speed_compressor_rpm=hs.speed_rpm, temp_supply_celsius=t_sup - KELVIN,
+            q_heat_pump_cabin_watts=q_cab_del, q_heat_pump_battery_watts=q_bat_del,
+            temp_battery_coolant_celsius=t_loop - KELVIN, q_cabin_exchanger_air_watts=rx.q_to_air_watts,
+            temp_cabin_exchanger_celsius=t_cab - KELVIN + e_hx / c_hx,
+            cabin_mode=float(mode), whr_active=whr_active, heat_pump_limited=hp_limited,
+            capacity_limited=cap_limited))
 
 
 def run(trace, scenario, thermal: ThermalConfig | dict | None = None) -> ThermalResult:
@@ -308,33 +417,28 @@ def run(trace, scenario, thermal: ThermalConfig | dict | None = None) -> Thermal
     ThermalResult
     """
     cfg = thermal if isinstance(thermal, ThermalConfig) else ThermalConfig.from_mapping(thermal)
-    consts = _constants(cfg, float(scenario.absorptivity), float(scenario.transmittance),
-                        scenario.battery_policy)
-    time_s = np.ascontiguousarray(trace.time_seconds, dtype=float)
+    consts = cached_constants(cfg, float(scenario.absorptivity), float(scenario.transmittance),
+                              scenario.battery_policy)
+    drive = DriveInputs(
+        time_seconds=np.ascontiguousarray(trace.time_seconds, dtype=float),
+        speed_meters_per_second=np.ascontiguousarray(trace.speed_meters_per_second, dtype=float),
+        pwr_battery_traction_watts=np.ascontiguousarray(trace.pwr_battery_watts, dtype=float),
+        pwr_motor_heat_watts=np.ascontiguousarray(trace.pwr_motor_heat_watts, dtype=float))
+    conditions = RunConditions(
+        temp_amb_celsius=float(scenario.temp_amb), solar_direct_watts_per_square_meter=float(scenario.solar_direct),
+        solar_diffuse_watts_per_square_meter=float(scenario.solar_diffuse), occupants=int(scenario.occupants),
+        thermal_management_on=bool(scenario.thermal_management_on), whr_strategy=_STRATEGIES[scenario.whr],
+        temp_whr_on_kelvin=(scenario.temp_whr_on_celsius or 0.0) + KELVIN,
+        temp_whr_off_kelvin=(scenario.temp_whr_off_celsius or 0.0) + KELVIN,
+        q_whr_set_watts=float(scenario.q_whr_watts or 0.0))
+    time_s = drive.time_seconds
     out = np.empty((len(COLUMNS), time_s.shape[0]))
-    _loop(time_s, np.ascontiguousarray(trace.speed_meters_per_second, dtype=float),
-          np.ascontiguousarray(trace.pwr_battery_watts, dtype=float),
-          np.ascontiguousarray(trace.pwr_motor_heat_watts, dtype=float),
-          float(scenario.temp_amb), float(scenario.solar_direct), float(scenario.solar_diffuse),
-          int(scenario.occupants), scenario.thermal_management_on, _STRATEGIES[scenario.whr],
-          (scenario.temp_whr_on_celsius or 0.0) + KELVIN, (scenario.temp_whr_off_celsius or 0.0) + KELVIN,
-          float(scenario.q_whr_watts or 0.0), *consts, bool(cfg.exact), out)
+    _loop(drive, conditions, consts, out)
     ts = dict(zip(COLUMNS, out))
     active = scenario.thermal_management_on
     integral = dict(zip(COLUMNS, time_integrals(out, time_s).tolist()))
     return ThermalResult(pwr_tms_watts=ts["pwr_tms_watts"],
                          summary=_summary(ts, integral, time_s, cfg.control, active), timeseries=ts)
-
-
-@functools.lru_cache(maxsize=64)
-def _constants(cfg: ThermalConfig, absorptivity: float, transmittance: float, battery_policy: str):
-    """Constants of every component for one configuration (cached: they do not change between runs)."""
-    cabin = cfg.cabin.replace(absorptivity_shell=absorptivity, transmittance_window=transmittance)
-    hp = cfg.heat_pump
-    fl = cfg.fluids
-    return (cabin.constants(fl), cfg.battery.constants(fluids=fl), cfg.motor.constants(fl), hp.constants(fl),
-            cfg.compressor.constants(), cfg.control.constants(battery_policy),
-            default_table(hp.superheat_kelvin, hp.subcool_kelvin).arrays)
 
 
 @njit

@@ -64,7 +64,7 @@ def simulate_parked_car(boundary: pd.DataFrame | None = None, cabin_params: Cabi
     step = cabin_step
     for i in range(n - 1):
         r = step(t_sh, t_m, t_cab, t_amb[i], 0.0, i_dir[i], i_dif[i], 0, 0.0, t_cab, dts[i], const)
-        t_sh, t_m, t_cab = r[0], r[1], r[2]
+        t_sh, t_m, t_cab = r.temp_shell_kelvin, r.temp_interior_kelvin, r.temp_cabin_kelvin
         out_sh[i + 1] = t_sh
         out_m[i + 1] = t_m
         out_cab[i + 1] = t_cab

@@ -261,7 +261,7 @@ class Scenario(ParameterSet):
 
     def resolved(self) -> dict[str, Any]:
         """All fields with season defaults filled in (what the run actually used)."""
-        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        d = self.values()
         d["thermal_management"] = "on" if self.thermal_management_on else "off"
         d["temp_amb_celsius"] = self.temp_amb
         d["solar_direct_watts_per_square_meter"] = self.solar_direct

@@ -27,7 +27,7 @@ def run_cabin(const, t0, t_amb, seconds, i_dir=0.0, i_diff=0.0, speed=0.0, occup
     for _ in range(int(seconds)):
         r = cabin_step(t_sh, t_m, t_cab, t_amb, speed, i_dir, i_diff, occupants, m_sup,
                        t_cab if t_sup is None else t_sup, 1.0, const)
-        t_sh, t_m, t_cab = r[0], r[1], r[2]
+        t_sh, t_m, t_cab = r.temp_shell_kelvin, r.temp_interior_kelvin, r.temp_cabin_kelvin
     return t_sh, t_m, t_cab
 
 
@@ -74,7 +74,6 @@ def test_absorptivity_and_transmittance_make_cabin_hotter():
 def test_cabin_heat_balance_closure_per_node():
     p = CabinParameters()
     const = p.constants()
-    idx = {name: i for i, name in enumerate(CABIN_STEP_FIELDS)}
     t_sh, t_m, t_cab = K + 40.0, K + 50.0, K + 45.0
     start = (t_sh, t_m, t_cab)
     sums = [0.0, 0.0, 0.0]
@@ -84,11 +83,12 @@ def test_cabin_heat_balance_closure_per_node():
         t_sup = K + 8.0 + 10.0 * math.sin(n / 700.0)
         r = cabin_step(t_sh, t_m, t_cab, K + 35.0, speed, 600.0 + 200 * math.sin(n / 2000.0), 120.0,
                        2, m_sup, t_sup, 1.0, const)
-        sums[0] += sum(r[idx[f]] for f in CABIN_STEP_FIELDS if f.startswith("q_shell"))
-        sums[1] += sum(r[idx[f]] for f in CABIN_STEP_FIELDS if f.startswith("q_interior"))
-        sums[2] += sum(r[idx[f]] for f in CABIN_STEP_FIELDS if f.startswith("load_"))
-        t_sh, t_m, t_cab = r[0], r[1], r[2]
-    caps = (const.capacitance_shell, const.capacitance_interior, const.capacitance_air)
+        sums[0] += sum(getattr(r, f) for f in CABIN_STEP_FIELDS if f.startswith("q_shell"))
+        sums[1] += sum(getattr(r, f) for f in CABIN_STEP_FIELDS if f.startswith("q_interior"))
+        sums[2] += sum(getattr(r, f) for f in CABIN_STEP_FIELDS if f.startswith("load_"))
+        t_sh, t_m, t_cab = r.temp_shell_kelvin, r.temp_interior_kelvin, r.temp_cabin_kelvin
+    caps = (const.capacitance_shell_joules_per_kelvin, const.capacitance_interior_joules_per_kelvin,
+            const.capacitance_air_joules_per_kelvin)
     for cap, t_end, t_start, s in zip(caps, (t_sh, t_m, t_cab), start, sums):
         stored = cap * (t_end - t_start)
         assert abs(stored - s) <= 0.005 * max(abs(stored), 1e-3 * sum(abs(x) for x in sums)) + 1e-6
@@ -100,8 +100,8 @@ def test_cabin_step_stable_with_large_supply_flow():
     t_sh = t_m = t_cab = K + 50.0
     for _ in range(600):
         r = cabin_step(t_sh, t_m, t_cab, K + 35.0, 0.0, 800.0, 100.0, 1, 0.3, K + 5.0, 1.0, const)
-        assert K + 5.0 - 1e-9 <= r[2] <= K + 50.0
-        t_sh, t_m, t_cab = r[0], r[1], r[2]
+        assert K + 5.0 - 1e-9 <= r.temp_cabin_kelvin <= K + 50.0
+        t_sh, t_m, t_cab = r.temp_shell_kelvin, r.temp_interior_kelvin, r.temp_cabin_kelvin
     assert t_cab < K + 20.0
 
 
@@ -114,18 +114,16 @@ def test_heat_demand_reaches_setpoint():
     t_sup = K + 10.0
     m_sup = q / (FluidParameters().specific_heat_air_joules_per_kilogram_kelvin * (t_sup - t_set))
     r = cabin_step(temps[0], temps[1], temps[2], temps[3], 10.0, 800.0, 100.0, 1, m_sup, t_sup, 1.0, const)
-    assert r[2] == pytest.approx(t_set, abs=1e-9)
-    assert r[CABIN_STEP_FIELDS.index("load_supply_air_watts")] == pytest.approx(q, rel=1e-9)
+    assert r.temp_cabin_kelvin == pytest.approx(t_set, abs=1e-9)
+    assert r.load_supply_air_watts == pytest.approx(q, rel=1e-9)
 
 
 def test_occupant_heat_and_ventilation():
     const = CabinParameters().constants()
     r1 = cabin_step(K + 30, K + 30, K + 25, K + 35, 0.0, 0, 0, 1, 0.0, K + 25, 1.0, const)
     r3 = cabin_step(K + 30, K + 30, K + 25, K + 35, 0.0, 0, 0, 3, 0.0, K + 25, 1.0, const)
-    i_occ = CABIN_STEP_FIELDS.index("load_occupants_watts")
-    i_vent = CABIN_STEP_FIELDS.index("load_ventilation_watts")
-    assert r1[i_occ] == 150.0 and r3[i_occ] == 350.0
-    assert r3[i_vent] > r1[i_vent] > 0.0  # hot fresh air heats the cabin
+    assert r1.load_occupants_watts == 150.0 and r3.load_occupants_watts == 350.0
+    assert r3.load_ventilation_watts > r1.load_ventilation_watts > 0.0  # hot fresh air heats the cabin
 
 
 def test_unknown_parameter_rejected():

@@ -6,7 +6,6 @@ import pytest
 from evtms.components.fluids import FluidParameters
 from evtms.components.heat_pump import (CompressorParameters, HeatPumpParameters, compressor_efficiencies, cooling_step,
                              heating_step, solve_steady)
-from evtms.components.heat_pump import cycle_point as cycle_point_reexport
 from evtms.core.parameters import ParameterError
 from evtms.components.refrigerant import P_CRITICAL_PASCAL, P_TRIPLE_PASCAL, CycleTable, cycle_point, default_table
 
@@ -50,10 +49,6 @@ def _q_evap_total(s):
 
 
 # --------------------------------------------------------------------------- cycle
-def test_reexport():
-    assert cycle_point_reexport is cycle_point
-
-
 @pytest.mark.parametrize("te, tc", list(_grid()))
 def test_cycle_energy_balance_carnot_and_pressures(te, tc):
     c = cycle_point(te, tc)

@@ -194,7 +194,7 @@ def test_whr_needs_heating_not_the_winter_label():
 def test_energy_balance_closes_at_the_edges():
     """Cabin air node: stored energy equals the integral of its recorded heat flows at -30, 45 °C and full sun."""
     cfg = ThermalConfig()
-    capacitance = cfg.cabin.constants(cfg.fluids).capacitance_air
+    capacitance = cfg.cabin.constants(cfg.fluids).capacitance_air_joules_per_kelvin
     for kw in (dict(temp_amb_celsius=-30.0), dict(temp_amb_celsius=45.0, solar_direct_watts_per_square_meter=1200.0)):
         ts = _sim(season="neutral", **kw).timeseries
         dt = np.diff(ts["time_seconds"].to_numpy())

@@ -16,8 +16,7 @@ import evtms
 from evtms.core import paper
 from evtms.components.battery import BatteryParameters
 from evtms.components.cabin import CabinParameters
-from evtms.model.cosim import ControlParameters
-from evtms.components.control import MODE_COOLING, MODE_HEATING
+from evtms.components.control import MODE_COOLING, MODE_HEATING, ControlParameters
 from evtms.components.heat_pump import HeatPumpParameters
 from evtms.components.motor import MotorParameters
 from evtms.model.powertrain import METERS_PER_MILE, range_meters
@@ -82,13 +81,13 @@ def _integral(ts: pd.DataFrame, q: np.ndarray) -> float:
 # 1. heat-balance closure per node
 # --------------------------------------------------------------------------- #
 NODES = {
-    "cabin_air": (CABIN.capacitance_air, "temp_cabin_celsius",
+    "cabin_air": (CABIN.capacitance_air_joules_per_kelvin, "temp_cabin_celsius",
                   ["load_shell_watts", "load_interior_mass_watts", "load_occupants_watts",
                    "load_ventilation_watts", "load_electronics_watts", "load_supply_air_watts"], []),
-    "shell": (CABIN.capacitance_shell, "temp_shell_celsius",
+    "shell": (CABIN.capacitance_shell_joules_per_kelvin, "temp_shell_celsius",
               ["q_shell_solar_watts", "q_shell_exterior_watts", "q_shell_radiation_watts",
                "q_shell_convection_watts"], []),
-    "interior": (CABIN.capacitance_interior, "temp_interior_celsius",
+    "interior": (CABIN.capacitance_interior_joules_per_kelvin, "temp_interior_celsius",
                  ["q_interior_solar_watts", "q_interior_convection_watts", "q_interior_radiation_watts"], []),
     "battery": (BATTERY.capacitance, "temp_battery_celsius",
                 ["q_battery_generation_watts", "q_battery_air_watts", "q_battery_coolant_watts"], []),
@@ -194,7 +193,7 @@ def test_winter_load_signs_and_shell_share(runs):
     # over the run the supply air covers the cabin loss plus the air's warm-up from -5 °C to 25 °C
     e_sup = _integral(ts, ts["load_supply_air_watts"].to_numpy())
     e_loss = -loads["total"] * runs["winter"].summary["duration_seconds"]
-    warmup = CABIN.capacitance_air * 30.0
+    warmup = CABIN.capacitance_air_joules_per_kelvin * 30.0
     assert e_sup == pytest.approx(e_loss + warmup, rel=1e-2)
 
 
