@@ -1313,3 +1313,15 @@ def plot_tespy_parity(df, band_percent: float = 5.0, band_kelvin: float = 5.0):
                  "condenser (same UA); C–F: same CoolProp states on both sides", fontsize="medium")
     fig.tight_layout()
     return fig, axes
+
+
+def plot_s2_scan(scan, best_q_watts: float, reference_q_watts: float, bounds_watts: tuple[float, float],
+                 title: str, letter: str = "B"):
+    """The S2 scan of the WHR map's verification (:func:`plot_s2_sweep` without markers, the scan's step in the legend)."""
+    fig, ax = plot_s2_sweep(scan, best_q_watts=best_q_watts, reference_q_watts=reference_q_watts,
+                            bounds_watts=bounds_watts, title=title)
+    ax.lines[0].set_marker("")
+    ax.lines[0].set_label(f"S2, {scan.q_whr_watts.diff().iloc[1]:g} W scan")
+    ax.legend(loc="upper right")
+    relabel_panel(ax, letter)
+    return fig, ax

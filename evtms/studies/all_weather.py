@@ -40,8 +40,10 @@ import numpy as np
 import pandas as pd
 
 from evtms.core import paper
+from evtms.components.battery import BatteryParameters
 from evtms.components.cabin import CabinParameters
 from evtms.components.control import ControlParameters
+from evtms.components.heat_pump import HeatPumpParameters
 from evtms.model.cosim import TMS_POWER_COMPONENTS
 from evtms.model.parallel import Executor
 from evtms.core.parameters import ParameterError
@@ -71,6 +73,15 @@ __all__ = [
     "paper_points",
     "mechanism_table",
     "dominant_mode",
+    "figure_limits",
+    "run_counts",
+    "band_check",
+    "heating_table",
+    "cooling_table",
+    "cabin_mode_table",
+    "fastsim_status",
+    "FASTSIM_PARAMETERS",
+    "fastsim_parameter_table",
 ]
 
 
@@ -433,7 +444,7 @@ def value_at(df: pd.DataFrame, column: str, temp_amb_celsius: float, **where: An
     return float(rows[column].iloc[0]) if len(rows) else float("nan")
 
 
-def comparison_table(aw: AllWeather, ambients: Iterable[float] = (-20.0, -5.0, 25.0, 35.0, 45.0),
+def comparison_table(aw: AllWeather, ambients: Iterable[float] = (-30.0, -20.0, -5.0, 25.0, 35.0, 45.0),
                      sun: str = "none") -> pd.DataFrame:
     """evtms (both policies) next to FASTSim (as shipped and at the evtms set point) at chosen ambients.
 
@@ -441,27 +452,34 @@ def comparison_table(aw: AllWeather, ambients: Iterable[float] = (-20.0, -5.0, 2
     -------
     pandas.DataFrame
         Indexed by ambient (°C); columns ``(quantity, model)`` for the mean
-        TMS power (W), the range reduction (%) and the final cabin and
-        battery temperatures (°C).  Ambients that were not run are left out;
-        FASTSim cases without a result are NaN.
+        TMS power (W), the range reduction (%), the final cabin and battery
+        temperatures (°C) and the cabin's comfort (unmet K h; minutes
+        outside the band after the grace period, each model against its own
+        set point).  Ambients that were not run are left out; FASTSim cases
+        without a result are NaN.
     """
-    quantities = {"TMS power [W]": "pwr_tms_avg_watts.total",
-                  "range reduction [%]": "range_reduction_percent",
-                  "final cabin [°C]": "temp_final_celsius.cabin",
-                  "final battery [°C]": "temp_final_celsius.battery"}
+    quantities = {"TMS power [W]": ("pwr_tms_avg_watts.total", 1.0),
+                  "range reduction [%]": ("range_reduction_percent", 1.0),
+                  "final cabin [°C]": ("temp_final_celsius.cabin", 1.0),
+                  "final battery [°C]": ("temp_final_celsius.battery", 1.0),
+                  "unmet cabin [K h]": ("unmet_cabin_kelvin_hours", 1.0),
+                  "cabin outside band [min]": ("time_cabin_outside_band_seconds", 1.0 / 60.0)}
     models = [(f"evtms, {p}", aw.evtms, {"battery_policy": p, "sun": sun}) for p in BATTERY_POLICIES]
     models += [(f"FASTSim, {v}", aw.fastsim, {"variant": v, "sun": sun}) for v in FASTSIM_VARIANTS]
-    ran = set(np.round(aw.evtms["temp_amb_celsius"].to_numpy(float), 6))
     rows = {}
-    for t in ambients:
-        if round(float(t), 6) not in ran:
-            continue
-        rows[float(t)] = {(q, m): value_at(df, col, t, **where) for q, col in quantities.items()
-                          for m, df, where in models}
+    for t in _ran(aw, ambients):
+        rows[t] = {(q, m): scale * value_at(df, col, t, **where) for q, (col, scale) in quantities.items()
+                   for m, df, where in models}
     out = pd.DataFrame.from_dict(rows, orient="index")
     out.columns = pd.MultiIndex.from_tuples(out.columns, names=["quantity", "model"])
     out.index.name = "ambient [°C]"
     return out
+
+
+def _ran(aw: AllWeather, ambients: Iterable[float]) -> list[float]:
+    """The ``ambients`` (as floats, in the given order) that the evtms runs of ``aw`` cover."""
+    ran = set(np.round(aw.evtms["temp_amb_celsius"].to_numpy(float), 6))
+    return [float(t) for t in ambients if round(float(t), 6) in ran]
 
 
 def dominant_mode(df: pd.DataFrame) -> pd.Series:
@@ -520,7 +538,7 @@ def paper_points(aw: AllWeather) -> pd.DataFrame:
     return out
 
 
-def mechanism_table(aw: AllWeather, ambients: Iterable[float] = (-20.0, -5.0, 35.0, 45.0)) -> pd.DataFrame:
+def mechanism_table(aw: AllWeather, ambients: Iterable[float] = (-30.0, -20.0, -5.0, 35.0, 45.0)) -> pd.DataFrame:
     """Where evtms and FASTSim differ, term by term, without sun (evtms: paper policy; FASTSim as shipped).
 
     Returns
@@ -543,12 +561,7 @@ def mechanism_table(aw: AllWeather, ambients: Iterable[float] = (-20.0, -5.0, 35
     """
     t_set = ControlParameters().temp_cabin_setpoint_celsius
     rows = {}
-    ran = set(np.round(aw.evtms["temp_amb_celsius"].to_numpy(float), 6))
-    for t in ambients:
-        t = float(t)
-        if round(t, 6) not in ran:
-            continue
-
+    for t in _ran(aw, ambients):
         def e(col):
             return value_at(aw.evtms, col, t, battery_policy="paper", sun="none")
 
@@ -571,4 +584,236 @@ def mechanism_table(aw: AllWeather, ambients: Iterable[float] = (-20.0, -5.0, 35
         }
     out = pd.DataFrame.from_dict(rows, orient="index")
     out.index.name = "ambient [°C]"
+    return out
+
+
+# Tables of the notebook's findings --------------------------------------------------------------
+def figure_limits() -> dict[str, Any]:
+    """The limits the all-weather figures mark, from the parameters that set them.
+
+    Returns
+    -------
+    dict
+        ``heat_pump_limit_celsius`` (the air-source heat pump's lowest
+        ambient), ``battery_window_celsius`` (evtms's pack window, min and
+        max) and ``fastsim_battery_band_celsius`` (FASTSim's pack set point ±
+        its dead band).
+    """
+    ctl, fsp = ControlParameters(), fastsim_thermal.thermal_vehicle_parameters()
+    t_set, band = fsp["temp_battery_setpoint_celsius"], fsp["temp_battery_deadband_kelvin"]
+    return {"heat_pump_limit_celsius": HeatPumpParameters().temp_amb_heat_pump_min_celsius,
+            "battery_window_celsius": (ctl.temp_battery_window_min_celsius, ctl.temp_battery_window_max_celsius),
+            "fastsim_battery_band_celsius": (t_set - band, t_set + band)}
+
+
+def run_counts(aw: AllWeather) -> pd.DataFrame:
+    """How many runs each part of the assessment holds, and how many FASTSim cases have a result.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Indexed by part (``evtms``, ``evtms presets``, ``FASTSim``):
+        ``ambients``, ``runs`` and ``with a result``.
+    """
+    evt, ref, fs = aw.evtms, aw.reference, aw.fastsim
+    return pd.DataFrame({
+        "ambients": [evt["temp_amb_celsius"].nunique(), 0, fs["temp_amb_celsius"].nunique()],
+        "runs": [len(evt), len(ref), len(fs)],
+        "with a result": [len(evt), len(ref), int((fs["status"] == "ok").sum())],
+    }, index=pd.Index(["evtms", "evtms presets", "FASTSim"], name="part"))
+
+
+def _position(value: float, low: float, high: float) -> str:
+    return "inside" if low <= value <= high else ("below" if value < low else "above")
+
+
+def band_check(aw: AllWeather) -> pd.DataFrame:
+    """The evtms presets against the paper's stated range reduction and the abstract's band.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Indexed by ``(point, battery policy)``: ``range reduction [%]``,
+        ``paper [%]``, ``band low [%]``, ``band high [%]``, ``in band``
+        (``"inside"``, ``"below"`` or ``"above"``), ``above paper [points]``,
+        ``TMS power [W]``, ``paper TMS power`` (as stated, or implied by the
+        paper's heat pump and PTC share in winter) and ``PTC [W]``.
+    """
+    hp, ptc = paper.value("pwr_heat_pump_s0_watts"), paper.value("ptc_share_winter_min")
+    stated_tms = {"summer": str(paper.get("pwr_tms_summer_min_watts")), "winter": f"≥ {hp / (1.0 - ptc):.0f} W (implied)"}
+    rows = {}
+    for _, r in aw.reference.iterrows():
+        point = r["case"]
+        low = paper.value(f"range_reduction_{point}_band_low_percent")
+        high = paper.value(f"range_reduction_{point}_band_high_percent")
+        stated = paper.value(f"range_reduction_{point}_percent")
+        red = float(r["range_reduction_percent"])
+        rows[(point, r["battery_policy"])] = {
+            "range reduction [%]": red, "paper [%]": stated, "band low [%]": low, "band high [%]": high,
+            "in band": _position(red, low, high), "above paper [points]": red - stated,
+            "TMS power [W]": float(r["pwr_tms_avg_watts.total"]), "paper TMS power": stated_tms[point],
+            "PTC [W]": float(r["pwr_tms_avg_watts.ptc"])}
+    out = pd.DataFrame.from_dict(rows, orient="index")
+    out.index = pd.MultiIndex.from_tuples(out.index, names=["point", "battery policy"])
+    return out
+
+
+def _curves(evt: pd.DataFrame, spec: Mapping[str, tuple[str, dict, float]]) -> pd.DataFrame:
+    """One column per ``name → (column, where, scale)``: the scaled evtms curve, indexed by ambient."""
+    amb = sorted(evt["temp_amb_celsius"].unique())
+    out = pd.DataFrame({name: [scale * value_at(evt, col, t, **where) for t in amb]
+                        for name, (col, where, scale) in spec.items()}, index=pd.Index(amb, name="ambient [°C]"))
+    return out
+
+
+_PAPER, _COLD = {"battery_policy": "paper", "sun": "none"}, {"battery_policy": "cold-only", "sun": "none"}
+_SUN = {"battery_policy": "paper", "sun": "paper"}
+_TMS = "pwr_tms_avg_watts.total"
+
+
+def heating_table(aw: AllWeather, max_ambient_celsius: float = 15.0) -> pd.DataFrame:
+    """The heating side without sun: heat pump, backup heater, battery policies, comfort and the sun's saving.
+
+    Rows are the ambients up to ``max_ambient_celsius``.  Columns: TMS power
+    and its step from the next warmer ambient, range reduction, PTC power and
+    share, the backup heater, the heat pump's effective COP and the time it
+    runs at its capacity limit, cabin comfort (unmet K h, minutes outside the
+    band after the grace period, final temperature), the pack's final
+    temperature and minutes outside its window for both policies, and the
+    TMS power that 800 W/m² of direct sun saves (paper policy).
+    """
+    minutes = 1.0 / 60.0
+    spec = {
+        "TMS power, paper policy [W]": (_TMS, _PAPER, 1.0),
+        "TMS power, cold-only [W]": (_TMS, _COLD, 1.0),
+        "range reduction, paper policy [%]": ("range_reduction_percent", _PAPER, 1.0),
+        "range reduction, cold-only [%]": ("range_reduction_percent", _COLD, 1.0),
+        "PTC, paper policy [W]": ("pwr_tms_avg_watts.ptc", _PAPER, 1.0),
+        "PTC, cold-only [W]": ("pwr_tms_avg_watts.ptc", _COLD, 1.0),
+        "backup heater [W]": ("pwr_tms_avg_watts.backup_heater", _PAPER, 1.0),
+        "backup heater [kWh]": ("energy_backup_heater_joules", _PAPER, 1.0 / 3.6e6),
+        "heat-pump COP": ("cop_heat_pump_effective", _PAPER, 1.0),
+        "heat pump at capacity [s]": ("capacity_limited_seconds", _PAPER, 1.0),
+        "unmet cabin [K h]": ("unmet_cabin_kelvin_hours", _PAPER, 1.0),
+        "unmet cabin with sun [K h]": ("unmet_cabin_kelvin_hours", _SUN, 1.0),
+        "cabin outside band [min]": ("time_cabin_outside_band_seconds", _PAPER, minutes),
+        "final cabin [°C]": ("temp_final_celsius.cabin", _PAPER, 1.0),
+        "final battery, paper policy [°C]": ("temp_final_celsius.battery", _PAPER, 1.0),
+        "final battery, cold-only [°C]": ("temp_final_celsius.battery", _COLD, 1.0),
+        "battery outside window, paper policy [min]": ("time_battery_outside_window_seconds", _PAPER, minutes),
+        "battery outside window, cold-only [min]": ("time_battery_outside_window_seconds", _COLD, minutes),
+        "TMS power with sun [W]": (_TMS, _SUN, 1.0),
+    }
+    t = _curves(aw.evtms, spec)
+    tms = t["TMS power, paper policy [W]"]
+    out = t.loc[t.index <= max_ambient_celsius].copy()
+    out.insert(1, "step from next warmer ambient [W]", (tms - tms.shift(-1)).loc[out.index])
+    out.insert(6, "PTC gap between policies [W]", out["PTC, paper policy [W]"] - out["PTC, cold-only [W]"])
+    out.insert(7, "PTC share, paper policy [%]", 100.0 * out["PTC, paper policy [W]"] / tms.loc[out.index])
+    out["backup heater, share of rating [%]"] = (100.0 * out["backup heater [W]"]
+                                                 / ControlParameters().pwr_backup_heater_rated_watts)
+    out["sun saving [W]"] = out.pop("TMS power with sun [W]").rsub(out["TMS power, paper policy [W]"])
+    return out
+
+
+def cooling_table(aw: AllWeather, min_ambient_celsius: float = 20.0) -> pd.DataFrame:
+    """The cooling side, without sun and with the paper's sun (paper policy), at the ambients from ``min_ambient_celsius``.
+
+    Columns: share of the drive in cooling mode, TMS power and range
+    reduction, the compressor's and the fans' share of the TMS power, the
+    largest TMS-power difference between the battery policies, the pack's
+    final temperature, and the cabin's comfort (minutes outside the band,
+    unmet K h, final temperature).
+    """
+    spec = {}
+    for label, where in (("no sun", _PAPER), ("sun", _SUN)):
+        spec.update({
+            f"cooling mode, {label} [% of drive]": ("cabin_mode_seconds.cooling", where, 100.0 / 3600.0),
+            f"TMS power, {label} [W]": (_TMS, where, 1.0),
+            f"range reduction, {label} [%]": ("range_reduction_percent", where, 1.0),
+            f"compressor, {label} [W]": ("pwr_tms_avg_watts.compressor", where, 1.0),
+            f"fans, {label} [W]": ("pwr_tms_avg_watts.fans", where, 1.0),
+            f"final battery, {label} [°C]": ("temp_final_celsius.battery", where, 1.0),
+            f"cabin outside band, {label} [min]": ("time_cabin_outside_band_seconds", where, 1.0 / 60.0),
+            f"unmet cabin, {label} [K h]": ("unmet_cabin_kelvin_hours", where, 1.0),
+            f"final cabin, {label} [°C]": ("temp_final_celsius.cabin", where, 1.0),
+        })
+    t = _curves(aw.evtms, spec)
+    for label in ("no sun", "sun"):
+        for part in ("compressor", "fans"):
+            w = t.pop(f"{part}, {label} [W]")
+            t[f"{part} share, {label} [%]"] = 100.0 * w / t[f"TMS power, {label} [W]"]
+    evt = aw.evtms
+    by = evt.set_index(["temp_amb_celsius", "sun", "battery_policy"])[_TMS].unstack("battery_policy")
+    gap = (by["paper"] - by["cold-only"]).abs().groupby(level="temp_amb_celsius").max()
+    t["largest policy difference [W]"] = gap.reindex(t.index)
+    return t.loc[t.index >= min_ambient_celsius]
+
+
+def cabin_mode_table(aw: AllWeather, battery_policy: str = "paper") -> pd.DataFrame:
+    """Share of the drive in each cabin mode (%) and the TMS power, per ambient, without sun and with the paper's sun.
+
+    Columns ``(sun case, quantity)``: the four modes of
+    :func:`dominant_mode`, ``TMS power [W]``, ``range reduction [%]`` and
+    ``lowest TMS power`` (True at the ambient of the curve's minimum).
+    """
+    modes = ("heating", "cooling", "ventilation", "idle")
+    parts = {}
+    for sun in SUN_CASES:
+        where = {"battery_policy": battery_policy, "sun": sun}
+        spec = {f"{m} [% of drive]": (f"cabin_mode_seconds.{m}", where, 100.0 / 3600.0) for m in modes}
+        spec["TMS power [W]"] = (_TMS, where, 1.0)
+        spec["range reduction [%]"] = ("range_reduction_percent", where, 1.0)
+        t = _curves(aw.evtms, spec)
+        t["lowest TMS power"] = t["TMS power [W]"] == t["TMS power [W]"].min()
+        parts[SUN_LABELS[sun]] = t
+    return pd.concat(parts, axis=1, names=["sun", "quantity"])
+
+
+def fastsim_status(aw: AllWeather) -> pd.DataFrame:
+    """FASTSim cases by sun case, status and reason, with the solar load passed (W)."""
+    fs = aw.fastsim
+    g = fs.groupby(["sun", "status", "reason"], sort=False)
+    out = pd.DataFrame({"cases": g.size(), "solar load passed [W]": g["pwr_solar_load_watts"].first(),
+                        "ambients": g["temp_amb_celsius"].agg(lambda s: f"{s.min():g} to {s.max():g} °C")})
+    return out
+
+
+#: Parameters of FASTSim's thermal Model 3 that the comparison quotes.
+FASTSIM_PARAMETERS = ("frac_of_ideal_cop", "cabin_heat_source", "res_heat_source", "temp_cabin_setpoint_celsius",
+                      "temp_cabin_deadband_kelvin", "temp_battery_setpoint_celsius", "temp_battery_deadband_kelvin",
+                      "pwr_aux_cabin_hvac_max_watts", "pwr_aux_battery_hvac_max_watts",
+                      "cabin_heat_capacity_joules_per_kelvin", "cabin_length_meters", "cabin_width_meters",
+                      "cabin_htc_shell_watts_per_square_meter_kelvin", "battery_heat_capacity_joules_per_kelvin",
+                      "battery_conductance_to_ambient_watts_per_kelvin")
+
+
+def fastsim_parameter_table() -> pd.DataFrame:
+    """FASTSim's thermal parameters (:data:`FASTSIM_PARAMETERS`) beside evtms's counterpart where there is one.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Indexed by FASTSim's parameter name: ``FASTSim`` (the value in
+        :data:`evtms.model.fastsim_thermal.THERMAL_RESOURCE`) and ``evtms``
+        (None where evtms has no single counterpart).  Two derived rows
+        follow: the cabin's flat-plate area (length × width) and the
+        battery's conductance to the ambient in evtms (air film × pack floor).
+    """
+    fsp = fastsim_thermal.thermal_vehicle_parameters()
+    ctl, bat, fig = ControlParameters(), BatteryParameters(), figure_limits()
+    evtms_side = {
+        "temp_cabin_setpoint_celsius": ctl.temp_cabin_setpoint_celsius,
+        "temp_cabin_deadband_kelvin": ctl.temp_cabin_comfort_band_kelvin,
+        "temp_battery_setpoint_celsius": paper.value("temp_ptc_target_celsius"),
+        "temp_battery_deadband_kelvin": None,
+        "pwr_aux_cabin_hvac_max_watts": ctl.pwr_backup_heater_rated_watts,
+        "battery_conductance_to_ambient_watts_per_kelvin":
+            bat.h_air_watts_per_square_meter_kelvin * bat.area_bottom_square_meters,
+    }
+    rows = {k: {"FASTSim": fsp[k], "evtms": evtms_side.get(k)} for k in FASTSIM_PARAMETERS}
+    rows["cabin plate area [m²]"] = {"FASTSim": fsp["cabin_length_meters"] * fsp["cabin_width_meters"], "evtms": None}
+    rows["heat pump lowest ambient [°C]"] = {"FASTSim": None, "evtms": fig["heat_pump_limit_celsius"]}
+    out = pd.DataFrame.from_dict(rows, orient="index")
+    out.index.name = fastsim_thermal.THERMAL_RESOURCE
     return out

@@ -56,7 +56,7 @@ from evtms.model.parallel import Executor, map_parallel, summary_of
 from evtms.model.scenario import Scenario
 from evtms.model.simulation import simulate, trace_for
 from evtms.model.whr import (GENE_NAMES, HYSTERESIS_MIN_KELVIN, RULE_FILE_NAME, RULE_FORMS, STRATEGIES, gene_bounds,
-                             predict, project, rule_design)
+                             load_rule, predict, project, rule_design)
 from evtms.studies.optimize import OBJECTIVES, GAConfig, optimize_whr, winter_scenario
 from evtms.components.control import ControlParameters
 
@@ -65,7 +65,11 @@ __all__ = [
     "GRID_S1_FILE", "GRID_S2_FILE", "LONG_DRIVES_FILE", "LONG_DRIVE_CELLS", "GA_SEEDS_FILE", "GA_PATH_FILE", "MAP_FILE", "RULE_EVALUATION_FILE",
     "WarmSummary", "grid_row", "cycle_features", "trip_scenario", "s1_grid", "s2_scan", "ga_seeds",
     "near_optimal_band", "verification_table", "campaign_cells", "run_campaign", "fit_rule",
-    "evaluate_rules", "steady_state_table",
+    "evaluate_rules", "steady_state_table", "load_grid", "paper_point_on_grid", "rule_summary",
+    "HEAT_PUMP_OBJECTIVE_FILE", "TRIP_ORDER", "StoredResults", "load_stored", "stored_overview", "grid_step",
+    "verification_summary", "ga_rerun", "savings_table", "comfort_objective_table", "optimum_ranges", "t_on_peaks",
+    "optimum_counts", "with_long_drives", "trip_means", "steady_state_means", "warm_start_table", "reference_cell",
+    "rule_coefficients",
 ]
 
 #: Ambient temperatures of the map (°C): −20 … 10 °C in 5 K steps (issue 12).
@@ -721,3 +725,284 @@ def steady_state_table(map_df: pd.DataFrame) -> pd.DataFrame:
     cols = ["savings_heat_pump_percent", "range_gain_percent", "pwr_heat_pump_s0_watts"]
     t = map_df.pivot_table(index=["strategy", "cycle", "temp_amb_celsius"], columns="trip", values=cols)
     return t
+
+
+# 4. Tables of the stored results (notebook 07) -----------------------------------------------------
+#: The same campaign as :data:`MAP_FILE` with the paper's objective alone (no comfort penalty).
+HEAT_PUMP_OBJECTIVE_FILE = DATA_DIR / "whr_map_heat_pump_objective.csv"
+#: Trips in the order of their length, the long drives (``cold8``) before the warm trips.
+TRIP_ORDER = ("cold1", "cold2", "cold4", "cold8", "warm")
+
+
+@dataclasses.dataclass(frozen=True)
+class StoredResults:
+    """Every stored result of the WHR map (:func:`load_stored`).
+
+    Attributes
+    ----------
+    grids : dict
+        ``"S1"``, ``"S2"`` → :func:`load_grid`.
+    seeds, ga_path : pandas.DataFrame
+        The GA at the paper's budget for several seeds at −5 °C, and the genes it simulated.
+    campaign, heat_pump_objective, long_drives : pandas.DataFrame
+        The map (comfort-penalised objective), the same campaign with the
+        paper's objective alone, and the 8 × WLTC cold-start drives.
+    rule : dict
+        The shipped rule (``whr_rule.json``).
+    evaluation : pandas.DataFrame
+        The rules' penalties in every cold-start cell (:func:`evaluate_rules`).
+    """
+
+    grids: dict
+    seeds: pd.DataFrame
+    ga_path: pd.DataFrame
+    campaign: pd.DataFrame
+    heat_pump_objective: pd.DataFrame
+    long_drives: pd.DataFrame
+    rule: dict
+    evaluation: pd.DataFrame
+
+
+def load_stored(data_dir: Path = DATA_DIR) -> StoredResults:
+    """Read every stored result of the WHR map from ``data_dir`` (what ``evtms map`` writes)."""
+    data_dir = Path(data_dir)
+    return StoredResults(
+        grids={s: load_grid(s, data_dir) for s in STRATEGIES},
+        seeds=pd.read_csv(data_dir / GA_SEEDS_FILE.name),
+        ga_path=pd.read_csv(data_dir / GA_PATH_FILE.name),
+        campaign=pd.read_csv(data_dir / MAP_FILE.name),
+        heat_pump_objective=pd.read_csv(data_dir / HEAT_PUMP_OBJECTIVE_FILE.name),
+        long_drives=pd.read_csv(data_dir / LONG_DRIVES_FILE.name),
+        rule=load_rule(data_dir / RULE_FILE_NAME),
+        evaluation=pd.read_csv(data_dir / RULE_EVALUATION_FILE.name))
+
+
+def _budget(df: pd.DataFrame) -> tuple[int, int]:
+    """(population, generations) stored with GA rows, else the paper's budget."""
+    default = GAConfig()
+    return (int(df["population"].iloc[0]) if "population" in df else default.population,
+            int(df["generations"].iloc[0]) if "generations" in df else default.generations)
+
+
+def stored_overview(st: StoredResults) -> pd.DataFrame:
+    """Size of each stored result: grid points, seeds, campaign cells and their GA budget (one column ``value``)."""
+    pop, gen = _budget(st.campaign)
+    rows = {"S1 grid points": len(st.grids["S1"]), "S2 scan points": len(st.grids["S2"]),
+            "GA seeds per strategy": int(st.seeds["seed"].nunique()), "campaign cells": len(st.campaign),
+            "campaign GA budget": f"{pop} × {gen}", "long-drive cells": len(st.long_drives),
+            "rule evaluations": len(st.evaluation)}
+    return pd.Series(rows, name="value").to_frame()
+
+
+def grid_step(grid: pd.DataFrame, column: str) -> float:
+    """The smallest positive spacing of ``column`` in a grid (K or W)."""
+    d = grid[column].diff().abs()
+    return float(d[d > 0].min())
+
+
+def verification_summary(st: StoredResults, tolerance_percent: float = 0.5) -> pd.DataFrame:
+    """The GA against exhaustive search at −5 °C, and the paper's optimum on the same grids.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Indexed by quantity, one column per strategy: grid size and step,
+        the grid's best genes, J and saving against S0, the GA budget and
+        seeds, the largest objective and gene gap of the GA seeds to the grid's
+        best, the near-optimal band (points within ``tolerance_percent`` of the
+        best and their gene range), the paper's optimum, the grid node
+        nearest it, its J gap and saving, and the largest time any grid point
+        leaves the cabin outside its comfort band.
+    """
+    out = {}
+    pop, gen = _budget(st.seeds)
+    for s in STRATEGIES:
+        grid, seeds = st.grids[s], st.seeds[st.seeds["strategy"] == s]
+        table = verification_table(grid, seeds, s)
+        band = near_optimal_band(grid, tolerance_percent)
+        paper_node = paper_point_on_grid(grid, s)
+        ga = table.iloc[1:]
+        col = {"grid points": len(grid), "GA population": pop, "GA generations": gen, "seeds": len(ga),
+               "J of S0 [W]": grid.attrs["pwr_heat_pump_s0_watts"],
+               "J grid best [W]": float(table["pwr_heat_pump_avg_watts"].iloc[0]),
+               "saving grid best [%]": float(grid["savings_heat_pump_percent"].max()),
+               "largest |GA gap| [%]": float(ga["objective_gap_percent"].abs().max()),
+               f"points within {tolerance_percent:g} %": band["points_near_optimal"]}
+        for g in GENE_NAMES[s]:
+            col[f"{g} step"] = grid_step(grid, g)
+            col[f"{g} grid best"] = float(table[g].iloc[0])
+            col[f"{g} GA, lowest seed"] = float(ga[g].min())
+            col[f"{g} GA, highest seed"] = float(ga[g].max())
+            col[f"{g} near-optimal low"] = band[f"{g}_min"]
+            col[f"{g} near-optimal high"] = band[f"{g}_max"]
+            col[f"{g} paper"] = paper_node[f"{g}_paper"]
+            col[f"{g} grid node nearest paper"] = paper_node[g]
+        col["J gap at paper's optimum [%]"] = paper_node["objective_gap_percent"]
+        col["saving at paper's optimum [%]"] = paper_node["savings_heat_pump_percent"]
+        col["largest time outside comfort band [s]"] = float(grid["time_cabin_outside_band_seconds"].max())
+        out[s] = col
+    order = list(dict.fromkeys(k for s in STRATEGIES for k in out[s] if k.split(" ")[0] in
+                               {g for names in GENE_NAMES.values() for g in names}))
+    rest = [k for k in out[STRATEGIES[0]] if k not in order]
+    tail = rest.index("J gap at paper's optimum [%]")
+    return pd.DataFrame(out, dtype=float).reindex(rest[:tail] + order + rest[tail:])
+
+
+def ga_rerun(st: StoredResults, strategy: str = "S1", seed: int = 0) -> pd.DataFrame:
+    """Run the stored GA of ``strategy`` and ``seed`` at −5 °C again and compare with the stored result.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Indexed by quantity (objective and genes): ``stored``, ``again`` and
+        ``same`` (to 1e-5 relative).
+    """
+    stored = st.seeds[(st.seeds["strategy"] == strategy) & (st.seeds["seed"] == seed)].iloc[0]
+    pop, gen = _budget(st.seeds)
+    again = optimize_whr(strategy, paper.value("temp_amb_winter_celsius"),
+                         GAConfig(population=pop, generations=gen, seed=seed), progress=False)
+    names = ["pwr_heat_pump_best_watts", *GENE_NAMES[strategy]]
+    out = pd.DataFrame({"stored": [float(stored[k]) for k in names],
+                        "again": [again.best_objective_watts, *(float(again.best_genes[g]) for g in names[1:])]},
+                       index=names)
+    out["same"] = np.isclose(out["stored"], out["again"], rtol=1e-5)
+    return out
+
+
+def savings_table(campaign: pd.DataFrame, cycle: str = "wltc3b",
+                  value: str = "savings_heat_pump_percent") -> pd.DataFrame:
+    """``value`` at each cell's optimum on ``cycle``: rows (strategy, trip), columns the ambients."""
+    return campaign[campaign["cycle"] == cycle].pivot_table(index=["strategy", "trip"], columns="temp_amb_celsius",
+                                                            values=value)
+
+
+def comfort_objective_table(campaign: pd.DataFrame, heat_pump_objective: pd.DataFrame,
+                            extra_seconds: float = 60.0) -> pd.DataFrame:
+    """What the comfort penalty changes: the S1 optima of the paper's J alone against those of the map.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One column ``value`` indexed by quantity: S1 cells, cells where the
+        optimum of J alone spends more than ``extra_seconds`` longer outside
+        the comfort band than S0, the largest such extra time, the largest
+        unmet K h of those optima and of S0, the largest extra time of the
+        map's optima, and the largest saving (percentage points) that the
+        penalty gives up against J alone in any cell.
+    """
+    hp1 = heat_pump_objective[heat_pump_objective["strategy"] == "S1"]
+    s1 = campaign[campaign["strategy"] == "S1"]
+    extra = hp1["time_cabin_outside_band_best_seconds"] - hp1["time_cabin_outside_band_s0_seconds"]
+    both = s1.merge(hp1, on=["temp_amb_celsius", "cycle", "trip"], suffixes=("", "_hp"))
+    rows = {
+        "S1 cells": len(hp1),
+        f"J alone: cells more than {extra_seconds:g} s longer outside the band than S0": int((extra > extra_seconds).sum()),
+        "J alone: largest extra time outside the band [s]": float(extra.max()),
+        "J alone: largest unmet cabin [K h]": float(hp1["unmet_cabin_best_kelvin_hours"].max()),
+        "S0: largest unmet cabin [K h]": float(hp1["unmet_cabin_s0_kelvin_hours"].max()),
+        "map: largest extra time outside the band [s]": float(
+            (s1["time_cabin_outside_band_best_seconds"] - s1["time_cabin_outside_band_s0_seconds"]).max()),
+        "map: largest saving given up against J alone [points]": float(
+            (both["savings_heat_pump_percent_hp"] - both["savings_heat_pump_percent"]).max()),
+    }
+    return pd.Series(rows, name="value").to_frame()
+
+
+def optimum_ranges(campaign: pd.DataFrame) -> pd.DataFrame:
+    """Range of each optimal gene and of the saving, per strategy and trip (min, mean, max over ambients and cycles)."""
+    cols = [g for g in ("temp_whr_on_celsius", "temp_whr_off_celsius", "q_whr_watts", "savings_heat_pump_percent")
+            if g in campaign]
+    out = campaign.groupby(["strategy", "trip"])[cols].agg(["min", "mean", "max"])
+    return out.dropna(axis=1, how="all")
+
+
+def t_on_peaks(campaign: pd.DataFrame, band_celsius: tuple[float, float] = (-10.0, 0.0)) -> pd.DataFrame:
+    """Where T_on of the S1 optimum peaks against the ambient, per cycle and trip.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Indexed by (cycle, trip): ``ambient of peak [°C]``, ``peak T_on [°C]``,
+        ``T_on at warmest ambient [°C]``, ``peak in band`` (the peak lies in
+        ``band_celsius``) and ``lower at warmest`` (T_on at the warmest
+        ambient lies below the peak).
+    """
+    s1 = campaign[campaign["strategy"] == "S1"]
+    peak = s1.loc[s1.groupby(["cycle", "trip"])["temp_whr_on_celsius"].idxmax()].set_index(["cycle", "trip"])
+    warmest = s1[s1["temp_amb_celsius"] == s1["temp_amb_celsius"].max()].set_index(["cycle", "trip"])
+    out = pd.DataFrame({"ambient of peak [°C]": peak["temp_amb_celsius"],
+                        "peak T_on [°C]": peak["temp_whr_on_celsius"],
+                        "T_on at warmest ambient [°C]": warmest["temp_whr_on_celsius"].reindex(peak.index)})
+    out["peak in band"] = out["ambient of peak [°C]"].between(*band_celsius)
+    out["lower at warmest"] = out["T_on at warmest ambient [°C]"] < out["peak T_on [°C]"]
+    return out
+
+
+def optimum_counts(campaign: pd.DataFrame) -> pd.DataFrame:
+    """How often the optima sit at a bound, and how often S1 beats S2.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Indexed by statement: ``cells`` meeting it, ``of`` (cells considered)
+        and, for the S2 cells that lose power, the ``coldest ambient [°C]``
+        among them.
+    """
+    s1, s2 = campaign[campaign["strategy"] == "S1"], campaign[campaign["strategy"] == "S2"]
+    both = campaign.pivot_table(index=["temp_amb_celsius", "cycle", "trip"], columns="strategy",
+                                values="savings_heat_pump_percent")
+    negative = s2[s2["savings_heat_pump_percent"] < 0]
+    rows = {
+        "S1: T_off at its lower bound T_amb": (int(np.isclose(s1["temp_whr_off_celsius"], s1["temp_amb_celsius"],
+                                                              atol=0.05).sum()), len(s1), np.nan),
+        "S2: Q_whr at its upper bound": (int(np.isclose(s2["q_whr_watts"], paper.value("q_whr_max_watts")).sum()),
+                                         len(s2), np.nan),
+        "S2: negative saving": (len(negative), len(s2),
+                                float(negative["temp_amb_celsius"].min()) if len(negative) else np.nan),
+        "S1 saves more than S2": (int((both["S1"] > both["S2"]).sum()), len(both), np.nan),
+    }
+    return pd.DataFrame.from_dict(rows, orient="index", columns=["cells", "of", "coldest ambient [°C]"])
+
+
+def with_long_drives(st: StoredResults, cycle: str = "wltc3b") -> pd.DataFrame:
+    """The map's cells on ``cycle`` together with the long drives (8 laps from a cold start)."""
+    return pd.concat([st.campaign[st.campaign["cycle"] == cycle], st.long_drives], ignore_index=True)
+
+
+def trip_means(df: pd.DataFrame, values: Sequence[str] = ("savings_heat_pump_percent", "range_gain_percent")
+               ) -> pd.DataFrame:
+    """Mean of ``values`` over the cells of each strategy and trip; rows the trips (:data:`TRIP_ORDER`), columns
+    (quantity, strategy)."""
+    means = df.groupby(["strategy", "trip"])[list(values)].mean().unstack("strategy")
+    return means.reindex([t for t in TRIP_ORDER if t in means.index])
+
+
+def steady_state_means(st: StoredResults) -> pd.DataFrame:
+    """:func:`trip_means` over every cycle of the map, and on WLTC 3b with the long drives; columns (scope, quantity,
+    strategy)."""
+    out = pd.concat({"all cycles": trip_means(st.campaign), "WLTC 3b": trip_means(with_long_drives(st))},
+                    axis=1, names=["scope"])
+    return out.reindex([t for t in TRIP_ORDER if t in out.index])
+
+
+def warm_start_table(campaign: pd.DataFrame) -> pd.DataFrame:
+    """Start temperatures of the scored part of the warm trips (lowest and highest over the cells, °C)."""
+    w = campaign[campaign["trip"] == "warm"]
+    cols = {"cabin": "temp_cabin_start_celsius", "battery": "temp_battery_start_celsius",
+            "motor": "temp_motor_start_celsius"}
+    return pd.DataFrame({"lowest": {k: float(w[c].min()) for k, c in cols.items()},
+                         "highest": {k: float(w[c].max()) for k, c in cols.items()}}).rename_axis("node")
+
+
+def reference_cell(campaign: pd.DataFrame) -> pd.DataFrame:
+    """The map's cells at the paper's case (−5 °C, 2 × WLTC 3b cold start) beside the paper's savings."""
+    t = paper.value("temp_amb_winter_celsius")
+    cells = campaign[(campaign["temp_amb_celsius"] == t) & (campaign["cycle"] == "wltc3b")
+                     & (campaign["trip"] == "cold2")].set_index("strategy")
+    return pd.DataFrame({"saving [%]": cells["savings_heat_pump_percent"],
+                         "paper saving [%]": [paper.value(f"savings_{s.lower()}_percent") for s in cells.index]})
+
+
+def rule_coefficients(rule: dict) -> pd.DataFrame:
+    """The fitted rule's coefficients: one row per gene, columns intercept and the features."""
+    return pd.DataFrame(rule["coefficients"], index=["intercept", *rule["features"]]).T

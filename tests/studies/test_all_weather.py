@@ -114,3 +114,107 @@ def test_figures(aw):
                    plotting.plot_all_weather_breakdown(aw.evtms, heat_pump_limit_celsius=-20.0)):
         assert fig.axes
         plt.close(fig)
+
+
+# The findings tables, on a small made-up assessment whose numbers are known -----------------------
+TOY_AMBIENTS = (-25.0, -20.0, -5.0, 20.0, 35.0)
+
+
+def _toy_aw():
+    """Two policies × two sun cases at five ambients; every value a simple function of the case."""
+    import pandas as pd
+
+    rows = []
+    for t in TOY_AMBIENTS:
+        for pol in BATTERY_POLICIES:
+            for sun in SUN_CASES:
+                ptc = 50.0 * max(0.0, 20.0 - t) if pol == "paper" else 30.0 * max(0.0, 5.0 - t)
+                rest = 100.0 * abs(t - 20.0) + 10.0 - (40.0 if sun == "paper" and t < 20.0 else 0.0)
+                heating = 3600.0 if t < 20.0 else 0.0
+                row = {c: 0.0 for c in EVTMS_COLUMNS}
+                row.update({"temp_amb_celsius": t, "battery_policy": pol, "sun": sun,
+                            "pwr_tms_avg_watts.ptc": ptc, "pwr_tms_avg_watts.compressor": 0.6 * rest,
+                            "pwr_tms_avg_watts.fans": 0.4 * rest, "pwr_tms_avg_watts.total": ptc + rest,
+                            "range_reduction_percent": (ptc + rest) / 100.0,
+                            "pwr_tms_avg_watts.backup_heater": 4000.0 if t < -20.0 else 0.0,
+                            "time_cabin_outside_band_seconds": 600.0 if t < -20.0 else 0.0,
+                            "time_battery_outside_window_seconds": 3600.0 if pol == "cold-only" and t < 5 else 0.0,
+                            "cabin_mode_seconds.heating": heating if t != 20.0 else 1800.0,
+                            "cabin_mode_seconds.ventilation": 1800.0 if t == 20.0 else 0.0,
+                            "cabin_mode_seconds.cooling": 3600.0 if t > 20.0 else 0.0})
+                rows.append(row)
+    evt = pd.DataFrame(rows, columns=EVTMS_COLUMNS)
+    ref = evt[(evt["sun"] == "none") & evt["temp_amb_celsius"].isin([-5.0, 35.0])].copy()
+    ref.insert(0, "case", ref["temp_amb_celsius"].map({-5.0: "winter", 35.0: "summer"}))
+    fs = pd.DataFrame([{**{c: float("nan") for c in FASTSIM_COLUMNS}, "temp_amb_celsius": t, "variant": v,
+                        "sun": s, "pwr_solar_load_watts": 0.0 if s == "none" else 1000.0,
+                        "status": "ok" if s == "none" else "missing",
+                        "reason": "" if s == "none" else "ignores the sun",
+                        "pwr_tms_avg_watts.total": 200.0, "time_cabin_outside_band_seconds": 120.0}
+                       for t in TOY_AMBIENTS for v in aw_mod.FASTSIM_VARIANTS for s in SUN_CASES],
+                      columns=FASTSIM_COLUMNS)
+    return aw_mod.AllWeather(evtms=evt, reference=ref.reset_index(drop=True), fastsim=fs)
+
+
+def test_heating_table_differences_and_shares():
+    toy = _toy_aw()
+    t = aw_mod.heating_table(toy)
+    assert list(t.index) == [-25.0, -20.0, -5.0]  # up to 15 °C
+    tms = t["TMS power, paper policy [W]"]
+    # the step to the next warmer ambient of the run grid, the last one against 20 °C (not in the table)
+    assert t.loc[-25.0, "step from next warmer ambient [W]"] == pytest.approx(tms[-25.0] - tms[-20.0])
+    assert t.loc[-5.0, "step from next warmer ambient [W]"] == pytest.approx(tms[-5.0] - 10.0)
+    np.testing.assert_allclose(t["PTC gap between policies [W]"], t["PTC, paper policy [W]"] - t["PTC, cold-only [W]"])
+    assert ((t["PTC share, paper policy [%]"] > 0) & (t["PTC share, paper policy [%]"] < 100)).all()
+    np.testing.assert_allclose(t["sun saving [W]"], 40.0)
+    assert t.loc[-25.0, "backup heater, share of rating [%]"] == pytest.approx(80.0)  # 4 of 5 kW
+    assert t.loc[-25.0, "cabin outside band [min]"] == 10.0
+    assert list(t["battery outside window, cold-only [min]"]) == [60.0, 60.0, 60.0]
+
+
+def test_cooling_and_mode_tables():
+    toy = _toy_aw()
+    c = aw_mod.cooling_table(toy)
+    assert list(c.index) == [20.0, 35.0]
+    assert c.loc[35.0, "cooling mode, no sun [% of drive]"] == 100.0
+    np.testing.assert_allclose(c["compressor share, no sun [%]"], 60.0)
+    np.testing.assert_allclose(c["fans share, sun [%]"], 40.0)
+    np.testing.assert_allclose(c["largest policy difference [W]"], 0.0)  # no PTC from 20 °C up
+    m = aw_mod.cabin_mode_table(toy)
+    for sun in m.columns.levels[0]:
+        shares = m[sun][[f"{k} [% of drive]" for k in ("heating", "cooling", "ventilation", "idle")]]
+        np.testing.assert_allclose(shares.sum(axis=1), 100.0)
+        assert m[sun]["lowest TMS power"].sum() == 1
+        assert m[sun]["lowest TMS power"].idxmax() == 20.0
+
+
+def test_band_check_counts_and_status():
+    toy = _toy_aw()
+    b = aw_mod.band_check(toy)
+    assert set(b.index) == {(p, pol) for p in ("summer", "winter") for pol in BATTERY_POLICIES}
+    np.testing.assert_allclose(b["above paper [points]"], b["range reduction [%]"] - b["paper [%]"])
+    for _, r in b.iterrows():
+        want = ("inside" if r["band low [%]"] <= r["range reduction [%]"] <= r["band high [%]"]
+                else "below" if r["range reduction [%]"] < r["band low [%]"] else "above")
+        assert r["in band"] == want
+    counts = aw_mod.run_counts(toy)
+    assert counts.loc["evtms", "runs"] == len(TOY_AMBIENTS) * 4
+    assert counts.loc["FASTSim", "with a result"] == len(TOY_AMBIENTS) * len(aw_mod.FASTSIM_VARIANTS)
+    status = aw_mod.fastsim_status(toy)
+    assert status["cases"].sum() == len(toy.fastsim)
+    assert status.loc[("paper", "missing", "ignores the sun"), "solar load passed [W]"] == 1000.0
+    table = comparison_table(toy, ambients=(-5.0, 0.0))
+    assert list(table.index) == [-5.0]
+    assert table.loc[-5.0, ("cabin outside band [min]", "FASTSim, as shipped")] == 2.0  # 120 s
+
+
+def test_figure_limits_and_fastsim_parameters():
+    lim = aw_mod.figure_limits()
+    lo, hi = lim["fastsim_battery_band_celsius"]
+    assert lo < hi and lim["battery_window_celsius"][0] < lim["battery_window_celsius"][1]
+    p = aw_mod.fastsim_parameter_table()
+    assert set(aw_mod.FASTSIM_PARAMETERS) <= set(p.index)
+    assert p.loc["temp_battery_setpoint_celsius", "FASTSim"] == pytest.approx((lo + hi) / 2)
+    assert p.loc["heat pump lowest ambient [°C]", "evtms"] == lim["heat_pump_limit_celsius"]
+    assert p.loc["cabin plate area [m²]", "FASTSim"] == pytest.approx(
+        p.loc["cabin_length_meters", "FASTSim"] * p.loc["cabin_width_meters", "FASTSim"])
