@@ -17,7 +17,9 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-__all__ = ["PaperValue", "NUMBERS", "value", "get"]
+import pandas as pd
+
+__all__ = ["PaperValue", "NUMBERS", "value", "get", "comparison"]
 
 
 class PaperValue(NamedTuple):
@@ -142,3 +144,14 @@ def get(name: str) -> PaperValue:
 def value(name: str) -> float:
     """The bare number called ``name``."""
     return get(name).value
+
+
+def comparison(rows):
+    """``(quantity, paper value or None, evtms number)`` rows → a pandas DataFrame indexed by ``quantity``.
+
+    Column ``paper`` holds the paper's statement as it reads (``"> 1200 W"``;
+    empty where the paper states nothing), ``evtms`` the number as a float.
+    """
+    df = pd.DataFrame([(q, "" if p is None else str(p), float(e)) for q, p, e in rows],
+                      columns=["quantity", "paper", "evtms"])
+    return df.set_index("quantity")

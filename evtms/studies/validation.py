@@ -23,14 +23,17 @@ from __future__ import annotations
 import itertools
 import math
 
+import numpy as np
 import pandas as pd
 
+from evtms.core import paper
+from evtms.components.cabin import h_exterior_watts_per_square_meter_kelvin
 from evtms.components.fluids import KELVIN
 from evtms.components.heat_pump import CompressorParameters, HeatPumpParameters, heating_step
 from evtms.components.refrigerant import cycle_point
 
 __all__ = ["TespyCycle", "tespy_parity", "max_relative_errors", "temp_cond_difference_kelvin",
-           "PARITY_QUANTITIES", "BOOKKEEPING_QUANTITIES"]
+           "PARITY_QUANTITIES", "BOOKKEEPING_QUANTITIES", "parity_summary", "parked_summary"]
 
 
 #: (column stem, axis label) of the parity panels.
@@ -227,3 +230,52 @@ def max_relative_errors(df: pd.DataFrame) -> dict:
 def temp_cond_difference_kelvin(df: pd.DataFrame) -> pd.Series:
     """Condensing temperature of evtms minus TESPy's moving-boundary condenser, K."""
     return df["temp_cond_celsius_evtms"] - df["temp_cond_celsius_tespy"]
+
+
+def parity_summary(df: pd.DataFrame) -> pd.DataFrame:
+    """The TESPy comparison in a few numbers (one column ``value``).
+
+    Rows: operating points compared, the largest relative difference of the
+    bookkeeping quantities (mass flow, discharge enthalpy, compressor power,
+    COP: the same CoolProp states on both sides, so round-off), and the
+    condensing temperature of evtms's single-zone condenser against TESPy's
+    moving-boundary one (mean and largest difference in K, largest relative
+    difference in kelvin, and the correlation of the difference with the heat
+    duty).
+    """
+    errors = max_relative_errors(df)
+    dt = temp_cond_difference_kelvin(df)
+    duty = df["q_supply_watts"] if "q_supply_watts" in df else None
+    rows = {
+        "operating points": float(len(df)),
+        "largest relative difference, bookkeeping quantities": max(errors[k] for k in BOOKKEEPING_QUANTITIES),
+        "condensing temperature, evtms − TESPy, mean (K)": float(dt.mean()),
+        "condensing temperature, largest |evtms − TESPy| (K)": float(dt.abs().max()),
+        "condensing temperature, largest relative difference in kelvin": errors["temp_cond_celsius"],
+    }
+    if duty is not None:
+        rows["correlation of the difference with the heat duty"] = float(np.corrcoef(duty, dt)[0, 1])
+    return pd.Series(rows, name="value").to_frame()
+
+
+def parked_summary(parked: pd.DataFrame, boundary: pd.DataFrame) -> pd.DataFrame:
+    """Start and end of the parked-car run beside the paper's reported cabin temperatures (Fig. 2B).
+
+    Rows: cabin air, shell, interior mass and ambient at the start and the
+    end (°C), the peak direct irradiance on the horizontal (W/m²) and the
+    exterior convection coefficient at standstill (Eq. 6, W/(m² K));
+    columns ``paper`` (as stated, or empty) and ``evtms``.
+    """
+    start, end = parked.iloc[0], parked.iloc[-1]
+    rows = [("cabin air, start (°C)", paper.get("temp_cabin_parked_start_celsius"), start["temp_cabin_celsius"]),
+            ("cabin air, end (°C)", paper.get("temp_cabin_parked_end_celsius"), end["temp_cabin_celsius"]),
+            ("cabin air, end − paper's end (K)", None,
+             end["temp_cabin_celsius"] - paper.value("temp_cabin_parked_end_celsius")),
+            ("shell, end (°C)", None, end["temp_shell_celsius"]),
+            ("interior mass, end (°C)", None, end["temp_interior_celsius"]),
+            ("ambient, start (°C)", None, start["temp_amb_celsius"]),
+            ("ambient, end (°C)", None, end["temp_amb_celsius"]),
+            ("peak direct irradiance on the horizontal (W/m²)", None,
+             boundary["solar_direct_watts_per_square_meter"].max()),
+            ("exterior convection at standstill (W/(m² K))", None, h_exterior_watts_per_square_meter_kelvin(0.0))]
+    return paper.comparison(rows)

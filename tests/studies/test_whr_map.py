@@ -275,3 +275,96 @@ def test_sweep_refuses_auto_in_one_line(capsys):
     code = cli.main(["sweep", "t-amb", "--values", "-10,-5", "--season", "winter", "--whr", "S2", "--q-whr", "auto"])
     err = capsys.readouterr().err
     assert code == 2 and "not available in sweep" in err and err.count("\n") == 1
+
+
+# Tables of the stored results (notebook 07) ---------------------------------------------------
+def _toy_campaign():
+    """S1 and S2 at three ambients, two cycles and two trips; T_on peaks at 0 °C on WLTC only."""
+    rows = []
+    for t in (-10.0, 0.0, 10.0):
+        for c in ("wltc3b", "udds"):
+            for trip, gain in (("cold1", 1.0), ("warm", 3.0)):
+                t_on = 40.0 - abs(t) if c == "wltc3b" else 40.0 - t
+                rows.append({"strategy": "S1", "temp_amb_celsius": t, "cycle": c, "trip": trip,
+                             "temp_whr_on_celsius": t_on, "temp_whr_off_celsius": t if trip == "cold1" else t + 5.0,
+                             "q_whr_watts": np.nan, "savings_heat_pump_percent": 10.0 * gain,
+                             "range_gain_percent": gain, "time_cabin_outside_band_best_seconds": 10.0,
+                             "time_cabin_outside_band_s0_seconds": 10.0, "unmet_cabin_best_kelvin_hours": 0.0,
+                             "unmet_cabin_s0_kelvin_hours": 0.0, "temp_cabin_start_celsius": 25.0,
+                             "temp_battery_start_celsius": 18.0 + t / 10.0, "temp_motor_start_celsius": 50.0 + t})
+                rows.append({**rows[-1], "strategy": "S2", "temp_whr_on_celsius": np.nan,
+                             "temp_whr_off_celsius": np.nan, "q_whr_watts": 700.0 if t < 10.0 else 650.0,
+                             "savings_heat_pump_percent": 1.0 - t / 5.0, "range_gain_percent": 0.1})
+    return pd.DataFrame(rows)
+
+
+def test_optimum_counts_and_t_on_peaks():
+    df = _toy_campaign()
+    counts = whr_map.optimum_counts(df)
+    assert tuple(counts.loc["S1: T_off at its lower bound T_amb", ["cells", "of"]]) == (6, 12)
+    assert tuple(counts.loc["S2: Q_whr at its upper bound", ["cells", "of"]]) == (8, 12)
+    assert counts.loc["S2: negative saving", "cells"] == 4  # 10 °C: 1 − 2 < 0
+    assert counts.loc["S2: negative saving", "coldest ambient [°C]"] == 10.0
+    assert tuple(counts.loc["S1 saves more than S2", ["cells", "of"]]) == (12, 12)
+    peaks = whr_map.t_on_peaks(df)
+    assert peaks.loc[("wltc3b", "cold1"), "ambient of peak [°C]"] == 0.0
+    assert peaks.loc[("udds", "warm"), "ambient of peak [°C]"] == -10.0
+    assert peaks["peak in band"].tolist() == [True] * 4  # −10 and 0 °C both lie in the band
+    assert peaks.loc[("wltc3b", "cold1"), "lower at warmest"]
+    assert (peaks["T_on at warmest ambient [°C]"] <= peaks["peak T_on [°C]"]).all()
+    ranges = whr_map.optimum_ranges(df)
+    assert ranges.loc[("S1", "cold1"), ("temp_whr_on_celsius", "max")] == 50.0
+    assert ("q_whr_watts", "min") in ranges.columns and ranges.loc[("S2", "warm"), ("q_whr_watts", "min")] == 650.0
+
+
+def test_trip_means_order_and_steady_state_scopes():
+    df = _toy_campaign()
+    means = whr_map.trip_means(df)
+    assert list(means.index) == ["cold1", "warm"]
+    assert means.loc["warm", ("range_gain_percent", "S1")] == 3.0
+    long = df[(df.cycle == "wltc3b") & (df.trip == "cold1")].assign(trip="cold8", range_gain_percent=2.0)
+    st = whr_map.StoredResults(grids={}, seeds=pd.DataFrame(), ga_path=pd.DataFrame(), campaign=df,
+                               heat_pump_objective=df, long_drives=long, rule={}, evaluation=pd.DataFrame())
+    both = whr_map.steady_state_means(st)
+    assert list(both.index) == ["cold1", "cold8", "warm"]  # the long drives between the cold and warm trips
+    assert np.isnan(both.loc["cold8", ("all cycles", "range_gain_percent", "S1")])
+    assert both.loc["cold8", ("WLTC 3b", "range_gain_percent", "S1")] == 2.0
+    assert set(whr_map.with_long_drives(st)["cycle"]) == {"wltc3b"}
+    warm = whr_map.warm_start_table(df)
+    assert warm.loc["motor", "lowest"] == 40.0 and warm.loc["motor", "highest"] == 60.0
+    table = whr_map.savings_table(df, cycle="udds")
+    assert list(table.columns) == [-10.0, 0.0, 10.0] and table.loc[("S1", "warm"), 0.0] == 30.0
+
+
+def test_comfort_objective_table_compares_the_two_campaigns():
+    df = _toy_campaign()
+    alone = df.copy()
+    worse = (alone.strategy == "S1") & (alone.temp_amb_celsius == -10.0)
+    alone.loc[worse, "time_cabin_outside_band_best_seconds"] += 120.0
+    alone.loc[alone.strategy == "S1", "savings_heat_pump_percent"] += 0.5
+    t = whr_map.comfort_objective_table(df, alone)["value"]
+    assert t["S1 cells"] == 12
+    assert t["J alone: cells more than 60 s longer outside the band than S0"] == worse.sum() == 4
+    assert t["J alone: largest extra time outside the band [s]"] == 120.0
+    assert t["map: largest extra time outside the band [s]"] == 0.0
+    assert t["map: largest saving given up against J alone [points]"] == pytest.approx(0.5)
+
+
+def test_stored_results_tables():
+    st = whr_map.load_stored()
+    overview = whr_map.stored_overview(st)["value"]
+    assert overview["campaign cells"] == len(whr_map.campaign_cells())
+    assert overview["long-drive cells"] == len(whr_map.LONG_DRIVE_CELLS)
+    v = whr_map.verification_summary(st)
+    assert list(v.columns) == ["S1", "S2"]
+    assert (v.loc["largest |GA gap| [%]"] < 0.5).all()  # the target of the verification
+    assert v.loc["temp_whr_on_celsius step", "S1"] == 0.5 and v.loc["q_whr_watts step", "S2"] == 5.0
+    for s in ("S1", "S2"):  # the grid's best lies in its own near-optimal band
+        for g in whr.GENE_NAMES[s]:
+            assert v.loc[f"{g} near-optimal low", s] <= v.loc[f"{g} grid best", s] <= v.loc[f"{g} near-optimal high", s]
+    assert v.loc["J gap at paper's optimum [%]"].min() >= 0.0
+    ref = whr_map.reference_cell(st.campaign)
+    assert list(ref.index) == ["S1", "S2"] and ref.loc["S1", "paper saving [%]"] == paper.value("savings_s1_percent")
+    coef = whr_map.rule_coefficients(st.rule)
+    assert list(coef.columns) == ["intercept", *st.rule["features"]]
+    assert set(coef.index) == set(st.rule["coefficients"])
