@@ -896,13 +896,13 @@ def comfort_objective_table(campaign: pd.DataFrame, heat_pump_objective: pd.Data
     both = s1.merge(hp1, on=["temp_amb_celsius", "cycle", "trip"], suffixes=("", "_hp"))
     rows = {
         "S1 cells": len(hp1),
-        f"J alone: cells more than {extra_seconds:g} s longer outside the band than S0": int((extra > extra_seconds).sum()),
+        f"J alone: cells > {extra_seconds:g} s longer outside band than S0": int((extra > extra_seconds).sum()),
         "J alone: largest extra time outside the band [s]": float(extra.max()),
         "J alone: largest unmet cabin [K h]": float(hp1["unmet_cabin_best_kelvin_hours"].max()),
         "S0: largest unmet cabin [K h]": float(hp1["unmet_cabin_s0_kelvin_hours"].max()),
         "map: largest extra time outside the band [s]": float(
             (s1["time_cabin_outside_band_best_seconds"] - s1["time_cabin_outside_band_s0_seconds"]).max()),
-        "map: largest saving given up against J alone [points]": float(
+        "map: largest saving lost to the penalty [points]": float(
             (both["savings_heat_pump_percent_hp"] - both["savings_heat_pump_percent"]).max()),
     }
     return pd.Series(rows, name="value").to_frame()

@@ -30,8 +30,8 @@ def test_powertrain_table_ranges_and_motor_heat():
     ts = pd.DataFrame({"pwr_motor_heat_watts": [0.0, 1000.0, 2000.0]})
     t = report.powertrain_table(_summary(), ts, pack)["evtms"]
     assert t["consumption (Wh/km)"] == pytest.approx(5000.0 / 46.5)
-    assert t["range with the whole pack usable (mi)"] == pytest.approx(300.0 / 0.9)
-    assert t["range on terminal energy, no battery losses (mi)"] == pytest.approx(300.0 * 5.2 / 5.0)
+    assert t["range, whole pack usable (mi)"] == pytest.approx(300.0 / 0.9)
+    assert t["range on terminal energy (mi)"] == pytest.approx(300.0 * 5.2 / 5.0)
     assert t["range against the paper (%)"] == pytest.approx(100.0 * (300.0 / paper.value("range_no_tms_miles") - 1))
     assert t["motor heat, mean (W)"] == 1000.0 and t["motor heat, peak (W)"] == 2000.0
 
@@ -46,8 +46,8 @@ def test_paper_consistency_inverts_the_reduction():
         assert 100 * p / (p_trac + p) == pytest.approx(paper.value(f"range_reduction_{season}_percent"))
     hp, share = paper.value("pwr_heat_pump_s0_watts"), paper.value("ptc_share_winter_min")
     total = t["winter TMS total implied, at least (W)"]
-    assert t["winter PTC implied by heat pump and PTC share, at least (W)"] / total == pytest.approx(share)
-    assert total - hp == pytest.approx(t["winter PTC implied by heat pump and PTC share, at least (W)"])
+    assert t["winter PTC implied, at least (W)"] / total == pytest.approx(share)
+    assert total - hp == pytest.approx(t["winter PTC implied, at least (W)"])
     assert t["evtms mean traction power (kW)"] == pytest.approx(5.0 * 3.6e6 / 3600 / 1e3)
 
 

@@ -344,10 +344,10 @@ def test_comfort_objective_table_compares_the_two_campaigns():
     alone.loc[alone.strategy == "S1", "savings_heat_pump_percent"] += 0.5
     t = whr_map.comfort_objective_table(df, alone)["value"]
     assert t["S1 cells"] == 12
-    assert t["J alone: cells more than 60 s longer outside the band than S0"] == worse.sum() == 4
+    assert t["J alone: cells > 60 s longer outside band than S0"] == worse.sum() == 4
     assert t["J alone: largest extra time outside the band [s]"] == 120.0
     assert t["map: largest extra time outside the band [s]"] == 0.0
-    assert t["map: largest saving given up against J alone [points]"] == pytest.approx(0.5)
+    assert t["map: largest saving lost to the penalty [points]"] == pytest.approx(0.5)
 
 
 def test_stored_results_tables():
