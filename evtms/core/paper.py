@@ -17,8 +17,6 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-import pandas as pd
-
 __all__ = ["PaperValue", "NUMBERS", "value", "get", "comparison"]
 
 
@@ -152,6 +150,8 @@ def comparison(rows):
     Column ``paper`` holds the paper's statement as it reads (``"> 1200 W"``;
     empty where the paper states nothing), ``evtms`` the number as a float.
     """
+    import pandas as pd  # only for tables; the model imports this module without pandas
+
     df = pd.DataFrame([(q, "" if p is None else str(p), float(e)) for q, p, e in rows],
                       columns=["quantity", "paper", "evtms"])
     return df.set_index("quantity")
