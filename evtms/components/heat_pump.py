@@ -73,8 +73,6 @@ __all__ = [
     "heating_state",
     "cooling_state",
     "compressor_efficiencies",
-    "compressor_speed_rpm",
-    "compressor_power_watts",
     "heating_step",
     "cooling_step",
     "solve_steady",
@@ -657,22 +655,6 @@ def compressor_efficiencies(pressure_ratio: float, speed_rpm: float, comp: Compr
     the function the solver uses.
     """
     return _efficiencies(cached_constants(comp), float(pressure_ratio), float(speed_rpm))
-
-
-def compressor_speed_rpm(mass_flow_kilograms_per_second: float, rho_suction_kg_per_m3: float,
-                         eta_vol: float, comp: CompressorParameters = _DEFAULT_COMP) -> float:
-    """Shaft speed from Eq. (21), ``N = 60*m/(rho*eta_vol*V_disp)`` in rpm.
-
-    The paper prints ``m*rho*1e3/(60*eta_vol*V)``, which is dimensionally
-    inconsistent; this is the displacement relation it stands for.
-    """
-    return _speed(60.0 / comp.displacement_cubic_meters, float(rho_suction_kg_per_m3),
-                  float(mass_flow_kilograms_per_second), float(eta_vol))
-
-
-def compressor_power_watts(mass_flow_kilograms_per_second: float, dh_isentropic_j_per_kg: float, eta_is: float) -> float:
-    """Compressor power, Eq. (22): ``m*(h_out,s - h_in)/eta_is``."""
-    return _power(float(mass_flow_kilograms_per_second), float(dh_isentropic_j_per_kg), float(eta_is))
 
 
 # --------------------------------------------------------------------------- #

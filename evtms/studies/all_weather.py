@@ -72,7 +72,6 @@ __all__ = [
     "comparison_table",
     "paper_points",
     "mechanism_table",
-    "dominant_mode",
     "figure_limits",
     "run_counts",
     "band_check",
@@ -470,18 +469,6 @@ def _ran(aw: AllWeather, ambients: Iterable[float]) -> list[float]:
     return [float(t) for t in ambients if round(float(t), 6) in ran]
 
 
-def dominant_mode(df: pd.DataFrame) -> pd.Series:
-    """The cabin mode that runs longest in each row of an evtms frame.
-
-    Returns
-    -------
-    pandas.Series
-        ``"idle"``, ``"heating"``, ``"cooling"`` or ``"ventilation"`` per row.
-    """
-    cols = [f"cabin_mode_seconds.{m}" for m in ("idle", "heating", "cooling", "ventilation")]
-    return df[cols].idxmax(axis=1).str.replace("cabin_mode_seconds.", "", regex=False)
-
-
 def paper_points(aw: AllWeather) -> pd.DataFrame:
     """The paper's two operating points next to evtms and FASTSim.
 
@@ -741,8 +728,7 @@ def cooling_table(aw: AllWeather, min_ambient_celsius: float = 20.0) -> pd.DataF
 def cabin_mode_table(aw: AllWeather, battery_policy: str = "paper") -> pd.DataFrame:
     """Share of the drive in each cabin mode (%) and the TMS power, per ambient, without sun and with the paper's sun.
 
-    Columns ``(sun case, quantity)``: the four modes of
-    :func:`dominant_mode`, ``TMS power [W]``, ``range reduction [%]`` and
+    Columns ``(sun case, quantity)``: the four cabin modes, ``TMS power [W]``, ``range reduction [%]`` and
     ``lowest TMS power`` (True at the ambient of the curve's minimum).
     """
     modes = ("heating", "cooling", "ventilation", "idle")

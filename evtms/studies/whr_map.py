@@ -65,7 +65,7 @@ __all__ = [
     "GRID_S1_FILE", "GRID_S2_FILE", "LONG_DRIVES_FILE", "LONG_DRIVE_CELLS", "GA_SEEDS_FILE", "GA_PATH_FILE", "MAP_FILE", "RULE_EVALUATION_FILE",
     "WarmSummary", "grid_row", "cycle_features", "trip_scenario", "s1_grid", "s2_scan", "ga_seeds",
     "near_optimal_band", "verification_table", "campaign_cells", "run_campaign", "fit_rule",
-    "evaluate_rules", "steady_state_table", "load_grid", "paper_point_on_grid", "rule_summary",
+    "evaluate_rules", "load_grid", "paper_point_on_grid", "rule_summary",
     "HEAT_PUMP_OBJECTIVE_FILE", "TRIP_ORDER", "StoredResults", "load_stored", "stored_overview", "grid_step",
     "verification_summary", "ga_rerun", "savings_table", "comfort_objective_table", "optimum_ranges", "t_on_peaks",
     "optimum_counts", "with_long_drives", "trip_means", "steady_state_means", "warm_start_table", "reference_cell",
@@ -712,13 +712,6 @@ def write_rule(map_df: pd.DataFrame, form: str = RULE_FORM, *, backend: str = "p
     ev = evaluate_rules(map_df, form, backend=backend, workers=workers, progress=progress)
     ev.to_csv(data_dir / RULE_EVALUATION_FILE.name, index=False, float_format="%.6g")
     return rule, ev
-
-
-def steady_state_table(map_df: pd.DataFrame) -> pd.DataFrame:
-    """Savings and range gain at each cell's optimum, trips side by side (cold 1/2/4 laps, warm)."""
-    cols = ["savings_heat_pump_percent", "range_gain_percent", "pwr_heat_pump_s0_watts"]
-    t = map_df.pivot_table(index=["strategy", "cycle", "temp_amb_celsius"], columns="trip", values=cols)
-    return t
 
 
 # 4. Tables of the stored results (notebook 07) -----------------------------------------------------
