@@ -1,9 +1,11 @@
-"""Command line: ``evtms simulate``, ``sweep``, ``optimize``, ``map`` and ``reproduce``.
+"""Command line: ``evtms simulate``, ``sweep``, ``optimize``, ``map``, ``gsa``, ``calibrate``, ``paramdoc`` and ``reproduce``.
 
-The flags that set :class:`evtms.Scenario`, :class:`evtms.studies.optimize.GAConfig`
-and :class:`evtms.model.parallel.ParallelConfig` fields, their help, defaults and
+The flags that set :class:`evtms.Scenario`, :class:`evtms.studies.optimize.GAConfig`,
+:class:`evtms.model.parallel.ParallelConfig`, :class:`evtms.studies.gsa.GSAConfig` and
+:class:`evtms.studies.calibration.CalibrationConfig` fields, their help, defaults and
 error messages are read from the field declarations
-(:func:`evtms.core.parameters.param`). Bad input exits with status 2 and one line
+(:func:`evtms.core.parameters.param`).  Campaigns (``map``, ``gsa``, ``calibrate``) write
+to the user folder :func:`evtms.core.paths.user_data_dir` unless given a folder or file. Bad input exits with status 2 and one line
 naming the flag and its allowed range, before any simulation runs; no
 traceback, and no partial output file is left behind.
 """
@@ -15,6 +17,7 @@ import json
 import math
 import re
 import sys
+from pathlib import Path
 
 from evtms.app import outputs
 from evtms.core.version import __version__
@@ -26,7 +29,9 @@ from evtms.core.parameters import ParameterError, ParameterSet, describe_allowed
 from evtms.model.scenario import AUTO, WHR_AUTO_FIELDS, Scenario
 from evtms.studies.whr_map import MAP_OBJECTIVE
 from evtms.app.reproduce import reproduce
-from evtms.core.paths import DATA_DIR
+from evtms.core.paths import user_data_dir
+from evtms.model.parameter_sets import CALIBRATED_FILE_NAME
+from evtms.model.whr import RULE_FILE_NAME
 from evtms.model.powertrain import check_repeats
 from evtms.model.simulation import COMFORT_WARNING_SECONDS
 from evtms.model.simulation import shortfall_message
@@ -34,6 +39,9 @@ from evtms.model.simulation import simulate
 from evtms.studies import whr_map
 from evtms.studies.optimize import optimize_whr
 from evtms.studies.sensitivity import sweep
+from evtms.studies import gsa
+from evtms.studies.calibration import CalibrationConfig, run_calibration
+from evtms.app.paramdoc import render as render_paramdoc
 
 __all__ = ["main", "build_parser", "SWEEP_PARAMETERS"]
 
@@ -58,10 +66,21 @@ _EXAMPLES = {
   evtms optimize --whr S2 --population 8 --generations 5 --seed 1 --history ga.csv
   evtms optimize --whr S1 --backend dask --workers 2 --json""",
     "map": """examples:
-  evtms map                                         # everything: -5 C verification, campaign, rule (data/)
+  evtms map                                         # everything: -5 C verification, campaign, rule (user folder)
   evtms map --part campaign --scheduler tcp://10.0.0.5:8786
   evtms map --part campaign --population 10 --generations 5 --out-dir /tmp/map
-  evtms map --part rule                             # refit the rule on data/whr_map.csv""",
+  evtms map --part rule --out-dir data --rule-out evtms/data/whr_rule.json   # checkout: refit the shipped rule""",
+    "gsa": """examples:
+  evtms gsa morris --morris-trajectories 4 --out-dir /tmp/gsa   # a small screening
+  evtms gsa all --out-dir data/uncertainty --workers 2          # checkout: resume the stored campaigns
+  evtms gsa sobol --sobol-n 2048 --scheduler tcp://10.0.0.5:8786""",
+    "calibrate": """examples:
+  evtms calibrate --gsa-dir data/uncertainty --out /tmp/calibrated.json --workers 2
+  evtms calibrate --gsa-dir data/uncertainty --out evtms/data/paper_calibrated.json   # checkout: the shipped set
+  evtms calibrate --popsize 2 --maxiter 1 --subset-maxiter 0 --max-inputs 2 --backend serial --out -""",
+    "paramdoc": """examples:
+  evtms paramdoc --out data/thermal_parameters.md   # checkout: the committed document
+  evtms paramdoc | less""",
     "reproduce": """examples:
   evtms reproduce                                   # every notebook, full budgets
   evtms reproduce --quick --only 00 --out /tmp/evtms""",
@@ -155,7 +174,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_declared(s, Scenario)
     s.add_argument("--parameters", choices=PARAMETER_SETS, default="estimates",
                    help="thermal parameter set: the estimates (default) or the fit to the paper's numbers "
-                        "(data/paper_calibrated.json)")
+                        f"({CALIBRATED_FILE_NAME} of the package data)")
     s.add_argument("--json", action="store_true", help="print the summary as JSON")
     s.add_argument("--timeseries", metavar="PATH", type=_nonempty("--timeseries"), help="write the time series as CSV")
 
@@ -186,13 +205,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     m = sub.add_parser("map", help="WHR map: GA vs exhaustive search at -5 C, optima over ambient x cycle x trip, rule",
                        epilog=_EXAMPLES["map"],
-                       description="Regenerate the WHR map files under data/ (or --out-dir): verify (S1 grid, S2 scan, "
+                       description="Regenerate the WHR map files in --out-dir: verify (S1 grid, S2 scan, "
                                    "GA seeds at -5 C), campaign (GA per cell on Dask, resumable), rule (fit and "
                                    "leave-one-out evaluation).")
     m.add_argument("--part", choices=("all", "verify", "campaign", "long", "rule"), default="all",
                    help="what to (re)compute (default: all; long = 8 x WLTC cold-start drives)")
-    m.add_argument("--scheduler", metavar="ADDRESS", type=_nonempty("--scheduler", "a scheduler address"),
-                   help="dask.distributed scheduler of an existing cluster (default: a LocalCluster of --workers)")
+    _add_scheduler(m, "(default: a LocalCluster of --workers)")
     m.add_argument("--workers", metavar="N", type=_positive_int("--workers"), default=2,
                    help="worker processes of the local pool or LocalCluster (default: 2)")
     _add_declared(m, GAConfig, ("population", "generations", "seed"))
@@ -203,8 +221,41 @@ def build_parser() -> argparse.ArgumentParser:
                    help="GA seeds compared with the grid at -5 C (default: 5)")
     m.add_argument("--ambients", metavar="C1,C2,...", default=None,
                    help="campaign ambients in C (default: -20,-15,-10,-5,0,5,10)")
-    m.add_argument("--out-dir", metavar="DIR", type=_nonempty("--out-dir"), default=None,
-                   help="folder of the map files (default: the repository's data/)")
+    _add_out_dir(m, "the map files", user_data_dir())
+    m.add_argument("--rule-out", metavar="PATH", type=_nonempty("--rule-out"), default=None,
+                   help=f"the fitted rule (default: OUT_DIR/{RULE_FILE_NAME}; in a checkout, "
+                        f"evtms/data/{RULE_FILE_NAME} is the rule --t-on/--t-off/--q-whr auto read)")
+
+    g = sub.add_parser("gsa", help="global sensitivity and uncertainty campaigns: Morris, Sobol', Monte Carlo",
+                       epilog=_EXAMPLES["gsa"],
+                       description="Run or resume the Morris, Sobol' and Monte Carlo campaigns over the plausible "
+                                   "ranges of the estimated thermal parameters.")
+    g.add_argument("campaign", choices=(*gsa.CAMPAIGNS, "all"), metavar="CAMPAIGN",
+                   help=f"campaign to run: {', '.join(gsa.CAMPAIGNS)}, or all three in that order")
+    _add_declared(g, gsa.GSAConfig)
+    _add_declared(g, ParallelConfig)
+    _add_scheduler(g, "(implies --backend dask)")
+    _add_out_dir(g, "the campaigns", gsa.default_out_dir())
+
+    c = sub.add_parser("calibrate", help="fit the estimated thermal parameters to the paper's numbers",
+                       epilog=_EXAMPLES["calibrate"],
+                       description="Fit the estimated thermal parameters to the paper's numbers inside their "
+                                   "plausible ranges (SciPy differential evolution).")
+    _add_declared(c, CalibrationConfig)
+    _add_declared(c, ParallelConfig)
+    _add_scheduler(c, "(implies --backend dask)")
+    c.add_argument("--gsa-dir", metavar="DIR", type=_nonempty("--gsa-dir"), default=None,
+                   help=f"folder of the campaigns whose Morris screening selects the inputs (default: "
+                        f"{gsa.default_out_dir()}; in a checkout, data/uncertainty holds the stored ones)")
+    c.add_argument("--out", metavar="PATH", type=_nonempty("--out"), default=None,
+                   help=f"the calibration record as JSON, - for standard output (default: "
+                        f"{user_data_dir() / CALIBRATED_FILE_NAME})")
+
+    d = sub.add_parser("paramdoc", help="print the parameter document generated from the declarations",
+                       epilog=_EXAMPLES["paramdoc"],
+                       description="Every declared parameter set as Markdown tables (data/thermal_parameters.md).")
+    d.add_argument("--out", metavar="PATH", type=_nonempty("--out"), default="-",
+                   help="write the document to PATH (default: standard output)")
 
     r = sub.add_parser("reproduce", help="run the numbered notebooks with papermill", epilog=_EXAMPLES["reproduce"],
                        description="Execute notebooks/NN_*.ipynb into OUT/papermill_runs and OUT/figures.")
@@ -213,6 +264,24 @@ def build_parser() -> argparse.ArgumentParser:
                    help="only notebook NN (repeatable)")
     r.add_argument("--out", metavar="DIR", type=_nonempty("--out"), help="output root (default: the repository)")
     return p
+
+
+def _add_scheduler(parser: argparse.ArgumentParser, default: str) -> None:
+    parser.add_argument("--scheduler", metavar="ADDRESS", type=_nonempty("--scheduler", "a scheduler address"),
+                        help=f"dask.distributed scheduler of an existing cluster {default}")
+
+
+def _add_out_dir(parser: argparse.ArgumentParser, what: str, default: Path) -> None:
+    parser.add_argument("--out-dir", metavar="DIR", type=_nonempty("--out-dir"), default=None,
+                        help=f"folder of {what} (default: {default})")
+
+
+def _out_dir(args, default: Path) -> Path:
+    """``--out-dir`` (or ``default``), checked and created."""
+    out = Path(args.out_dir) if args.out_dir else default
+    outputs.check_output_dir(str(out), "--out-dir")
+    out.mkdir(parents=True, exist_ok=True)
+    return out
 
 
 def _print_summary(summary: dict) -> None:
@@ -326,8 +395,6 @@ def _positive_int(flag: str):
 
 
 def _cmd_map(args) -> int:
-    from pathlib import Path
-
     ambients = whr_map.MAP_AMBIENTS_CELSIUS
     if args.ambients is not None:
         try:
@@ -335,9 +402,8 @@ def _cmd_map(args) -> int:
         except ParameterError as exc:
             raise ParameterError(str(exc).replace("--values", "--ambients", 1)) from None
     config = GAConfig(**_fields(args, GAConfig))
-    out = Path(args.out_dir) if args.out_dir else DATA_DIR
-    outputs.check_output_dir(str(out), "--out-dir")
-    out.mkdir(parents=True, exist_ok=True)
+    outputs.check_output_path(args.rule_out, "--rule-out")
+    out = _out_dir(args, user_data_dir())
     tty = sys.stderr.isatty()
     if args.part in ("all", "verify"):
         files = whr_map.write_verification(seeds=range(args.seeds), config=config, workers=args.workers,
@@ -361,8 +427,49 @@ def _cmd_map(args) -> int:
         path = out / whr_map.MAP_FILE.name
         if not path.is_file():
             raise ParameterError(f"--part rule: no campaign results in {path} (run --part campaign first)")
-        _, ev = whr_map.write_rule(pd.read_csv(path), workers=args.workers, progress=tty, data_dir=out)
+        _, ev = whr_map.write_rule(pd.read_csv(path), workers=args.workers, progress=tty, data_dir=out,
+                                   rule_file=args.rule_out)
         print(whr_map.rule_summary(ev).to_string(index=False, float_format=lambda x: f"{x:.3g}"))
+    return 0
+
+
+def _backend(args) -> dict:
+    """``backend``, ``workers`` and ``dask_address`` of the campaign flags (``--scheduler`` implies Dask)."""
+    run = ParallelConfig(**_fields(args, ParallelConfig))
+    return {"backend": "dask" if args.scheduler else run.backend, "workers": run.workers,
+            "dask_address": args.scheduler}
+
+
+def _cmd_gsa(args) -> int:
+    config = gsa.GSAConfig(**_fields(args, gsa.GSAConfig))
+    run = _backend(args)
+    out = _out_dir(args, gsa.default_out_dir())
+    only = gsa.CAMPAIGNS if args.campaign == "all" else (args.campaign,)
+    paths = gsa.run_all(out, config, only=only, progress=sys.stderr.isatty(),
+                        log=lambda m: print(f"evtms gsa: {m}", file=sys.stderr), **run)
+    for name, path in paths.items():
+        print(f"{name}: {path}")
+    return 0
+
+
+def _cmd_calibrate(args) -> int:
+    config = CalibrationConfig(**_fields(args, CalibrationConfig))
+    run = _backend(args)
+    target = args.out
+    if target is None:
+        user_data_dir().mkdir(parents=True, exist_ok=True)
+        target = str(user_data_dir() / CALIBRATED_FILE_NAME)
+    outputs.check_output_path(target, "--out")
+    record = run_calibration(config, gsa_dir=args.gsa_dir or gsa.default_out_dir(), **run)
+    outputs.write_output(target, lambda f: f.write(json.dumps(record, indent=1, default=float) + "\n"))
+    if target != outputs.STDOUT:
+        print(f"calibration: {target}")
+    return 0
+
+
+def _cmd_paramdoc(args) -> int:
+    outputs.check_output_path(args.out, "--out")
+    outputs.write_output(args.out, lambda f: f.write(render_paramdoc()))
     return 0
 
 
@@ -370,6 +477,10 @@ def _cmd_reproduce(args) -> int:
     outputs.check_output_dir(args.out, "--out")
     reproduce(quick=args.quick, only=args.only, out=args.out)
     return 0
+
+
+_COMMANDS = {"simulate": _cmd_simulate, "sweep": _cmd_sweep, "optimize": _cmd_optimize, "map": _cmd_map,
+             "gsa": _cmd_gsa, "calibrate": _cmd_calibrate, "paramdoc": _cmd_paramdoc, "reproduce": _cmd_reproduce}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -382,15 +493,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     outputs.reserve_stdout(args)  # an output file on standard output sends the summary to standard error
     try:
-        if args.command == "simulate":
-            return _cmd_simulate(args)
-        if args.command == "sweep":
-            return _cmd_sweep(args)
-        if args.command == "optimize":
-            return _cmd_optimize(args)
-        if args.command == "map":
-            return _cmd_map(args)
-        return _cmd_reproduce(args)
+        return _COMMANDS[args.command](args)
     except ParameterError as exc:
         print(f"evtms {args.command}: error: {str(exc).splitlines()[0]}", file=sys.stderr)
         return 2

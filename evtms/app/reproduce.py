@@ -24,7 +24,7 @@ import tempfile
 from pathlib import Path
 
 from evtms.core.parameters import ParameterError
-from evtms.core.paths import NOTEBOOK_DIR, REPO_ROOT, STAGING_ENV
+from evtms.core.paths import IN_CHECKOUT, NOTEBOOK_DIR, PACKAGE_DIR, REPO_ROOT, STAGING_ENV
 
 __all__ = ["REPO_ROOT", "NOTEBOOK_DIR", "NotebookError", "numbered_notebooks", "normalize_executed",
            "run_notebook", "reproduce", "progress_to_terminal"]
@@ -179,7 +179,14 @@ def run_notebook(path: Path, out: Path, quick: bool = False, progress: bool = Tr
 
 
 def reproduce(quick: bool = False, only: list[str] | None = None, out: str | Path | None = None) -> list[Path]:
-    """Run the numbered notebooks (all, or ``only``) and return the executed copies."""
+    """Run the numbered notebooks (all, or ``only``) and return the executed copies.
+
+    The notebooks are those of a checkout of the repository: an installed package without one raises
+    :class:`~evtms.core.parameters.ParameterError` (one line) before anything runs.
+    """
+    if not IN_CHECKOUT:
+        raise ParameterError(f"no notebooks to run: this evtms ({PACKAGE_DIR}) is installed, not a checkout of the "
+                             "repository; reproduce runs in a checkout (make reproduce there)")
     if out is not None and not str(out).strip():
         raise ParameterError("--out: empty folder name; give a folder or leave --out out (default: the repository)")
     books = numbered_notebooks()

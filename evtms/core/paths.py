@@ -1,12 +1,23 @@
 """Where evtms reads and writes files: resolved from the package, never from the working directory.
 
-evtms is installed in editable mode, so the package folder sits in the repository and the
-repository's folders are found next to it:
+Three kinds of files:
 
-* :data:`NOTEBOOK_DIR` ``notebooks/`` (the numbered source notebooks),
-* :data:`RUNS_DIR` ``papermill_runs/`` (executed copies of the committed run),
-* :data:`FIGURES_DIR` ``figures/`` (the committed figures),
-* :data:`DATA_DIR` ``data/`` (inputs with provenance).
+* **Package data**, read at run time (the WLTC cycle, the WHR rule behind ``auto``, the
+  paper-calibrated parameter set): shipped inside the package in ``evtms/data/`` and read
+  through :func:`data_file` (``importlib.resources``), so a checkout and an installed wheel
+  find them alike.
+* **Campaign outputs** (``evtms map``, ``evtms gsa``, ``evtms calibrate``): written to the
+  folder the caller names, by default :func:`user_data_dir` (``$XDG_DATA_HOME/evtms`` or
+  ``~/.local/share/evtms``), never into the installed package.
+* **The repository's folders**, present in a checkout only (:data:`IN_CHECKOUT`), next to
+  the package folder:
+
+  * :data:`NOTEBOOK_DIR` ``notebooks/`` (the numbered source notebooks),
+  * :data:`RUNS_DIR` ``papermill_runs/`` (executed copies of the committed run),
+  * :data:`FIGURES_DIR` ``figures/`` (the committed figures),
+  * :data:`DATA_DIR` ``data/`` (the stored campaign results with provenance, ``data/README.md``).
+
+  The notebooks and ``evtms reproduce`` pass these folders explicitly.
 
 Notebooks write their figures to :func:`figures_dir` of their ``figures_dir`` parameter:
 
@@ -26,17 +37,23 @@ from __future__ import annotations
 
 import os
 import tempfile
+from importlib import resources
+from importlib.resources.abc import Traversable
 from pathlib import Path
 
 __all__ = ["PACKAGE_DIR", "REPO_ROOT", "NOTEBOOK_DIR", "RUNS_DIR", "FIGURES_DIR", "DATA_DIR",
-           "SCRATCH_FIGURES_DIR", "STAGING_ENV", "figures_dir", "data_file"]
+           "IN_CHECKOUT", "SCRATCH_FIGURES_DIR", "STAGING_ENV", "figures_dir", "data_file", "user_data_dir"]
 
+#: The package folder ``evtms/``.
 PACKAGE_DIR = Path(__file__).resolve().parent.parent
+#: The folder above the package: the repository root in a checkout (``site-packages`` when installed).
 REPO_ROOT = PACKAGE_DIR.parent
 NOTEBOOK_DIR = REPO_ROOT / "notebooks"
 RUNS_DIR = REPO_ROOT / "papermill_runs"
 FIGURES_DIR = REPO_ROOT / "figures"
 DATA_DIR = REPO_ROOT / "data"
+#: The package sits in a checkout of the repository (its notebooks and ``data/`` are next to it).
+IN_CHECKOUT = (REPO_ROOT / "pyproject.toml").is_file() and NOTEBOOK_DIR.is_dir() and (DATA_DIR / "README.md").is_file()
 
 #: Default figure folder of an interactive or plain-papermill notebook run.
 SCRATCH_FIGURES_DIR = Path(tempfile.gettempdir()) / "evtms-figures"
@@ -63,6 +80,15 @@ def figures_dir(value: str | os.PathLike | None = None) -> Path:
     return out
 
 
-def data_file(name: str) -> Path:
-    """Path of the data file ``name`` the package reads at run time."""
-    return DATA_DIR / name
+def data_file(name: str) -> Traversable:
+    """The package data file ``name`` (``evtms/data/<name>``), read with ``.read_text()`` or ``.open()``.
+
+    Found through :mod:`importlib.resources`, so it works wherever the package is installed.
+    """
+    return resources.files("evtms").joinpath("data", name)
+
+
+def user_data_dir() -> Path:
+    """Default folder of campaign outputs: ``$XDG_DATA_HOME/evtms``, else ``~/.local/share/evtms`` (not created)."""
+    base = os.environ.get("XDG_DATA_HOME") or os.path.join(os.path.expanduser("~"), ".local", "share")
+    return Path(base) / "evtms"

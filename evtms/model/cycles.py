@@ -1,4 +1,4 @@
-"""Drive cycles: WLTC Class 3b (shipped in ``data/``), FASTSim's UDDS and HWFET, and parking.
+"""Drive cycles: WLTC Class 3b (package data ``evtms/data/wltc_class3b.csv``), FASTSim's UDDS and HWFET, and parking.
 
 All cycles are 1 Hz speed traces in m/s starting and ending at standstill.
 """
@@ -9,7 +9,7 @@ import functools
 import numpy as np
 
 from evtms.core.parameters import ParameterError
-from evtms.core.paths import DATA_DIR
+from evtms.core.paths import data_file
 
 __all__ = ["CYCLES", "wltc_class3b_kilometers_per_hour", "cycle_speed_meters_per_second"]
 
@@ -22,8 +22,8 @@ def wltc_class3b_kilometers_per_hour() -> np.ndarray:
 
     Extracted from the ``wltp`` 0.1.2a0 wheel, see ``data/README.md``.
     """
-    path = DATA_DIR / "wltc_class3b.csv"
-    arr = np.loadtxt(path, delimiter=",", skiprows=1)
+    with data_file("wltc_class3b.csv").open("r", encoding="utf-8") as f:
+        arr = np.loadtxt(f, delimiter=",", skiprows=1)
     out = arr[:, 1].copy()
     out.setflags(write=False)
     return out

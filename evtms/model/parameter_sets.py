@@ -31,7 +31,8 @@ def load_calibration() -> dict:
     try:
         return json.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
-        raise ParameterError(f"paper-calibrated parameters not found ({path}); run: evtms calibrate") from None
+        raise ParameterError(f"paper-calibrated parameters not found ({path}): the package data is incomplete; "
+                             "reinstall evtms") from None
 
 
 def calibrated_mapping() -> dict[str, dict[str, float]]:

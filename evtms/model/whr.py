@@ -198,7 +198,7 @@ def predict(rule: dict[str, Any], strategy: str, temp_amb_celsius: float, speed_
 
 def load_rule(path: str | os.PathLike | None = None) -> dict[str, Any]:
     """The stored rule (default: the package's ``whr_rule.json``), or :class:`ParameterError` naming the command that makes it."""
-    path = Path(RULE_FILE if path is None else path)
+    path = RULE_FILE if path is None else Path(path)
     try:
         return json.loads(path.read_text(encoding="utf-8"))
     except (OSError, ValueError):

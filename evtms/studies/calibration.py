@@ -14,20 +14,21 @@ the inputs that matter for the targets (Morris screening, stored in
 ``data/uncertainty``), the others at their estimates.
 
 The result ships as the named parameter set ``"paper-calibrated"``
-(``data/paper_calibrated.json``: the changed values, the residual of every
-target, optimiser settings and seed).  It is never the default: select it
+(``paper_calibrated.json`` of the package data, ``evtms/data/``: the changed
+values, the residual of every target, optimiser settings and seed).  It is never the default: select it
 with ``evtms.simulate(scenario, thermal="paper-calibrated")`` or
 ``evtms simulate --parameters paper-calibrated``.  ``"estimates"`` names the
 default set.
 
-Run ``python -m evtms.studies.calibration`` to redo the fit (a few minutes on 2 cores).
+:func:`run_calibration` redoes the fit and returns the record (``evtms calibrate``
+writes it; a few minutes on 2 cores; settings :class:`CalibrationConfig`).
 """
 from __future__ import annotations
 
-import argparse
-import json
+import dataclasses
 import math
 import sys
+import time
 from pathlib import Path
 from typing import Any, Mapping, NamedTuple, Sequence
 
@@ -35,9 +36,8 @@ import numpy as np
 import pandas as pd
 
 from evtms.core import paper
-from evtms.core.parameters import ParameterError
-from evtms.core.paths import data_file
-from evtms.model.parameter_sets import CALIBRATED_FILE_NAME, calibrated_mapping, load_calibration
+from evtms.core.parameters import ParameterError, ParameterSet, param
+from evtms.model.parameter_sets import calibrated_mapping, load_calibration
 from evtms.model.parallel import Executor
 from evtms.model.scenario import Scenario
 from evtms.model.simulation import simulate
@@ -49,9 +49,12 @@ from evtms.studies.gsa import select_influential
 from evtms.studies.uncertainty import thermal_mapping
 from evtms.studies.uncertainty import uncertain_inputs
 
-__all__ = ["Target", "TARGETS", "residuals", "objective", "residual_table",
-           "calibrate", "calibration_inputs", "SUBSETS", "subset_table", "s2_optimum",
-           "changed_parameters", "main"]
+__all__ = ["Target", "TARGETS", "CalibrationConfig", "residuals", "objective", "residual_table",
+           "calibrate", "calibration_inputs", "run_calibration", "SUBSETS", "subset_table", "s2_optimum",
+           "changed_parameters"]
+
+
+_STORED = "evtms choice (the stored paper-calibrated set)"
 
 
 class Target(NamedTuple):
@@ -90,6 +93,22 @@ TARGETS: tuple[Target, ...] = (
     Target("pwr_heat_pump_s1_watts", "pwr_heat_pump_s1_watts", 1.0, 0.5),
     Target("pwr_heat_pump_s2_watts", "pwr_heat_pump_s2_watts", 1.0, 0.5),
 )
+
+
+@dataclasses.dataclass(frozen=True)
+class CalibrationConfig(ParameterSet):
+    """Settings of the calibration (defaults: the stored paper-calibrated set's)."""
+
+    popsize: int = param(6, unit="", bounds=(1, 1000), integer=True, flag="--popsize", metavar="N",
+                         help="differential evolution population per fitted input", source=_STORED)
+    maxiter: int = param(20, unit="", bounds=(1, 100000), integer=True, flag="--maxiter", metavar="N",
+                         help="differential evolution generations of the fit to all targets", source=_STORED)
+    seed: int = param(2025, unit="", bounds=(0, 2**32 - 1), integer=True, flag="--seed", metavar="N",
+                      help="seed of differential evolution", source=_STORED)
+    max_inputs: int = param(14, unit="", bounds=(1, 1000), integer=True, flag="--max-inputs", metavar="N",
+                            help="most inputs fitted (those the Morris screening ranks first)", source=_STORED)
+    subset_maxiter: int = param(10, unit="", bounds=(0, 100000), integer=True, flag="--subset-maxiter", metavar="N",
+                                help="generations of each subset fit (SUBSETS); 0 skips them", source=_STORED)
 
 
 def residuals(outputs: Mapping[str, float], targets: Sequence[Target] = TARGETS) -> dict[str, float]:
@@ -150,16 +169,23 @@ class _ExecutorMap:
 
 
 def calibration_inputs(morris_indices: pd.DataFrame | None = None, threshold: float = 0.1,
-                       max_inputs: int = 14) -> list[str]:
-    """Inputs that matter for the calibration targets: Morris μ* ≥ ``threshold`` × the largest of some target."""
+                       max_inputs: int = CalibrationConfig.max_inputs, *, gsa_dir: str | Path = GSA_DIR) -> list[str]:
+    """Inputs that matter for the calibration targets: Morris μ* ≥ ``threshold`` × the largest of some target.
+
+    ``morris_indices`` default: those of the Morris campaign in ``gsa_dir`` (default: the repository's stored one).
+    """
     if morris_indices is None:
-        morris_indices = morris(GSA_DIR / "morris", outputs=[t.output for t in TARGETS])
+        campaign = Path(gsa_dir) / "morris"
+        if not (campaign / "campaign.json").is_file():
+            raise ParameterError(f"calibration: no Morris campaign in {campaign} (run: evtms gsa morris --out-dir "
+                                 f"{Path(gsa_dir)})")
+        morris_indices = morris(campaign, outputs=[t.output for t in TARGETS])
     mi = morris_indices[morris_indices["output"].isin([t.output for t in TARGETS])]
     return select_influential(mi, threshold, max_inputs)
 
 
-def calibrate(keys: Sequence[str], *, targets: Sequence[str] | None = None, seed: int = 2025,
-              popsize: int = 6, maxiter: int = 20, backend: str = "processes", workers: int | None = None,
+def calibrate(keys: Sequence[str], *, targets: Sequence[str] | None = None, seed: int = CalibrationConfig.seed,
+              popsize: int = CalibrationConfig.popsize, maxiter: int = CalibrationConfig.maxiter, backend: str = "processes", workers: int | None = None,
               dask_address: str | None = None) -> dict:
     """Fit ``keys`` inside their plausible ranges (differential evolution, then no polish).
 
@@ -227,49 +253,36 @@ def residual_table(estimates: Mapping[str, float], calibrated: Mapping[str, floa
     return pd.DataFrame(rows).set_index("target")
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m evtms.studies.calibration``: refit and write ``data/paper_calibrated.json``."""
-    import time
+def run_calibration(config: CalibrationConfig | None = None, *, gsa_dir: str | Path = GSA_DIR,
+                    backend: str = "processes", workers: int | None = None, dask_address: str | None = None,
+                    log=lambda message: print(message, file=sys.stderr)) -> dict:
+    """Select the inputs (Morris in ``gsa_dir``), fit them to every target and to each of :data:`SUBSETS`.
 
-    p = argparse.ArgumentParser(prog="python -m evtms.studies.calibration", description="Fit the estimates to the paper.")
-    p.add_argument("--out", default=str(data_file(CALIBRATED_FILE_NAME)))
-    p.add_argument("--popsize", type=int, default=6)
-    p.add_argument("--maxiter", type=int, default=20)
-    p.add_argument("--seed", type=int, default=2025)
-    p.add_argument("--max-inputs", type=int, default=14)
-    p.add_argument("--subset-maxiter", type=int, default=10)
-    p.add_argument("--no-subsets", action="store_true")
-    p.add_argument("--backend", choices=("serial", "processes", "dask"), default="processes")
-    p.add_argument("--workers", type=int, default=None)
-    p.add_argument("--scheduler", default=None, metavar="ADDRESS")
-    args = p.parse_args(argv)
+    Returns the record ``paper_calibrated.json`` holds: the fit (:func:`calibrate`), the weights, the
+    outputs of the estimates and of the calibrated set, the residuals, the subset fits and the wall time.
+    """
+    config = CalibrationConfig() if config is None else config
+    run = {"backend": "dask" if dask_address else backend, "workers": workers, "dask_address": dask_address}
     t0 = time.perf_counter()
-    keys = calibration_inputs(max_inputs=args.max_inputs)
-    fit = calibrate(keys, seed=args.seed, popsize=args.popsize, maxiter=args.maxiter,
-                    backend="dask" if args.scheduler else args.backend, workers=args.workers,
-                    dask_address=args.scheduler)
+    keys = calibration_inputs(max_inputs=config.max_inputs, gsa_dir=gsa_dir)
+    fit = calibrate(keys, seed=config.seed, popsize=config.popsize, maxiter=config.maxiter, **run)
     est, cal = evaluate(None), evaluate(fit["parameters"])
     table = residual_table(est, cal)
     subsets = {}
-    if not args.no_subsets:
-        for name, outs in SUBSETS.items():
-            sub = calibrate(keys, targets=outs, seed=args.seed, popsize=args.popsize, maxiter=args.subset_maxiter,
-                            backend="dask" if args.scheduler else args.backend, workers=args.workers,
-                            dask_address=args.scheduler)
-            res = residuals(evaluate(sub["parameters"], outputs=outs), [t for t in TARGETS if t.output in outs])
-            subsets[name] = {"targets": list(outs), "objective": sub["objective"], "evaluations": sub["evaluations"],
-                             "residuals_percent": {k: 100.0 * v for k, v in res.items()}}
-            print(f"subset {name}: {subsets[name]['residuals_percent']}", file=sys.stderr)
-    record = {**fit, "weights": {t.output: t.weight for t in TARGETS},
-              "residual_definition": "relative: (model - paper)/|paper|; a bound counts only when violated",
-              "outputs_calibrated": cal, "outputs_estimates": est,
-              "residuals_percent": table["residual_calibrated_percent"].to_dict(), "subsets": subsets,
-              "wall_seconds": round(time.perf_counter() - t0)}
-    Path(args.out).write_text(json.dumps(record, indent=1, default=float) + "\n")
-    print(table.to_string(), file=sys.stderr)
-    print(f"calibration: {fit['evaluations']} evaluations in {time.perf_counter() - t0:.0f} s", file=sys.stderr)
-    return 0
-
+    for name, outs in (SUBSETS.items() if config.subset_maxiter else ()):
+        sub = calibrate(keys, targets=outs, seed=config.seed, popsize=config.popsize, maxiter=config.subset_maxiter,
+                        **run)
+        res = residuals(evaluate(sub["parameters"], outputs=outs), [t for t in TARGETS if t.output in outs])
+        subsets[name] = {"targets": list(outs), "objective": sub["objective"], "evaluations": sub["evaluations"],
+                         "residuals_percent": {k: 100.0 * v for k, v in res.items()}}
+        log(f"subset {name}: {subsets[name]['residuals_percent']}")
+    log(table.to_string())
+    log(f"calibration: {fit['evaluations']} evaluations in {time.perf_counter() - t0:.0f} s")
+    return {**fit, "weights": {t.output: t.weight for t in TARGETS},
+            "residual_definition": "relative: (model - paper)/|paper|; a bound counts only when violated",
+            "outputs_calibrated": cal, "outputs_estimates": est,
+            "residuals_percent": table["residual_calibrated_percent"].to_dict(), "subsets": subsets,
+            "wall_seconds": round(time.perf_counter() - t0)}
 
 
 #: Subsets of targets fitted on their own, to show which paper numbers can hold together (name → outputs).
@@ -310,4 +323,4 @@ def s2_optimum(thermal: Any = None, q_values: Sequence[float] | None = None) -> 
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    sys.exit("the calibration runs with: evtms calibrate (see evtms calibrate --help)")

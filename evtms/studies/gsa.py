@@ -21,15 +21,18 @@ size, the inputs with their ranges, the package versions), ``samples.csv``
 (one row per point, written before any run) and ``results.csv`` (appended
 chunk by chunk, so an interrupted campaign resumes where it stopped).  The
 runs go through :func:`evtms.model.parallel.Executor` (``serial``, ``processes``
-or ``dask``; ``--scheduler ADDRESS`` for a running Dask cluster)::
+or ``dask``; ``--scheduler ADDRESS`` for a running Dask cluster).  Sample sizes and seed:
+:class:`GSAConfig`.  :func:`run_all` writes to the folder it is given, by default
+``<evtms.core.paths.user_data_dir()>/uncertainty``; the repository's stored campaigns are
+:data:`DATA_DIR` (``data/uncertainty`` of a checkout)::
 
-    python -m evtms.studies.gsa all --workers 2                 # the stored campaigns (data/uncertainty), ~13-20 min
-    python -m evtms.studies.gsa sobol --sobol-n 2048 --backend dask --scheduler tcp://host:8786   # grow Sobol' on Dask
+    evtms gsa all --out-dir data/uncertainty --workers 2      # the stored campaigns, ~13-20 min
+    evtms gsa sobol --sobol-n 2048 --scheduler tcp://host:8786  # grow Sobol' on Dask (in the user folder)
 """
 from __future__ import annotations
 
-import argparse
 import csv
+import dataclasses
 import io
 import json
 import math
@@ -41,8 +44,9 @@ import numpy as np
 import pandas as pd
 
 from evtms.core import paper
-from evtms.core.parameters import ParameterError
-from evtms.core.paths import REPO_ROOT
+from evtms.core.parameters import ParameterError, ParameterSet, param
+from evtms.core.paths import DATA_DIR as REPOSITORY_DATA_DIR
+from evtms.core.paths import user_data_dir
 from evtms.studies.uncertainty import UncertainInput, thermal_mapping, uncertain_inputs
 from evtms.model.cosim import ThermalConfig
 from evtms.model.parallel import Executor
@@ -51,13 +55,15 @@ from evtms.model.scenario import Scenario
 from evtms.model.simulation import simulate
 
 __all__ = [
-    "OUTPUTS", "NEEDS", "SENSITIVITY_OUTPUTS", "DATA_DIR", "evaluate", "outputs_of", "paper_scenarios", "problem",
-    "run_campaign", "load_campaign", "morris_indices", "select_influential", "sobol_indices", "intervals",
-    "main",
+    "OUTPUTS", "NEEDS", "SENSITIVITY_OUTPUTS", "DATA_DIR", "CAMPAIGNS", "GSAConfig", "default_out_dir", "evaluate",
+    "outputs_of", "paper_scenarios", "problem", "run_campaign", "load_campaign", "morris_indices",
+    "select_influential", "sobol_indices", "intervals", "run_all",
 ]
 
-#: Where the stored campaigns live.
-DATA_DIR = REPO_ROOT / "data" / "uncertainty"
+#: The repository's stored campaigns (``data/uncertainty`` of a checkout; what the notebooks read).
+DATA_DIR = REPOSITORY_DATA_DIR / "uncertainty"
+#: The campaigns, in the order :func:`run_all` runs them (Sobol' needs Morris's selection).
+CAMPAIGNS = ("morris", "sobol", "mc")
 
 #: Output name → (label, paper number it is compared with, factor from the paper's unit to ours).
 OUTPUTS: dict[str, tuple[str, str | None, float]] = {
@@ -82,9 +88,36 @@ SENSITIVITY_OUTPUTS = ("range_reduction_summer_percent", "range_reduction_winter
                        "compressor_share_summer_percent", "ptc_share_winter_percent", "pwr_heat_pump_s0_watts",
                        "savings_s1_percent", "savings_s2_percent")
 
-#: Default sample sizes and seeds of the stored campaigns.
-DEFAULTS = {"morris_trajectories": 40, "sobol_n": 1024, "mc_n": 2000, "seed": 20250513, "max_sobol_inputs": 16,
-            "threshold": 0.1, "chunk": 256}
+#: Points per write to ``results.csv``.
+CHUNK = 256
+_STORED = "evtms choice (the stored campaigns in data/uncertainty)"
+
+
+@dataclasses.dataclass(frozen=True)
+class GSAConfig(ParameterSet):
+    """Sample sizes, seed and Sobol' input selection of the campaigns (defaults: the stored ones)."""
+
+    morris_trajectories: int = param(40, unit="", bounds=(2, 100000), integer=True, flag="--morris-trajectories",
+                                     metavar="N", help="Morris trajectories (inputs + 1 points each)",
+                                     source=_STORED)
+    sobol_n: int = param(1024, unit="", bounds=(2, 2**20), integer=True, flag="--sobol-n", metavar="N",
+                         help="Saltelli base sample N (N x (inputs + 2) points); a larger N grows a stored campaign",
+                         source=_STORED)
+    mc_n: int = param(2000, unit="", bounds=(2, 10**7), integer=True, flag="--mc-n", metavar="N",
+                      help="Monte Carlo points; a larger number grows a stored campaign",
+                      source=_STORED)
+    seed: int = param(20250513, unit="", bounds=(0, 2**32 - 1), integer=True, flag="--seed", metavar="N",
+                      help="seed of the three samplers", source=_STORED)
+    max_sobol_inputs: int = param(16, unit="", bounds=(1, 1000), integer=True, flag="--max-sobol-inputs",
+                                  metavar="N", help="most inputs Morris passes on to Sobol'", source=_STORED)
+    threshold: float = param(0.1, unit="", bounds=(0.0, 1.0), flag="--threshold", metavar="X",
+                             help="Morris mu* (relative to the largest of an output) an input needs to enter Sobol'",
+                             source=_STORED)
+
+
+def default_out_dir() -> Path:
+    """Where :func:`run_all` writes unless told otherwise: ``<user_data_dir()>/uncertainty``."""
+    return user_data_dir() / "uncertainty"
 
 
 def paper_scenarios():
@@ -215,10 +248,10 @@ def _versions() -> dict[str, str]:
     return out
 
 
-def run_campaign(method: str, out_dir: str | Path, *, size: int, seed: int = DEFAULTS["seed"],
+def run_campaign(method: str, out_dir: str | Path, *, size: int, seed: int = GSAConfig.seed,
                  inputs: Sequence[UncertainInput] | None = None, backend: str = "processes",
                  workers: int | None = None, dask_address: str | None = None, progress: bool = False,
-                 chunk: int = DEFAULTS["chunk"], limit: int | None = None, extra: Mapping | None = None) -> Path:
+                 chunk: int = CHUNK, limit: int | None = None, extra: Mapping | None = None) -> Path:
     """Run (or resume) one campaign and return its directory.
 
     Parameters
@@ -366,8 +399,8 @@ def morris_indices(path: str | Path, outputs: Sequence[str] = SENSITIVITY_OUTPUT
     return pd.concat(frames, ignore_index=True)
 
 
-def select_influential(morris: pd.DataFrame, threshold: float = DEFAULTS["threshold"],
-                       max_inputs: int = DEFAULTS["max_sobol_inputs"]) -> list[str]:
+def select_influential(morris: pd.DataFrame, threshold: float = GSAConfig.threshold,
+                       max_inputs: int = GSAConfig.max_sobol_inputs) -> list[str]:
     """Inputs whose μ* reaches ``threshold`` × the largest μ* of some output, most influential first.
 
     Ranked by their largest relative μ* over the outputs; at most ``max_inputs``.
@@ -441,66 +474,47 @@ def intervals(results: pd.DataFrame, level: float = 0.90) -> pd.DataFrame:
 # --------------------------------------------------------------------------- stored campaigns
 
 
-def run_all(out_dir: str | Path = DATA_DIR, *, morris_trajectories: int = DEFAULTS["morris_trajectories"],
-            sobol_n: int = DEFAULTS["sobol_n"], mc_n: int = DEFAULTS["mc_n"], seed: int = DEFAULTS["seed"],
-            max_sobol_inputs: int = DEFAULTS["max_sobol_inputs"], threshold: float = DEFAULTS["threshold"],
-            only: Sequence[str] = ("morris", "sobol", "mc"), log: Callable[[str], None] = print,
-            **run_kw) -> dict[str, Path]:
+def run_all(out_dir: str | Path | None = None, config: GSAConfig | None = None, *,
+            only: Sequence[str] = CAMPAIGNS, log: Callable[[str], None] = print, **run_kw) -> dict[str, Path]:
     """Morris, then Sobol on the inputs Morris selects, then Monte Carlo; returns the campaign directories.
 
-    Writes ``morris_indices.csv``, ``sobol_indices.csv`` and ``intervals.csv`` beside the campaigns.
+    Writes the campaigns and ``morris_indices.csv``, ``sobol_indices.csv`` and ``intervals.csv`` to
+    ``out_dir`` (default: :func:`default_out_dir`); ``config``: sizes and seed (default: the stored
+    campaigns'); ``run_kw``: :func:`run_campaign`'s ``backend``, ``workers``, ``dask_address``, ``progress``.
     """
     import time
 
-    out = Path(out_dir)
+    config = GSAConfig() if config is None else config
+    out = default_out_dir() if out_dir is None else Path(out_dir)
     paths = {}
     if "morris" in only:
         t0 = time.perf_counter()
-        paths["morris"] = run_campaign("morris", out / "morris", size=morris_trajectories, seed=seed, **run_kw)
+        paths["morris"] = run_campaign("morris", out / "morris", size=config.morris_trajectories, seed=config.seed,
+                                       **run_kw)
         morris_indices(paths["morris"]).to_csv(out / "morris_indices.csv", index=False, float_format="%.6g")
         log(f"morris: done in {time.perf_counter() - t0:.0f} s")
     if "sobol" in only:
         t0 = time.perf_counter()
-        mi = pd.read_csv(out / "morris_indices.csv")
-        chosen = select_influential(mi, threshold, max_sobol_inputs)
+        indices = out / "morris_indices.csv"
+        if not indices.is_file():
+            raise ParameterError(f"sobol: no Morris screening in {out} (run the morris campaign there first)")
+        chosen = select_influential(pd.read_csv(indices), config.threshold, config.max_sobol_inputs)
         by_key = {u.key: u for u in uncertain_inputs()}
         inputs = [by_key[k] for k in chosen]
-        extra = {"selection": f"inputs whose Morris mu* reaches {threshold:g} x the largest mu* of one of the "
-                              f"sensitivity outputs, at most {max_sobol_inputs}; the others at their estimates",
+        extra = {"selection": f"inputs whose Morris mu* reaches {config.threshold:g} x the largest mu* of one of the "
+                              f"sensitivity outputs, at most {config.max_sobol_inputs}; the others at their estimates",
                  "second_order": False}
-        paths["sobol"] = run_campaign("sobol", out / "sobol", size=sobol_n, seed=seed, inputs=inputs, extra=extra,
-                                      **run_kw)
+        paths["sobol"] = run_campaign("sobol", out / "sobol", size=config.sobol_n, seed=config.seed, inputs=inputs,
+                                      extra=extra, **run_kw)
         sobol_indices(paths["sobol"]).to_csv(out / "sobol_indices.csv", index=False, float_format="%.6g")
         log(f"sobol: {len(inputs)} inputs, done in {time.perf_counter() - t0:.0f} s")
     if "mc" in only:
         t0 = time.perf_counter()
-        paths["mc"] = run_campaign("mc", out / "mc", size=mc_n, seed=seed, **run_kw)
+        paths["mc"] = run_campaign("mc", out / "mc", size=config.mc_n, seed=config.seed, **run_kw)
         intervals(load_campaign(paths["mc"])[2]).to_csv(out / "intervals.csv", float_format="%.6g")
         log(f"mc: done in {time.perf_counter() - t0:.0f} s")
     return paths
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m evtms.studies.gsa {morris,sobol,mc,all}``: run or resume the campaigns."""
-    p = argparse.ArgumentParser(prog="python -m evtms.studies.gsa", description=__doc__.split("\n\n")[0])
-    p.add_argument("campaign", choices=("morris", "sobol", "mc", "all"))
-    p.add_argument("--out", default=str(DATA_DIR), help="directory of the campaigns (default: data/uncertainty)")
-    p.add_argument("--morris-trajectories", type=int, default=DEFAULTS["morris_trajectories"])
-    p.add_argument("--sobol-n", type=int, default=DEFAULTS["sobol_n"], help="Saltelli base sample N")
-    p.add_argument("--mc-n", type=int, default=DEFAULTS["mc_n"])
-    p.add_argument("--seed", type=int, default=DEFAULTS["seed"])
-    p.add_argument("--backend", choices=("serial", "processes", "dask"), default="processes")
-    p.add_argument("--workers", type=int, default=None)
-    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="address of a running Dask scheduler")
-    p.add_argument("--no-progress", action="store_true")
-    args = p.parse_args(argv)
-    only = ("morris", "sobol", "mc") if args.campaign == "all" else (args.campaign,)
-    backend = "dask" if args.scheduler else args.backend
-    run_all(args.out, morris_trajectories=args.morris_trajectories, sobol_n=args.sobol_n, mc_n=args.mc_n,
-            seed=args.seed, only=only, backend=backend, workers=args.workers, dask_address=args.scheduler,
-            progress=not args.no_progress, log=lambda m: print(m, file=sys.stderr))
-    return 0
-
-
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    sys.exit("the campaigns run with: evtms gsa {morris,sobol,mc,all} (see evtms gsa --help)")

@@ -1,7 +1,10 @@
 """From offline WHR optima to a deployable map (the paper's contribution 5).
 
-Three parts, each stored under ``data/`` with the command that regenerates it
-(``evtms map``):
+Three parts, each stored under ``data/`` of the repository (:data:`MAP_FILE` and the other
+``*_FILE`` constants) with the command that regenerates it (``evtms map``; its writers
+:func:`write_verification`, :func:`run_campaign` and :func:`write_rule` default to
+:func:`evtms.core.paths.user_data_dir`; the rule the package reads is ``whr_rule.json`` of the
+package data):
 
 1. **GA versus exhaustive search** at the paper's −5 °C case: the S1
    objective on the full feasible grid of (T_on, T_off) (paper, "Constraints":
@@ -51,7 +54,7 @@ import pandas as pd
 from evtms.core import paper
 from evtms.model.cosim import TMS_POWER_COMPONENTS
 from evtms.core.parameters import ParameterError
-from evtms.core.paths import DATA_DIR
+from evtms.core.paths import DATA_DIR, user_data_dir
 from evtms.model.parallel import Executor, map_parallel, summary_of
 from evtms.model.scenario import Scenario
 from evtms.model.simulation import simulate, trace_for
@@ -348,10 +351,10 @@ def paper_point_on_grid(grid: pd.DataFrame, strategy: str) -> dict[str, float]:
 
 def write_verification(step_kelvin: float = 0.5, step_watts: float = 5.0, seeds: Sequence[int] = range(5),
                        config: GAConfig = GAConfig(), *, backend: str = "processes", workers: int | None = 2,
-                       progress: bool = False, data_dir: Path = DATA_DIR) -> dict[str, Path]:
-    """Compute and store part 1 (grids, GA seeds, GA paths) under ``data_dir``; return the files."""
+                       progress: bool = False, data_dir: Path | None = None) -> dict[str, Path]:
+    """Compute and store part 1 (grids, GA seeds, GA paths) under ``data_dir`` (default: the user folder); return the files."""
     t_amb = paper.value("temp_amb_winter_celsius")
-    data_dir = Path(data_dir)
+    data_dir = user_data_dir() if data_dir is None else Path(data_dir)
     g1 = s1_grid(t_amb, step_kelvin, backend=backend, workers=workers, progress=progress)
     g2 = s2_scan(t_amb, step_watts, backend=backend, workers=workers, progress=progress)
     seed_rows, path_rows = [], []
@@ -513,7 +516,7 @@ def _run_cells(path: Path, todo: list, n_cells: int, config: GAConfig, objective
         ex.close()
 
 
-def run_campaign(path: str | os.PathLike = MAP_FILE, cells: Sequence[tuple] | None = None,
+def run_campaign(path: str | os.PathLike | None = None, cells: Sequence[tuple] | None = None,
                  config: GAConfig = GAConfig(), *, objective: str = MAP_OBJECTIVE,
                  scheduler_address: str | None = None, workers: int | None = 2,
                  progress: bool = True) -> pd.DataFrame:
@@ -521,9 +524,9 @@ def run_campaign(path: str | os.PathLike = MAP_FILE, cells: Sequence[tuple] | No
 
     Parameters
     ----------
-    path : path
-        CSV of the map; rows already there are kept and their cells skipped
-        (an interrupted campaign resumes).  Sorted by cell at the end.
+    path : path, optional
+        CSV of the map (default: ``whr_map.csv`` in the user folder); rows already there are kept and
+        their cells skipped (an interrupted campaign resumes).  Sorted by cell at the end.
     cells : sequence of (strategy, ambient, cycle, trip), optional
         Default :func:`campaign_cells` (2 × 7 × 3 × 4 = 168 GAs).
     config : GAConfig
@@ -546,7 +549,7 @@ def run_campaign(path: str | os.PathLike = MAP_FILE, cells: Sequence[tuple] | No
         Another live campaign holds ``<path>.lock``, or ``path`` holds a campaign
         with another objective or GA budget.
     """
-    path = Path(path)
+    path = user_data_dir() / MAP_FILE.name if path is None else Path(path)
     cells = campaign_cells() if cells is None else [tuple(c) for c in cells]
     done = _done_cells(path, objective, config)
     todo = [c for c in cells if (c[0], float(c[1]), c[2], c[3]) not in done]
@@ -704,13 +707,19 @@ RULE_FORM = "linear"
 
 
 def write_rule(map_df: pd.DataFrame, form: str = RULE_FORM, *, backend: str = "processes", workers: int | None = 2,
-               progress: bool = False, data_dir: Path = DATA_DIR) -> tuple[dict, pd.DataFrame]:
-    """Fit the rule of ``form`` on the map's cold-start cells, evaluate it, the other forms and the simple rules, store."""
+               progress: bool = False, data_dir: Path | None = None,
+               rule_file: Path | None = None) -> tuple[dict, pd.DataFrame]:
+    """Fit the rule of ``form`` on the map's cold-start cells, evaluate it, the other forms and the simple rules, store.
+
+    The evaluation goes to ``data_dir`` (default: the user folder), the rule to ``rule_file`` (default:
+    ``data_dir/whr_rule.json``; in a checkout, ``evtms/data/whr_rule.json`` is the rule the package reads).
+    """
     rule = fit_rule(map_df, form)
     rule["campaign"] = {"population": int(map_df["population"].iloc[0]),
                         "generations": int(map_df["generations"].iloc[0])}
-    data_dir = Path(data_dir)
-    (data_dir / RULE_FILE_NAME).write_text(json.dumps(rule, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+    data_dir = user_data_dir() if data_dir is None else Path(data_dir)
+    rule_file = data_dir / RULE_FILE_NAME if rule_file is None else Path(rule_file)
+    rule_file.write_text(json.dumps(rule, indent=2, sort_keys=True) + "\n", encoding="utf-8")
     ev = evaluate_rules(map_df, form, backend=backend, workers=workers, progress=progress)
     ev.to_csv(data_dir / RULE_EVALUATION_FILE.name, index=False, float_format="%.6g")
     return rule, ev

@@ -62,6 +62,19 @@ ROWS = [
     ("out-proc", ["reproduce", "--quick", "--only", "00", "--out", "/proc/nope"], 2,
      "--out: cannot create files in folder '/proc'"),
     ("out-file", ["reproduce", "--quick", "--only", "00", "--out", "{inputs}/nan.yaml"], 2, "--out: "),
+    ("gsa-out-dir-proc", ["gsa", "mc", "--out-dir", "/proc/nope"], 2, "--out-dir: cannot create files in folder '/proc'"),
+    ("calibrate-out-folder", ["calibrate", "--out", "{here}"], 2, "--out: '{here}' is a folder"),
+    ("paramdoc-out-proc", ["paramdoc", "--out", "/proc/x.md"], 2, "--out: cannot create files in folder '/proc'"),
+    # 4. campaign settings checked against their declarations
+    ("gsa-morris-1", ["gsa", "morris", "--morris-trajectories", "1"], 2,
+     "argument --morris-trajectories: 1 is outside the allowed range [2, 100000]"),
+    ("gsa-threshold", ["gsa", "all", "--threshold", "2"], 2, "argument --threshold: 2 is outside the allowed range [0, 1]"),
+    ("gsa-campaign", ["gsa", "sobol2"], 2, "argument CAMPAIGN: invalid choice"),
+    ("gsa-sobol-without-morris", ["gsa", "sobol", "--out-dir", "{inputs}", "--backend", "serial"], 2,
+     "sobol: no Morris screening in"),
+    ("calibrate-popsize-0", ["calibrate", "--popsize", "0"], 2, "argument --popsize: 0 is outside the allowed range"),
+    ("calibrate-no-screening", ["calibrate", "--gsa-dir", "{here}", "--out", "{here}/c.json"], 2,
+     "calibration: no Morris campaign in"),
 ]
 
 

@@ -1,11 +1,13 @@
-"""Command line: JSON summary, time series file, and one-line errors with exit status 2."""
+"""Command line: JSON summary, time series file, campaigns, and one-line errors with exit status 2."""
 import json
 import subprocess
 import sys
 
 import pytest
 
-from evtms.core import paper
+from evtms.core import paper, paths
+
+COMMANDS = ("simulate", "sweep", "optimize", "map", "gsa", "calibrate", "paramdoc", "reproduce")
 
 
 def run(*args, cwd=None):
@@ -148,15 +150,49 @@ def test_help_shows_defaults_examples_and_version():
     from evtms import __version__
 
     bare = run()
-    assert bare.returncode == 0 and all(c in bare.stdout for c in ("simulate", "sweep", "optimize", "reproduce"))
+    assert bare.returncode == 0 and all(c in bare.stdout for c in COMMANDS)
     assert run("--version").stdout.strip() == f"evtms {__version__}"
-    helps = {c: run(c, "--help").stdout for c in ("simulate", "sweep", "optimize", "reproduce")}
+    helps = {c: run(c, "--help").stdout for c in COMMANDS}
     for text in helps.values():
         assert "examples:" in text
     assert "(default: neutral)" in helps["simulate"] and "(default: 2)" in helps["simulate"]
     assert "(default: 50)" in helps["optimize"] and "[0, 4294967295] (default: 0)" in helps["optimize"]
     assert "[T_amb+3, 75]" in helps["simulate"] and "T_on-3]" in helps["simulate"]
     assert "SOLAR_DIRECT_WATTS" not in helps["simulate"] and "--solar-direct W/M2" in helps["simulate"]
+    flat = {c: " ".join(text.split()) for c, text in helps.items()}  # argparse wraps the help lines
+    assert "[2, 100000] (default: 40)" in flat["gsa"] and "(default: 20250513)" in flat["gsa"]
+    assert "[1, 1000] (default: 6)" in flat["calibrate"] and "--gsa-dir DIR" in flat["calibrate"]
+    for command in ("map", "gsa", "calibrate"):  # campaigns default to the user folder, never the package
+        assert str(paths.user_data_dir()) in flat[command], command
+
+
+def test_gsa_runs_a_small_campaign_and_reports_a_missing_screening(tmp_path):
+    out = tmp_path / "gsa"
+    p = run("gsa", "mc", "--mc-n", "2", "--seed", "3", "--backend", "serial", "--out-dir", str(out), cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.strip() == f"mc: {out / 'mc'}"
+    meta = json.loads((out / "mc" / "campaign.json").read_text())
+    assert (meta["method"], meta["size"], meta["seed"], meta["status"]) == ("mc", 2, 3, "complete")
+    assert (out / "intervals.csv").read_text().startswith("output,")
+    p = run("gsa", "sobol", "--out-dir", str(out), "--backend", "serial", cwd=tmp_path)
+    line = _one_line_error(p, "sobol: no Morris screening in")
+    assert line.startswith("evtms gsa: error: ")
+    assert sorted(f.name for f in out.iterdir()) == ["intervals.csv", "mc"]
+
+
+def test_calibrate_writes_the_record_on_a_tiny_budget(tmp_path):
+    out = tmp_path / "calibrated.json"
+    p = run("calibrate", "--popsize", "1", "--maxiter", "1", "--subset-maxiter", "0", "--max-inputs", "1",
+            "--backend", "serial", "--gsa-dir", str(paths.DATA_DIR / "uncertainty"), "--out", str(out), cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    record = json.loads(out.read_text())
+    assert len(record["fitted_inputs"]) == 1 and record["subsets"] == {}
+    assert record["optimizer"]["popsize"] == 1 and record["optimizer"]["seed"] == 2025
+    assert set(record["residuals_percent"]) == set(record["targets"])
+    assert sorted(f.name for f in tmp_path.iterdir()) == ["calibrated.json"]
+    line = _one_line_error(run("calibrate", "--gsa-dir", str(tmp_path), "--out", str(tmp_path / "x.json")),
+                           "no Morris campaign in")
+    assert "evtms gsa morris" in line and not (tmp_path / "x.json").exists()
 
 
 def test_every_flag_has_help():
@@ -173,6 +209,8 @@ def test_flags_and_messages_come_from_the_declarations():
     import dataclasses
 
     from evtms.app.cli import build_parser
+    from evtms.studies.calibration import CalibrationConfig
+    from evtms.studies.gsa import GSAConfig
     from evtms.studies.optimize import GAConfig
     from evtms.model.parallel import ParallelConfig
     from evtms.model.scenario import Scenario
@@ -183,5 +221,10 @@ def test_flags_and_messages_come_from_the_declarations():
     assert set(Scenario.flags().values()) <= flags
     opt = {s for a in subparsers["optimize"]._actions for s in a.option_strings}
     assert set(GAConfig.flags().values()) | set(ParallelConfig.flags().values()) <= opt
+    for command, cls in (("gsa", GSAConfig), ("calibrate", CalibrationConfig)):
+        got = {s for a in subparsers[command]._actions for s in a.option_strings}
+        assert set(cls.flags().values()) | set(ParallelConfig.flags().values()) <= got, command
+        for f in dataclasses.fields(cls):
+            assert f.metadata["flag"] and f.metadata["help"] and f.metadata["source"], f.name
     for f in dataclasses.fields(Scenario):
         assert f.metadata["flag"] and f.metadata["help"] and f.metadata["source"], f.name

@@ -10,19 +10,25 @@ from evtms.core.parameters import ParameterSet
 
 def test_committed_file_is_up_to_date():
     committed = (DATA_DIR / "thermal_parameters.md").read_text()
-    assert committed == render(), "regenerate: python -m evtms.app.paramdoc > data/thermal_parameters.md"
+    assert committed == render(), "regenerate: evtms paramdoc --out data/thermal_parameters.md"
 
 
-def test_command_prints_the_document():
-    p = subprocess.run([sys.executable, "-m", "evtms.app.paramdoc"], capture_output=True, text=True)
+def test_command_prints_and_writes_the_document(tmp_path):
+    p = subprocess.run([sys.executable, "-m", "evtms", "paramdoc"], capture_output=True, text=True, cwd=tmp_path)
     assert p.returncode == 0, p.stderr
     assert p.stdout == render()
+    out = tmp_path / "parameters.md"
+    p = subprocess.run([sys.executable, "-m", "evtms", "paramdoc", "--out", str(out)], capture_output=True, text=True)
+    assert p.returncode == 0 and p.stdout == "", p.stderr
+    assert out.read_text() == render()
+    assert sorted(f.name for f in tmp_path.iterdir()) == ["parameters.md"]
 
 
 def test_every_parameter_set_and_field_is_covered():
     names = {cls.__name__ for cls in parameter_sets()}
     assert {"CabinParameters", "BatteryParameters", "MotorParameters", "HeatPumpParameters", "CompressorParameters",
-            "ControlParameters", "PackParameters", "Scenario", "GAConfig", "ParallelConfig"} <= names
+            "ControlParameters", "PackParameters", "Scenario", "GAConfig", "ParallelConfig", "GSAConfig",
+            "CalibrationConfig"} <= names
     text = render()
     rows = [line for line in text.splitlines() if line.startswith("| `")]
     assert len(rows) == sum(len(dataclasses.fields(cls)) for cls in parameter_sets())

@@ -11,6 +11,7 @@ from pathlib import Path
 import nbformat
 import pytest
 
+from evtms.app import cli, reproduce
 from evtms.core import paths
 from evtms.app.reproduce import INJECTED_CELL_ID, NotebookError, _figures_parameter, normalize_executed, run_notebook
 
@@ -105,11 +106,31 @@ def test_notebook_defaults_write_to_scratch_not_the_committed_figures():
 
 
 def test_data_files_match_recorded_sha256():
+    """data/README.md records the hash of each input file (in data/, or in the package data evtms/data/)."""
     readme = (paths.DATA_DIR / "README.md").read_text()
-    recorded = dict(re.findall(r"`([\w.]+\.csv)`[^|]*?\| sha256 `([0-9a-f]{64})`", readme))
-    assert "wltc_class3b.csv" in recorded
+    recorded = dict(re.findall(r"`((?:evtms/data/)?[\w.]+\.csv)`[^|]*?\| sha256 `([0-9a-f]{64})`", readme))
+    assert "evtms/data/wltc_class3b.csv" in recorded
     for name, digest in recorded.items():
-        assert hashlib.sha256((paths.DATA_DIR / name).read_bytes()).hexdigest() == digest, name
+        assert hashlib.sha256((paths.REPO_ROOT / name).read_bytes()).hexdigest() == digest, name
+
+
+def test_every_package_data_file_is_documented_and_read_through_data_file():
+    """The files of evtms/data/ are the ones data/README.md lists there, and data_file finds each."""
+    readme = (paths.DATA_DIR / "README.md").read_text()
+    listed = set(re.findall(r"`evtms/data/([\w.]+)`", readme))
+    shipped = {p.name for p in (paths.PACKAGE_DIR / "data").iterdir()}
+    assert listed == shipped == {"wltc_class3b.csv", "whr_rule.json", "paper_calibrated.json"}
+    for name in shipped:
+        assert paths.data_file(name).read_bytes() == (paths.PACKAGE_DIR / "data" / name).read_bytes()
+        assert not (paths.DATA_DIR / name).exists(), f"{name} has one home, evtms/data/"
+
+
+def test_reproduce_without_a_checkout_is_one_line(monkeypatch, capsys):
+    assert paths.IN_CHECKOUT
+    monkeypatch.setattr(reproduce, "IN_CHECKOUT", False)
+    assert cli.main(["reproduce", "--quick"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("evtms reproduce: error: no notebooks to run")
 
 
 def test_progress_bars_are_not_kept_in_executed_notebooks():
