@@ -1,7 +1,7 @@
-# evtms: two commands on a fresh machine (Python 3.11):
+# evtms: two commands on a fresh machine (Python 3.11 or 3.12):
 #   make reproduce   executes every numbered notebook into papermill_runs/ and figures/
 #   make test        runs the test suite (including every notebook in quick mode)
-PYTHON ?= $(shell command -v python3.11 2>/dev/null || command -v python3)
+PYTHON ?= $(shell command -v python3.11 2>/dev/null || command -v python3.12 2>/dev/null || command -v python3)
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
@@ -9,7 +9,7 @@ STAMP  := $(VENV)/.installed
 .PHONY: install test test-fast reproduce reproduce-quick bench lab clean-venv
 
 $(PY):
-	@$(PYTHON) -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))' 2>/dev/null || { echo "error: need Python 3.11 (found '$(PYTHON)'); run make PYTHON=/path/to/python3.11"; exit 2; }
+	@$(PYTHON) -c 'import sys; sys.exit(sys.version_info[:2] not in ((3, 11), (3, 12)))' 2>/dev/null || { echo "error: need Python 3.11 or 3.12 (found '$(PYTHON)'); run make PYTHON=/path/to/python3.11"; exit 2; }
 	$(PYTHON) -m venv $(VENV)
 
 $(STAMP): $(PY) requirements.lock pyproject.toml

@@ -1,13 +1,13 @@
-"""Command line: ``evtms simulate``, ``sweep``, ``optimize``, ``map``, ``gsa``, ``calibrate``, ``paramdoc`` and ``reproduce``.
+"""Command line ``evtms``: simulate, sweep, optimize, map, gsa, calibrate, paramdoc and reproduce.
 
 The flags that set :class:`evtms.Scenario`, :class:`evtms.studies.optimize.GAConfig`,
 :class:`evtms.model.parallel.ParallelConfig`, :class:`evtms.studies.gsa.GSAConfig` and
 :class:`evtms.studies.calibration.CalibrationConfig` fields, their help, defaults and
 error messages are read from the field declarations
 (:func:`evtms.core.parameters.param`).  Campaigns (``map``, ``gsa``, ``calibrate``) write
-to the user folder :func:`evtms.core.paths.user_data_dir` unless given a folder or file. Bad input exits with status 2 and one line
-naming the flag and its allowed range, before any simulation runs; no
-traceback, and no partial output file is left behind.
+to the user folder :func:`evtms.core.paths.user_data_dir` unless given a folder or file.
+Bad input exits with status 2 and one line naming the flag and its allowed range, before
+any simulation runs; no traceback, and no partial output file is left behind.
 """
 from __future__ import annotations
 
@@ -226,24 +226,18 @@ def build_parser() -> argparse.ArgumentParser:
                    help=f"the fitted rule (default: OUT_DIR/{RULE_FILE_NAME}; in a checkout, "
                         f"evtms/data/{RULE_FILE_NAME} is the rule --t-on/--t-off/--q-whr auto read)")
 
-    g = sub.add_parser("gsa", help="global sensitivity and uncertainty campaigns: Morris, Sobol', Monte Carlo",
-                       epilog=_EXAMPLES["gsa"],
-                       description="Run or resume the Morris, Sobol' and Monte Carlo campaigns over the plausible "
-                                   "ranges of the estimated thermal parameters.")
+    g = _add_campaign(sub, "gsa", gsa.GSAConfig,
+                      "global sensitivity and uncertainty campaigns: Morris, Sobol', Monte Carlo",
+                      "Run or resume the Morris, Sobol' and Monte Carlo campaigns over the plausible ranges of the "
+                      "estimated thermal parameters.")
     g.add_argument("campaign", choices=(*gsa.CAMPAIGNS, "all"), metavar="CAMPAIGN",
                    help=f"campaign to run: {', '.join(gsa.CAMPAIGNS)}, or all three in that order")
-    _add_declared(g, gsa.GSAConfig)
-    _add_declared(g, ParallelConfig)
-    _add_scheduler(g, "(implies --backend dask)")
     _add_out_dir(g, "the campaigns", gsa.default_out_dir())
 
-    c = sub.add_parser("calibrate", help="fit the estimated thermal parameters to the paper's numbers",
-                       epilog=_EXAMPLES["calibrate"],
-                       description="Fit the estimated thermal parameters to the paper's numbers inside their "
-                                   "plausible ranges (SciPy differential evolution).")
-    _add_declared(c, CalibrationConfig)
-    _add_declared(c, ParallelConfig)
-    _add_scheduler(c, "(implies --backend dask)")
+    c = _add_campaign(sub, "calibrate", CalibrationConfig,
+                      "fit the estimated thermal parameters to the paper's numbers",
+                      "Fit the estimated thermal parameters to the paper's numbers inside their plausible ranges "
+                      "(SciPy differential evolution).")
     c.add_argument("--gsa-dir", metavar="DIR", type=_nonempty("--gsa-dir"), default=None,
                    help=f"folder of the campaigns whose Morris screening selects the inputs (default: "
                         f"{gsa.default_out_dir()}; in a checkout, data/uncertainty holds the stored ones)")
@@ -266,6 +260,15 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _add_campaign(sub, name: str, cls: type[ParameterSet], summary: str, description: str) -> argparse.ArgumentParser:
+    """Subcommand ``name`` with the flags of ``cls``, the execution flags and ``--scheduler`` (see :func:`_backend`)."""
+    parser = sub.add_parser(name, help=summary, epilog=_EXAMPLES[name], description=description)
+    _add_declared(parser, cls)
+    _add_declared(parser, ParallelConfig)
+    _add_scheduler(parser, "(implies --backend dask)")
+    return parser
+
+
 def _add_scheduler(parser: argparse.ArgumentParser, default: str) -> None:
     parser.add_argument("--scheduler", metavar="ADDRESS", type=_nonempty("--scheduler", "a scheduler address"),
                         help=f"dask.distributed scheduler of an existing cluster {default}")
@@ -276,10 +279,10 @@ def _add_out_dir(parser: argparse.ArgumentParser, what: str, default: Path) -> N
                         help=f"folder of {what} (default: {default})")
 
 
-def _out_dir(args, default: Path) -> Path:
-    """``--out-dir`` (or ``default``), checked and created."""
-    out = Path(args.out_dir) if args.out_dir else default
-    outputs.check_output_dir(str(out), "--out-dir")
+def _folder(given: str | None, default: Path, flag: str) -> Path:
+    """The output folder ``given`` (or ``default``), checked (a one-line error naming ``flag``) and created."""
+    out = Path(given) if given else default
+    outputs.check_output_dir(str(out), flag)
     out.mkdir(parents=True, exist_ok=True)
     return out
 
@@ -403,7 +406,7 @@ def _cmd_map(args) -> int:
             raise ParameterError(str(exc).replace("--values", "--ambients", 1)) from None
     config = GAConfig(**_fields(args, GAConfig))
     outputs.check_output_path(args.rule_out, "--rule-out")
-    out = _out_dir(args, user_data_dir())
+    out = _folder(args.out_dir, user_data_dir(), "--out-dir")
     tty = sys.stderr.isatty()
     if args.part in ("all", "verify"):
         files = whr_map.write_verification(seeds=range(args.seeds), config=config, workers=args.workers,
@@ -443,7 +446,7 @@ def _backend(args) -> dict:
 def _cmd_gsa(args) -> int:
     config = gsa.GSAConfig(**_fields(args, gsa.GSAConfig))
     run = _backend(args)
-    out = _out_dir(args, gsa.default_out_dir())
+    out = _folder(args.out_dir, gsa.default_out_dir(), "--out-dir")
     only = gsa.CAMPAIGNS if args.campaign == "all" else (args.campaign,)
     paths = gsa.run_all(out, config, only=only, progress=sys.stderr.isatty(),
                         log=lambda m: print(f"evtms gsa: {m}", file=sys.stderr), **run)
@@ -455,12 +458,9 @@ def _cmd_gsa(args) -> int:
 def _cmd_calibrate(args) -> int:
     config = CalibrationConfig(**_fields(args, CalibrationConfig))
     run = _backend(args)
-    target = args.out
-    if target is None:
-        user_data_dir().mkdir(parents=True, exist_ok=True)
-        target = str(user_data_dir() / CALIBRATED_FILE_NAME)
+    target = args.out or str(_folder(None, user_data_dir(), "--out") / CALIBRATED_FILE_NAME)
     outputs.check_output_path(target, "--out")
-    record = run_calibration(config, gsa_dir=args.gsa_dir or gsa.default_out_dir(), **run)
+    record = run_calibration(config, gsa_dir=args.gsa_dir, **run)
     outputs.write_output(target, lambda f: f.write(json.dumps(record, indent=1, default=float) + "\n"))
     if target != outputs.STDOUT:
         print(f"calibration: {target}")

@@ -15,8 +15,8 @@ the inputs that matter for the targets (Morris screening, stored in
 
 The result ships as the named parameter set ``"paper-calibrated"``
 (``paper_calibrated.json`` of the package data, ``evtms/data/``: the changed
-values, the residual of every target, optimiser settings and seed).  It is never the default: select it
-with ``evtms.simulate(scenario, thermal="paper-calibrated")`` or
+values, the residual of every target, optimiser settings and seed).  It is never
+the default: select it with ``evtms.simulate(scenario, thermal="paper-calibrated")`` or
 ``evtms simulate --parameters paper-calibrated``.  ``"estimates"`` names the
 default set.
 
@@ -42,6 +42,7 @@ from evtms.model.parallel import Executor
 from evtms.model.scenario import Scenario
 from evtms.model.simulation import simulate
 from evtms.studies.gsa import DATA_DIR as GSA_DIR
+from evtms.studies.gsa import default_out_dir as gsa_out_dir
 from evtms.studies.gsa import OUTPUTS
 from evtms.studies.gsa import evaluate
 from evtms.studies.gsa import morris_indices as morris
@@ -185,8 +186,8 @@ def calibration_inputs(morris_indices: pd.DataFrame | None = None, threshold: fl
 
 
 def calibrate(keys: Sequence[str], *, targets: Sequence[str] | None = None, seed: int = CalibrationConfig.seed,
-              popsize: int = CalibrationConfig.popsize, maxiter: int = CalibrationConfig.maxiter, backend: str = "processes", workers: int | None = None,
-              dask_address: str | None = None) -> dict:
+              popsize: int = CalibrationConfig.popsize, maxiter: int = CalibrationConfig.maxiter,
+              backend: str = "processes", workers: int | None = None, dask_address: str | None = None) -> dict:
     """Fit ``keys`` inside their plausible ranges (differential evolution, then no polish).
 
     Parameters
@@ -253,18 +254,22 @@ def residual_table(estimates: Mapping[str, float], calibrated: Mapping[str, floa
     return pd.DataFrame(rows).set_index("target")
 
 
-def run_calibration(config: CalibrationConfig | None = None, *, gsa_dir: str | Path = GSA_DIR,
+def run_calibration(config: CalibrationConfig | None = None, *, gsa_dir: str | Path | None = None,
                     backend: str = "processes", workers: int | None = None, dask_address: str | None = None,
                     log=lambda message: print(message, file=sys.stderr)) -> dict:
     """Select the inputs (Morris in ``gsa_dir``), fit them to every target and to each of :data:`SUBSETS`.
 
+    ``gsa_dir`` default: where :func:`evtms.studies.gsa.run_all` writes by default (the user folder); the
+    repository's stored campaigns are :data:`evtms.studies.gsa.DATA_DIR`.
+
     Returns the record ``paper_calibrated.json`` holds: the fit (:func:`calibrate`), the weights, the
     outputs of the estimates and of the calibrated set, the residuals, the subset fits and the wall time.
+    ``backend``, ``workers``, ``dask_address``: :class:`evtms.model.parallel.Executor`; ``log`` gets the progress lines.
     """
     config = CalibrationConfig() if config is None else config
-    run = {"backend": "dask" if dask_address else backend, "workers": workers, "dask_address": dask_address}
+    run = {"backend": backend, "workers": workers, "dask_address": dask_address}
     t0 = time.perf_counter()
-    keys = calibration_inputs(max_inputs=config.max_inputs, gsa_dir=gsa_dir)
+    keys = calibration_inputs(max_inputs=config.max_inputs, gsa_dir=gsa_out_dir() if gsa_dir is None else gsa_dir)
     fit = calibrate(keys, seed=config.seed, popsize=config.popsize, maxiter=config.maxiter, **run)
     est, cal = evaluate(None), evaluate(fit["parameters"])
     table = residual_table(est, cal)

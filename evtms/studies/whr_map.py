@@ -352,7 +352,10 @@ def paper_point_on_grid(grid: pd.DataFrame, strategy: str) -> dict[str, float]:
 def write_verification(step_kelvin: float = 0.5, step_watts: float = 5.0, seeds: Sequence[int] = range(5),
                        config: GAConfig = GAConfig(), *, backend: str = "processes", workers: int | None = 2,
                        progress: bool = False, data_dir: Path | None = None) -> dict[str, Path]:
-    """Compute and store part 1 (grids, GA seeds, GA paths) under ``data_dir`` (default: the user folder); return the files."""
+    """Compute and store part 1 (grids, GA seeds, GA paths) under ``data_dir`` (default: the user folder).
+
+    Returns the files written.
+    """
     t_amb = paper.value("temp_amb_winter_celsius")
     data_dir = user_data_dir() if data_dir is None else Path(data_dir)
     g1 = s1_grid(t_amb, step_kelvin, backend=backend, workers=workers, progress=progress)
