@@ -25,7 +25,6 @@ from typing import Iterable
 
 from evtms.core.parameters import ParameterSet, field_kind, format_number
 from evtms.components.road import RoadLoadParameters
-from evtms.components.humid_air import HumidAirParameters
 from evtms.model.climate import CarGlazingGeometry
 from evtms.model.cosim import SECTIONS as THERMAL_SECTIONS, ThermalConfig
 from evtms.model.vehicles import DEFAULT_SET, load_thermal_set, thermal_set_names
@@ -146,7 +145,7 @@ def parameter_sets() -> list[type[ParameterSet]]:
         factory = f.default_factory
         if isinstance(factory, type) and issubclass(factory, ParameterSet):
             thermal.append(factory)
-    return [*thermal, RoadLoadParameters, HumidAirParameters, CarGlazingGeometry, Scenario, GAConfig, ParallelConfig, GSAConfig,
+    return [*thermal, RoadLoadParameters, CarGlazingGeometry, Scenario, GAConfig, ParallelConfig, GSAConfig,
             CalibrationConfig]
 
 

@@ -563,6 +563,7 @@ class HeatingRequest(NamedTuple):
     energy_exchanger_joules: float = 0.0  # heat stored in the cabin-side exchanger mass, C (T_hx - T_air,in)
     dt_s: float = math.inf  # time step of the exchanger mass (inf: steady state)
     q_air_max_watts: float = math.inf  # most heat the supply air may take from the exchanger (supply limit)
+    factor_outdoor_conductance: float = 1.0  # UA of the outdoor exchanger over its clean value (frost)
 
 
 class CoolingRequest(NamedTuple):
@@ -1257,7 +1258,7 @@ def heating_state(request, guess, speed_limit_rpm, circuit):
     if source != SOURCE_MOTOR:
         m_out = request.mass_flow_outdoor_air_kilograms_per_second
         c_o = m_out * hpc.specific_heat_air_joules_per_kilogram_kelvin
-        k_air = effectiveness(hpc.ua_outdoor_hx_watts_per_kelvin, c_o) * c_o
+        k_air = effectiveness(hpc.ua_outdoor_hx_watts_per_kelvin * request.factor_outdoor_conductance, c_o) * c_o
     if source != SOURCE_AIR:
         t_mot = request.temp_motor_coolant_celsius
         m_cool = request.mass_flow_motor_coolant_kilograms_per_second
@@ -1635,6 +1636,7 @@ class ThermalRequest(NamedTuple):
     mass_flow_outdoor_air_kilograms_per_second: float  # fan and ram air through the outdoor heat exchanger
     energy_cabin_exchanger_joules: float  # heat stored in the cabin-side exchanger mass, C (T_hx - T_cabin)
     q_supply_air_max_watts: float  # most heat the supply air may carry (supply-temperature limit; inf: none)
+    factor_outdoor_conductance: float = 1.0  # outdoor exchanger's UA over its clean value (frost, humid air)
 
 
 class ThermalSystemStep(NamedTuple):
@@ -1776,7 +1778,8 @@ def thermal_system_step(request, previous, dt_s, circuit, pwr_backup_heater_rate
                 q_whr_watts=request.q_whr_set_watts,
                 mass_flow_outdoor_air_kilograms_per_second=request.mass_flow_outdoor_air_kilograms_per_second,
                 energy_exchanger_joules=request.energy_cabin_exchanger_joules, dt_s=dt_s,
-                q_air_max_watts=request.q_supply_air_max_watts)
+                q_air_max_watts=request.q_supply_air_max_watts,
+                factor_outdoor_conductance=request.factor_outdoor_conductance)
             full = heating_state(hreq, previous, n_limit, circuit)
             if full.speed_rpm > 0.0 and full.speed_rpm < n_min:
                 k = 1.5 * n_min / full.speed_rpm
@@ -1788,7 +1791,7 @@ def thermal_system_step(request, previous, dt_s, circuit, pwr_backup_heater_rate
                     q_whr_watts=hreq.q_whr_watts,
                     mass_flow_outdoor_air_kilograms_per_second=hreq.mass_flow_outdoor_air_kilograms_per_second,
                     energy_exchanger_joules=hreq.energy_exchanger_joules, dt_s=dt_s,
-                    q_air_max_watts=hreq.q_air_max_watts)
+                    q_air_max_watts=hreq.q_air_max_watts, factor_outdoor_conductance=hreq.factor_outdoor_conductance)
                 at_min = heating_state(hreq_min, previous, n_min + 3.0, circuit)
     # which cycle can run: continuous at >= minimum speed, cycling at the minimum speed, or none (envelope)
     continuous = full.speed_rpm >= n_min
@@ -2029,7 +2032,7 @@ def conditioning_power_estimate(q_cabin_watts, temp_cabin_celsius, mass_flow_sup
             source=SOURCE_AIR, temp_motor_coolant_celsius=temp_amb_celsius,
             mass_flow_motor_coolant_kilograms_per_second=0.0, q_whr_watts=0.0,
             mass_flow_outdoor_air_kilograms_per_second=mass_flow_outdoor_air_kgps, energy_exchanger_joules=0.0,
-            dt_s=math.inf, q_air_max_watts=math.inf), guess, n_max, circuit)
+            dt_s=math.inf, q_air_max_watts=math.inf, factor_outdoor_conductance=1.0), guess, n_max, circuit)
     else:
         hs = cooling_state(CoolingRequest(
             q_cabin_watts=-q_cabin_watts, temp_air_in_celsius=temp_cabin_celsius,

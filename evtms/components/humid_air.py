@@ -78,6 +78,7 @@ __all__ = [
     "evaporator_dehumidification",
     "cabin_moisture_balance_step",
     "AntiFog",
+    "frost_conductance_factor",
     "temp_windshield_inner_celsius",
     "anti_fog_fresh_air_fraction",
     "CoilFrost",
@@ -179,6 +180,11 @@ class HumidAirParameters(ParameterSet):
     specific_heat_coil_joules_per_kilogram_kelvin: float = param(
         903.0, unit="J/(kg K)", bounds=(300.0, 2000.0),
         source="aluminium at 300 K (Incropera et al. 2007, Table A.1)")
+    pwr_defrost_watts: float = param(
+        3000.0, plausible=(1500.0, 5000.0), unit="W", bounds=(100.0, 20000.0),
+        source=f"{_EST}: heat a reverse-cycle defrost delivers to the coil, about the heat pump's full heating "
+               "capacity (2-4 kW for a compact car's R134a heat pump); the loop charges it to the TMS at COP 1, "
+               "which bounds the electrical cost from above; plausible range: 1.5-5 kW")
     temp_defrost_termination_celsius: float = param(
         10.0, plausible=(5.0, 18.0), unit="degC", bounds=(0.0, 40.0),
         source=f"{_EST}: reverse-cycle defrost ends when the coil reaches ~10 C (residential heat pumps terminate "
@@ -210,6 +216,7 @@ class HumidAirParameters(ParameterSet):
             capacitance_outdoor_coil=self.mass_outdoor_coil_kilograms
             * self.specific_heat_coil_joules_per_kilogram_kelvin,
             temp_defrost_termination=self.temp_defrost_termination_celsius,
+            pwr_defrost=self.pwr_defrost_watts,
         )
 
 
@@ -235,6 +242,7 @@ class HumidAirConstants(NamedTuple):
     mass_frost_defrost: float  # frost mass that triggers a defrost, kg
     capacitance_outdoor_coil: float  # m c of the coil, J/K
     temp_defrost_termination: float  # C
+    pwr_defrost: float  # heat delivered to the coil while a defrost runs, W
 
 
 # ----------------------------------------------------------------------------------------------------------------
@@ -649,6 +657,19 @@ class CoilFrost(NamedTuple):
 
 
 @njit
+def frost_conductance_factor(mass_frost_kilograms, ua_clean_watts_per_kelvin, const):
+    """``UA_frosted / UA_clean`` of the outdoor coil with ``mass_frost_kilograms`` of frost on it.
+
+    A uniform layer of density ``rho_f`` on the air-side area ``A``, thickness
+    ``delta = m_f / (rho_f A)``, conductivity ``k_f``, in series with the clean coil:
+    ``UA / UA_clean = 1 / (1 + UA_clean delta / (k_f A))`` (see :func:`outdoor_coil_frost`).
+    """
+    area = const.area_outdoor_coil
+    return 1.0 / (1.0 + ua_clean_watts_per_kelvin * mass_frost_kilograms
+                  / (const.density_frost * const.conductivity_frost * area * area))
+
+
+@njit
 def outdoor_coil_frost(temp_air_celsius, humidity_ratio_air, temp_surface_celsius, mass_flow_air_kilograms_per_second,
                        mass_frost_kilograms, ua_clean_watts_per_kelvin, pressure_pascals, dt_seconds, const):
     """Frost on the outdoor heat exchanger in heating (it is the evaporator) and its defrost cycle.
@@ -710,9 +731,7 @@ def outdoor_coil_frost(temp_air_celsius, humidity_ratio_air, temp_surface_celsiu
                                                mass_flow_air_kilograms_per_second, const.bypass_factor_outdoor_coil,
                                                pressure_pascals, const).mass_flow_condensate_kilograms_per_second
     mass = mass_frost_kilograms + rate * dt_seconds
-    area = const.area_outdoor_coil
-    factor = 1.0 / (1.0 + ua_clean_watts_per_kelvin * mass / (const.density_frost * const.conductivity_frost
-                                                              * area * area))
+    factor = frost_conductance_factor(mass, ua_clean_watts_per_kelvin, const)
     defrost = mass >= const.mass_frost_defrost and mass > 0.0
     energy = 0.0
     if defrost:

@@ -62,17 +62,23 @@ from evtms.components.motor import (MotorConstants, MotorParameters, motor_cooli
                                     waste_heat_command)
 from evtms.core.parameters import ParameterError, cached_constants
 from evtms.components.refrigerant import default_table
+from evtms.components.humid_air import (HumidAirConstants, HumidAirParameters, anti_fog_fresh_air_fraction,
+                                        cabin_moisture_balance_step, evaporator_dehumidification,
+                                        frost_conductance_factor, humidity_ratio_kilograms_per_kilogram,
+                                        humidity_ratio_saturation_kilograms_per_kilogram,
+                                        outdoor_coil_frost, temp_windshield_inner_celsius)
 
-__all__ = ["ThermalConfig", "SECTIONS", "ThermalConstants", "DriveInputs", "RunConditions", "ThermalResult", "StepRecord",
-           "NodeTemperatures", "COLUMNS", "TMS_POWER_COMPONENTS", "HEAT_PUMP_POWER_COMPONENTS", "CABIN_LOAD_TERMS",
+__all__ = ["ThermalConfig", "SECTIONS", "ThermalConstants", "DriveInputs", "RunConditions", "InitialState",
+           "ThermalResult", "StepRecord", "NodeTemperatures", "COLUMNS", "WEATHER_KEYS", "initial_state_soaked",
+           "final_state", "TMS_POWER_COMPONENTS", "HEAT_PUMP_POWER_COMPONENTS", "CABIN_LOAD_TERMS",
            "run", "time_integrals", "tms_power_averages", "comfort_excess_kelvin", "kelvin_hours"]
 
 #: Components of the TMS electrical power, ``summary["pwr_tms_avg_watts"]`` (with their ``total``).
-TMS_POWER_COMPONENTS = ("compressor", "fans", "pumps", "ptc", "backup_heater")
+TMS_POWER_COMPONENTS = ("compressor", "fans", "pumps", "ptc", "backup_heater", "defrost")
 #: The part of the TMS power the paper calls heat-pump power (``summary["pwr_heat_pump_avg_watts"]``): no PTC, no backup heater.
 HEAT_PUMP_POWER_COMPONENTS = ("compressor", "fans", "pumps")
 #: Terms of the cabin air's heat balance, Eqs. (1) and (7)-(11), ``summary["load_cabin_avg_watts"]`` (with their ``total``).
-CABIN_LOAD_TERMS = ("shell", "interior_mass", "occupants", "ventilation", "electronics")
+CABIN_LOAD_TERMS = ("shell", "interior_mass", "occupants", "ventilation", "electronics", "fresh_air")
 
 #: Strategy codes of the compiled loop.
 _STRATEGIES = {"S0": 0, "S1": 1, "S2": 2}
@@ -90,6 +96,7 @@ class ThermalConfig:
     heat_pump: HeatPumpParameters = dataclasses.field(default_factory=HeatPumpParameters)
     compressor: CompressorParameters = dataclasses.field(default_factory=CompressorParameters)
     control: ControlParameters = dataclasses.field(default_factory=ControlParameters)
+    humid_air: HumidAirParameters = dataclasses.field(default_factory=HumidAirParameters)
     exact: bool = False
     """Evaluate refrigerant properties with CoolProp each step (reference path) instead of the table."""
 
@@ -129,25 +136,37 @@ class ThermalConfig:
         return dataclasses.replace(self, **kw)
 
     def constants(self, absorptivity_shell: float, transmittance_window: float,
-                  battery_policy: str) -> "ThermalConstants":
+                  battery_policy: str, humid: bool = False) -> "ThermalConstants":
         """Constants of every component for a run with the scenario's shell absorptivity (Eq. 2), window
         transmittance (Eq. 8) and battery policy; read them through
-        :func:`evtms.core.parameters.cached_constants` (they do not change between runs)."""
+        :func:`evtms.core.parameters.cached_constants` (they do not change between runs).
+
+        With ``humid`` the occupants' heat of Eq. (11) is taken as their total (sensible and latent)
+        metabolic heat, as the paper's 150 W / 100 W are: the latent part, the moisture they release
+        times the heat of vaporisation, enters the cabin as water vapour (the humid-air balance of
+        :mod:`evtms.components.humid_air`), so the sensible part is what heats the air."""
         cabin = self.cabin.replace(absorptivity_shell=absorptivity_shell, transmittance_window=transmittance_window)
         hp = self.heat_pump
         fl = self.fluids
         circuit = HeatPumpCircuit(heat_pump=hp.constants(fl), compressor=self.compressor.constants(),
                                   table=default_table(hp.superheat_kelvin, hp.subcool_kelvin).arrays,
                                   exact=self.exact)
-        return ThermalConstants(cabin=cabin.constants(fl), battery=self.battery.constants(pack=self.pack, fluids=fl),
+        humid_air = self.humid_air.constants(fl)
+        cabin_constants = cabin.constants(fl)
+        if humid:
+            latent = humid_air.moisture_per_occupant * humid_air.latent_heat_vaporisation
+            cabin_constants = cabin_constants._replace(
+                pwr_driver_watts=max(cabin_constants.pwr_driver_watts - latent, 0.0),
+                pwr_passenger_watts=max(cabin_constants.pwr_passenger_watts - latent, 0.0))
+        return ThermalConstants(cabin=cabin_constants, battery=self.battery.constants(pack=self.pack, fluids=fl),
                                 motor=self.motor.constants(fl), control=self.control.constants(battery_policy),
-                                circuit=circuit)
+                                circuit=circuit, humid_air=humid_air)
 
 
 #: The parameter sets of a :class:`ThermalConfig`, by section name.
 SECTIONS = {"fluids": FluidParameters, "cabin": CabinParameters, "battery": BatteryParameters,
             "pack": PackParameters, "motor": MotorParameters, "heat_pump": HeatPumpParameters,
-            "compressor": CompressorParameters, "control": ControlParameters}
+            "compressor": CompressorParameters, "control": ControlParameters, "humid_air": HumidAirParameters}
 
 _DEFAULT_CONFIG = ThermalConfig()
 
@@ -171,23 +190,55 @@ class ThermalConstants(NamedTuple):
     motor: MotorConstants
     control: ControlConstants
     circuit: HeatPumpCircuit  # heat pump, compressor and refrigerant properties
+    humid_air: HumidAirConstants
 
 
 class DriveInputs(NamedTuple):
-    """The drive trace as the compiled loop reads it (one sample per step)."""
+    """The drive trace and the weather as the compiled loop reads them (one sample per step)."""
 
     time_seconds: np.ndarray
     speed_meters_per_second: np.ndarray
     pwr_battery_traction_watts: np.ndarray  # battery power of the drive, without the TMS
     pwr_motor_heat_watts: np.ndarray  # Eq. (18)
+    temp_amb_celsius: np.ndarray
+    solar_direct_watts_per_square_meter: np.ndarray  # on the horizontal (Eqs. 2 and 8)
+    solar_diffuse_watts_per_square_meter: np.ndarray
+    humidity_ratio_amb_kilograms_per_kilogram: np.ndarray  # read only when RunConditions.humid_air
+
+
+#: Weather arrays :func:`run` takes per step (``weather=``), the :class:`DriveInputs` fields of the same names.
+WEATHER_KEYS = ("temp_amb_celsius", "solar_direct_watts_per_square_meter", "solar_diffuse_watts_per_square_meter",
+                "humidity_ratio_amb_kilograms_per_kilogram")
+
+
+class InitialState(NamedTuple):
+    """The state a run starts from (K, kg/kg, kg): cold-soaked at the ambient
+    (:func:`initial_state_soaked`), or what a previous trip and its parking left (:func:`final_state`)."""
+
+    temp_cabin_kelvin: float
+    temp_shell_kelvin: float
+    temp_interior_kelvin: float
+    temp_battery_kelvin: float
+    temp_motor_kelvin: float
+    temp_battery_coolant_kelvin: float
+    humidity_ratio_cabin_kilograms_per_kilogram: float
+    mass_frost_kilograms: float  # frost on the outdoor heat exchanger
+
+
+def initial_state_soaked(temp_amb_celsius: float, humidity_ratio_kilograms_per_kilogram: float = 0.0
+                         ) -> InitialState:
+    """Every node at the ambient, cabin air at the ambient humidity, a clean outdoor coil."""
+    t = float(temp_amb_celsius) + KELVIN
+    return InitialState(t, t, t, t, t, t, float(humidity_ratio_kilograms_per_kilogram), 0.0)
 
 
 class RunConditions(NamedTuple):
-    """Boundary conditions and WHR strategy of one run, from the scenario."""
+    """Boundary conditions and WHR strategy of one run, from the scenario (the weather is per step, in
+    :class:`DriveInputs`)."""
 
-    temp_amb_celsius: float
-    solar_direct_watts_per_square_meter: float
-    solar_diffuse_watts_per_square_meter: float
+    initial: InitialState
+    humid_air: bool  # moist air: latent loads, anti-fog fresh air, outdoor-coil frost (else dry air, the paper's)
+    pressure_pascals: float  # air pressure of the humid-air relations
     occupants: int
     thermal_management_on: bool
     whr_strategy: int  # 0 S0, 1 S1, 2 S2
@@ -258,6 +309,14 @@ class StepRecord(NamedTuple):
     whr_active: float  # 1 while WHR is active
     heat_pump_limited: float  # 1 while the heat pump is at a capacity limit (speed ramp, envelope)
     capacity_limited: float  # 1 while the demand is not met (heat pump, banked heat, backup heater or blower limit)
+    pwr_defrost_watts: float  # outdoor-coil defrost, charged at COP 1 (humid air)
+    load_fresh_air_watts: float  # anti-fog fresh air in the supply, x m c (T_amb - T_cab) (humid air)
+    humidity_ratio_cabin_kilograms_per_kilogram: float  # cabin air (humid air; 0 with dry air)
+    load_cabin_latent_watts: float  # latent heat the cabin evaporator takes from the air (humid air)
+    mass_flow_condensate_kilograms_per_second: float  # water condensed on the cabin evaporator
+    fraction_fresh_air: float  # fresh-air share of the supply air (1 in ventilation, anti-fog share in heating)
+    mass_frost_kilograms: float  # frost on the outdoor heat exchanger
+    fog_risk: float  # 1 while the cabin dew point is at or above the windshield's inner surface
 
 
 #: Time-series columns written by :func:`run`, in order.
@@ -276,6 +335,8 @@ NodeTemperatures = NamedTuple("NodeTemperatures", [(name, float) for name in COL
 _NODE_COLUMNS = tuple(COLUMNS.index(name) for name in NodeTemperatures._fields)
 _TEMP_EVAP, _TEMP_COND = (COLUMNS.index(name) for name in _REFRIGERANT_COLUMNS)
 _SOC, _VOLTAGE = COLUMNS.index("soc"), COLUMNS.index("voltage_battery_volts")
+_HUMIDITY, _FROST = (COLUMNS.index("humidity_ratio_cabin_kilograms_per_kilogram"),
+                     COLUMNS.index("mass_frost_kilograms"))
 
 
 @njit
@@ -286,9 +347,9 @@ def _store(out, i, rec):
 
 
 @njit
-def _store_initial(out, i, temps, soc, voltage_open_circuit_volts):
+def _store_initial(out, i, temps, soc, voltage_open_circuit_volts, humidity_ratio_cabin, mass_frost):
     """The state of a step without time advance: node temperatures (:class:`NodeTemperatures`), state of
-    charge and open-circuit voltage, no flows, heat pump off."""
+    charge, open-circuit voltage, cabin humidity and coil frost, no flows, heat pump off."""
     out[:, i] = 0.0
     for k in range(len(temps)):
         out[_NODE_COLUMNS[k], i] = temps[k]
@@ -296,6 +357,8 @@ def _store_initial(out, i, temps, soc, voltage_open_circuit_volts):
     out[_TEMP_COND, i] = math.nan
     out[_SOC, i] = soc
     out[_VOLTAGE, i] = voltage_open_circuit_volts
+    out[_HUMIDITY, i] = humidity_ratio_cabin
+    out[_FROST, i] = mass_frost
 
 
 @njit
@@ -311,28 +374,41 @@ def _loop(drive, conditions, consts, out):
         ``(len(COLUMNS), steps)``.
     """
     cc, bc, mc, ctl, circuit = consts.cabin, consts.battery, consts.motor, consts.control, consts.circuit
+    hac = consts.humid_air
     hpc = circuit.heat_pump
     time_s = drive.time_seconds
     speed = drive.speed_meters_per_second
     p_bat_trac = drive.pwr_battery_traction_watts
     q_mot_gen = drive.pwr_motor_heat_watts
-    t_amb_c = conditions.temp_amb_celsius
-    i_dir = conditions.solar_direct_watts_per_square_meter
-    i_dif = conditions.solar_diffuse_watts_per_square_meter
+    amb = drive.temp_amb_celsius
+    sun_dir = drive.solar_direct_watts_per_square_meter
+    sun_dif = drive.solar_diffuse_watts_per_square_meter
+    w_amb_series = drive.humidity_ratio_amb_kilograms_per_kilogram
     occupants = conditions.occupants
     active = conditions.thermal_management_on
     whr = conditions.whr_strategy
+    humid = conditions.humid_air
+    p_air = conditions.pressure_pascals
     c_hx = hpc.capacitance_cabin_exchanger_joules_per_kelvin
-    t_amb = t_amb_c + KELVIN
+    # humid air: cabin air mass and the occupants' fresh air (Eq. 11) as dry-air flows
+    mass_air_cabin = cc.capacitance_air_joules_per_kelvin / cc.specific_heat_air_joules_per_kilogram_kelvin
+    m_inf = (occupants * cc.conductance_vent_per_person_watts_per_kelvin
+             / cc.specific_heat_air_joules_per_kilogram_kelvin) if occupants > 0 else 0.0
     pid_cab = pid_state(ctl.pid_cabin)
     pid_bat = pid_state(ctl.pid_battery)
-    t_sh = t_m = t_cab = t_bat = t_mot = t_amb
+    init = conditions.initial
+    t_sh, t_m, t_cab = init.temp_shell_kelvin, init.temp_interior_kelvin, init.temp_cabin_kelvin
+    t_bat, t_mot = init.temp_battery_kelvin, init.temp_motor_kelvin
+    w_cab = init.humidity_ratio_cabin_kilograms_per_kilogram
+    m_frost = init.mass_frost_kilograms
+    frost_factor = frost_conductance_factor(m_frost, hpc.ua_outdoor_hx_watts_per_kelvin, hac)
+    defrost_owed = 0.0  # heat a triggered defrost still has to deliver to the coil, J
     ptc_on = active and t_bat < ctl.temp_ptc_target_kelvin
     chiller_on = False
     whr_on = False
     climate = climate_state_initial()
     mode = MODE_IDLE
-    t_loop = t_amb  # pack coolant loop
+    t_loop = init.temp_battery_coolant_kelvin  # pack coolant loop
     e_hx = 0.0  # heat stored in the cabin-side exchangers, J
     q_whr_prev = 0.0
     p_tms_prev = 0.0
@@ -341,6 +417,11 @@ def _loop(drive, conditions, consts, out):
     hs = off_state()
     for i in range(time_s.shape[0]):
         dt = time_s[i] - time_s[i - 1] if i > 0 else 0.0
+        t_amb_c = amb[i]
+        t_amb = t_amb_c + KELVIN
+        i_dir = sun_dir[i]
+        i_dif = sun_dif[i]
+        w_amb = w_amb_series[i] if humid else 0.0
         if dt <= 0.0:
             _store_initial(out, i, NodeTemperatures(
                 temp_amb_celsius=t_amb_c, temp_cabin_celsius=t_cab - KELVIN, temp_shell_celsius=t_sh - KELVIN,
@@ -348,7 +429,7 @@ def _loop(drive, conditions, consts, out):
                 temp_motor_celsius=t_mot - KELVIN, temp_supply_celsius=t_cab - KELVIN,
                 temp_battery_coolant_celsius=t_loop - KELVIN,
                 temp_cabin_exchanger_celsius=t_cab - KELVIN + e_hx / c_hx),
-                soc, battery_electrical(0.0, t_bat, soc, bc).voltage_terminal_volts)
+                soc, battery_electrical(0.0, t_bat, soc, bc).voltage_terminal_volts, w_cab, m_frost)
             continue
         # 1. cabin: heat demand -> climate mode, supply-air flow and temperature
         m_sup = q_req = q_sup_max = 0.0
@@ -374,6 +455,12 @@ def _loop(drive, conditions, consts, out):
             m_sup, q_req, supply_limited = cmd.mass_flow_supply_kgps, cmd.q_request_watts, cmd.supply_limited
             q_sup_max = cmd.q_supply_max_watts  # the blend door: heat the exchanger mass may hand to the air
         heating = mode == MODE_HEATING
+        #    humid air: the supply's fresh-air share (all of it in ventilation; in heating the least that keeps
+        #    the windshield above the cabin dew point, instead of full recirculation)
+        x_fresh = 1.0 if mode == MODE_VENTILATION else 0.0
+        if humid and heating and m_sup > 0.0:
+            x_fresh = anti_fog_fresh_air_fraction(t_cab - KELVIN, t_amb_c, w_amb, p_air, occupants, m_sup, m_inf,
+                                                  hac).fraction_fresh_air
         # 2. battery: PTC (battery policy), chiller or pump overrun on the pack's coolant loop
         m_bat = q_chiller_req = p_ptc = 0.0
         t_chiller_return = t_loop
@@ -404,7 +491,8 @@ def _loop(drive, conditions, consts, out):
             source=source, temp_motor_coolant_whr_celsius=t_cool_whr - KELVIN,
             mass_flow_motor_coolant_kilograms_per_second=m_mot, q_whr_set_watts=conditions.q_whr_set_watts,
             mass_flow_outdoor_air_kilograms_per_second=air.mass_flow_outdoor_air_kilograms_per_second,
-            energy_cabin_exchanger_joules=e_hx, q_supply_air_max_watts=q_sup_max)
+            energy_cabin_exchanger_joules=e_hx, q_supply_air_max_watts=q_sup_max,
+            factor_outdoor_conductance=frost_factor)
         ts_ = thermal_system_step(request, hs, dt, circuit, ctl.pwr_backup_heater_rated_watts)
         hs, q_bat_del = ts_.state, ts_.q_battery_loop_watts
         m_outdoor_fan = air.mass_flow_outdoor_fan_kilograms_per_second if ts_.uses_outdoor_exchanger else 0.0
@@ -413,7 +501,16 @@ def _loop(drive, conditions, consts, out):
         ua_core = hpc.ua_cabin_evaporator_watts_per_kelvin if mode == MODE_COOLING else \
             hpc.ua_cabin_condenser_watts_per_kelvin
         q_refrigerant = ts_.q_cabin_watts - ts_.pwr_backup_heater_watts
-        rx = cabin_exchanger_step(e_hx, q_refrigerant, ts_.pwr_backup_heater_watts, m_sup, dt, ua_core, q_sup_max, hpc)
+        #    humid air: the cabin evaporator, below the return air's dew point, condenses water; the heat of
+        #    condensation goes into the exchanger mass (the refrigerant then has to take it too)
+        q_latent = m_cond = q_condensation = 0.0
+        if humid and mode == MODE_COOLING and m_sup > 0.0:
+            ev = evaporator_dehumidification(t_cab - KELVIN, w_cab, t_cab - KELVIN + e_hx / c_hx, m_sup,
+                                             hac.bypass_factor_evaporator, p_air, hac)
+            q_latent, m_cond = ev.q_latent_watts, ev.mass_flow_condensate_kilograms_per_second
+            q_condensation = ev.q_coil_watts - ev.q_sensible_watts  # latent heat less the condensate's enthalpy
+        rx = cabin_exchanger_step(e_hx, q_refrigerant + q_condensation, ts_.pwr_backup_heater_watts, m_sup, dt,
+                                  ua_core, q_sup_max, hpc)
         p_backup = rx.pwr_backup_heater_watts
         q_cab_del = q_refrigerant + p_backup
         capacity_limited = supply_limited or ts_.capacity_limited
@@ -423,6 +520,12 @@ def _loop(drive, conditions, consts, out):
             pid_limit_output(ctl.pid_cabin, pid_cab, ctl.temp_cabin_setpoint_kelvin, t_cab,
                              ts_.q_cabin_credited_watts - ts_.pwr_backup_heater_watts + p_backup)
         t_sup = supply_air_temperature(mode, rx.q_to_air_watts, m_sup, t_sh, t_m, t_cab, t_amb, occupants, dt, cc)
+        #    anti-fog fresh air enters the exchanger at the ambient instead of the cabin temperature: the supply
+        #    air is colder by x (T_cab - T_amb) (the exchanger's heat is taken as for return air)
+        load_fresh = 0.0
+        if heating and x_fresh > 0.0:
+            t_sup -= x_fresh * (t_cab - t_amb)
+            load_fresh = m_sup * cc.specific_heat_air_joules_per_kilogram_kelvin * x_fresh * (t_amb - t_cab)
         rc = cabin_step(t_sh, t_m, t_cab, t_amb, speed[i], i_dir, i_dif, occupants, m_sup, t_sup, dt, cc)
         #    the pack's equivalent circuit at its temperature and state of charge of the step's start sets the
         #    current, losses and limits of the step (traction, auxiliaries and the previous step's TMS power), and
@@ -438,10 +541,33 @@ def _loop(drive, conditions, consts, out):
         e_hx = rx.energy_stored_joules
         t_sh, t_m, t_cab = rc.temp_shell_kelvin, rc.temp_interior_kelvin, rc.temp_cabin_kelvin
         t_bat, t_mot, q_whr_prev = rb.temp_battery_kelvin, rm.temp_motor_kelvin, rm.q_whr_watts
+        #    humid air: the cabin's water balance; frost on the outdoor coil while it is the evaporator, and
+        #    the defrost its growth triggers; fog risk on the windshield
+        p_defrost = 0.0
+        fog = 0.0
+        if humid:
+            w_cab = cabin_moisture_balance_step(w_cab, w_amb, x_fresh, m_sup, m_cond, m_inf, occupants,
+                                                mass_air_cabin, dt, hac)
+            w_sat = humidity_ratio_saturation_kilograms_per_kilogram(t_cab - KELVIN, p_air)
+            if w_cab > w_sat:
+                w_cab = w_sat  # beyond saturation the water condenses on the cabin's surfaces
+            t_glass = temp_windshield_inner_celsius(t_cab - KELVIN, t_amb_c, hac)
+            if w_cab >= humidity_ratio_saturation_kilograms_per_kilogram(t_glass, p_air):
+                fog = 1.0
+            if heating and ts_.uses_outdoor_exchanger and hs.speed_rpm > 0.0:
+                fr = outdoor_coil_frost(t_amb_c, w_amb, hs.temp_evap_celsius,
+                                        air.mass_flow_outdoor_air_kilograms_per_second, m_frost,
+                                        hpc.ua_outdoor_hx_watts_per_kelvin, p_air, dt, hac)
+                m_frost = fr.mass_frost_kilograms
+                defrost_owed += fr.energy_defrost_joules
+                frost_factor = frost_conductance_factor(m_frost, hpc.ua_outdoor_hx_watts_per_kelvin, hac)
+            if defrost_owed > 0.0:
+                p_defrost = defrost_owed / dt if defrost_owed < hac.pwr_defrost * dt else hac.pwr_defrost
+                defrost_owed -= p_defrost * dt
         # 6. electrical power, which the next step adds to the battery power (Eqs. 13-14)
         p_fans, p_pumps = fan_and_pump_power_watts(hpc, m_sup, m_outdoor_fan,
                                                    air.mass_flow_radiator_fan_kilograms_per_second, m_bat, m_mot)
-        p_tms_prev = hs.pwr_compressor_watts + p_fans + p_pumps + p_ptc + p_backup
+        p_tms_prev = hs.pwr_compressor_watts + p_fans + p_pumps + p_ptc + p_backup + p_defrost
         whr_active = 1.0 if source != SOURCE_AIR else 0.0
         hp_limited = 1.0 if hs.limited else 0.0
         cap_limited = 1.0 if capacity_limited else 0.0
@@ -451,7 +577,8 @@ def _loop(drive, conditions, consts, out):
             temp_motor_celsius=t_mot - KELVIN,
             load_shell_watts=rc.load_shell_watts, load_interior_mass_watts=rc.load_interior_mass_watts,
             load_occupants_watts=rc.load_occupants_watts, load_ventilation_watts=rc.load_ventilation_watts,
-            load_electronics_watts=rc.load_electronics_watts, load_supply_air_watts=rc.load_supply_air_watts,
+            load_electronics_watts=rc.load_electronics_watts,
+            load_supply_air_watts=rc.load_supply_air_watts - load_fresh,
             q_shell_solar_watts=rc.q_shell_solar_watts, q_shell_exterior_watts=rc.q_shell_exterior_watts,
             q_shell_radiation_watts=rc.q_shell_radiation_watts, q_shell_convection_watts=rc.q_shell_convection_watts,
             q_interior_solar_watts=rc.q_interior_solar_watts,
@@ -476,7 +603,10 @@ def _loop(drive, conditions, consts, out):
             temp_battery_coolant_celsius=t_loop - KELVIN, q_cabin_exchanger_air_watts=rx.q_to_air_watts,
             temp_cabin_exchanger_celsius=t_cab - KELVIN + e_hx / c_hx,
             cabin_mode=float(mode), whr_active=whr_active, heat_pump_limited=hp_limited,
-            capacity_limited=cap_limited))
+            capacity_limited=cap_limited, pwr_defrost_watts=p_defrost, load_fresh_air_watts=load_fresh,
+            humidity_ratio_cabin_kilograms_per_kilogram=w_cab, load_cabin_latent_watts=q_latent,
+            mass_flow_condensate_kilograms_per_second=m_cond, fraction_fresh_air=x_fresh,
+            mass_frost_kilograms=m_frost, fog_risk=fog))
 
 
 @njit
@@ -500,8 +630,8 @@ def passive_battery_run(drive, conditions, bc):
 
     The same equations as :func:`_loop` with thermal management off (equivalent
     circuit, Eqs. 12-15 without coolant flow), for the reference range of a
-    run (``range_no_tms_miles``): the pack starts at the ambient and warms
-    only by its own losses.
+    run (``range_no_tms_miles``): the pack starts where the run starts
+    (``conditions.initial``) and exchanges heat only with the ambient of each step and its own losses.
 
     Returns
     -------
@@ -511,11 +641,11 @@ def passive_battery_run(drive, conditions, bc):
     time_s = drive.time_seconds
     n = time_s.shape[0]
     out = np.empty((2, n))
-    t_amb = conditions.temp_amb_celsius + KELVIN
-    t_bat = t_amb
+    t_bat = conditions.initial.temp_battery_kelvin
     soc = conditions.soc_initial
     for i in range(n):
         dt = time_s[i] - time_s[i - 1] if i > 0 else 0.0
+        t_amb = drive.temp_amb_celsius[i] + KELVIN
         if dt <= 0.0:
             out[0, i] = soc
             out[1, i] = 0.0
@@ -530,7 +660,15 @@ def passive_battery_run(drive, conditions, bc):
     return out
 
 
-def run(trace, scenario, thermal: ThermalConfig | dict | None = None) -> ThermalResult:
+def _series(value, n: int, name: str) -> np.ndarray:
+    a = np.ascontiguousarray(np.broadcast_to(np.asarray(value, dtype=float), (n,)), dtype=float)
+    if not np.all(np.isfinite(a)):
+        raise ParameterError(f"weather: {name} has values that are not finite")
+    return a
+
+
+def run(trace, scenario, thermal: ThermalConfig | dict | None = None, *, weather: dict | None = None,
+        initial: InitialState | None = None, soc_initial: float | None = None) -> ThermalResult:
     """Run the thermal layer over a drive trace.
 
     Parameters
@@ -538,40 +676,98 @@ def run(trace, scenario, thermal: ThermalConfig | dict | None = None) -> Thermal
     trace : evtms.model.powertrain.DriveTrace
         1 Hz powertrain trace (speed, battery power, motor heat).
     scenario : evtms.Scenario
-        Season, boundary conditions and WHR strategy.
+        Season, boundary conditions and WHR strategy.  Its ambient, sun and relative humidity hold for the
+        whole run unless ``weather`` gives them per step.
     thermal : ThermalConfig or mapping, optional
         Parameter overrides.
+    weather : mapping of str to array_like, optional
+        Any of :data:`WEATHER_KEYS`, one value per trace sample (or a scalar); what it leaves out comes
+        from the scenario.  A humidity ratio makes the run humid even if the scenario has no relative
+        humidity.
+    initial : InitialState, optional
+        Where the run starts (default: cold-soaked at the first step's ambient and humidity).
+    soc_initial : float, optional
+        State of charge at the start (default: the top of the trace's window).
 
     Returns
     -------
     ThermalResult
     """
     cfg = thermal if isinstance(thermal, ThermalConfig) else ThermalConfig.from_mapping(thermal)
+    weather = dict(weather or {})
+    unknown = set(weather) - set(WEATHER_KEYS)
+    if unknown:
+        raise ParameterError(f"weather: unknown key(s) {', '.join(sorted(unknown))}; known: {', '.join(WEATHER_KEYS)}")
+    humid = scenario.relative_humidity_percent is not None or "humidity_ratio_amb_kilograms_per_kilogram" in weather
     consts = cached_constants(cfg, float(scenario.absorptivity), float(scenario.transmittance),
-                              scenario.battery_policy)
+                              scenario.battery_policy, humid)
+    time_s = np.ascontiguousarray(trace.time_seconds, dtype=float)
+    n = time_s.shape[0]
+    pressure = float(scenario.pressure_pascals)
+    temp_amb = _series(weather.get("temp_amb_celsius", float(scenario.temp_amb)), n, "temp_amb_celsius")
+    if "humidity_ratio_amb_kilograms_per_kilogram" in weather:
+        w_amb = _series(weather["humidity_ratio_amb_kilograms_per_kilogram"], n,
+                        "humidity_ratio_amb_kilograms_per_kilogram")
+    elif humid:
+        w_amb = humidity_ratio_series(temp_amb, float(scenario.relative_humidity_percent), pressure)
+    else:
+        w_amb = np.zeros(n)
     drive = DriveInputs(
-        time_seconds=np.ascontiguousarray(trace.time_seconds, dtype=float),
+        time_seconds=time_s,
         speed_meters_per_second=np.ascontiguousarray(trace.speed_meters_per_second, dtype=float),
         pwr_battery_traction_watts=np.ascontiguousarray(trace.pwr_battery_watts, dtype=float),
-        pwr_motor_heat_watts=np.ascontiguousarray(trace.pwr_motor_heat_watts, dtype=float))
+        pwr_motor_heat_watts=np.ascontiguousarray(trace.pwr_motor_heat_watts, dtype=float),
+        temp_amb_celsius=temp_amb,
+        solar_direct_watts_per_square_meter=_series(
+            weather.get("solar_direct_watts_per_square_meter", float(scenario.solar_direct)), n,
+            "solar_direct_watts_per_square_meter"),
+        solar_diffuse_watts_per_square_meter=_series(
+            weather.get("solar_diffuse_watts_per_square_meter", float(scenario.solar_diffuse)), n,
+            "solar_diffuse_watts_per_square_meter"),
+        humidity_ratio_amb_kilograms_per_kilogram=w_amb)
+    if initial is None:
+        initial = initial_state_soaked(temp_amb[0], w_amb[0])
     conditions = RunConditions(
-        temp_amb_celsius=float(scenario.temp_amb), solar_direct_watts_per_square_meter=float(scenario.solar_direct),
-        solar_diffuse_watts_per_square_meter=float(scenario.solar_diffuse), occupants=int(scenario.occupants),
+        initial=InitialState(*(float(v) for v in initial)), humid_air=bool(humid), pressure_pascals=pressure,
+        occupants=int(scenario.occupants),
         thermal_management_on=bool(scenario.thermal_management_on), whr_strategy=_STRATEGIES[scenario.whr],
         temp_whr_on_kelvin=(scenario.temp_whr_on_celsius or 0.0) + KELVIN,
         temp_whr_off_kelvin=(scenario.temp_whr_off_celsius or 0.0) + KELVIN,
         q_whr_set_watts=float(scenario.q_whr_watts or 0.0),
-        energy_capacity_joules=float(trace.energy_capacity_joules), soc_initial=float(trace.soc_max))
-    time_s = drive.time_seconds
-    out = np.empty((len(COLUMNS), time_s.shape[0]))
+        energy_capacity_joules=float(trace.energy_capacity_joules),
+        soc_initial=float(trace.soc_max if soc_initial is None else soc_initial))
+    out = np.empty((len(COLUMNS), n))
     _loop(drive, conditions, consts, out)
     ts = dict(zip(COLUMNS, out))
     active = scenario.thermal_management_on
     integral = dict(zip(COLUMNS, time_integrals(out, time_s).tolist()))
     passive = passive_battery_run(drive, conditions, consts.battery)
     return ThermalResult(pwr_tms_watts=ts["pwr_tms_watts"],
-                         summary=_summary(ts, integral, time_s, cfg.control, active), timeseries=ts,
+                         summary=_summary(ts, integral, time_s, cfg.control, active, humid), timeseries=ts,
                          soc_no_tms=passive[0], pwr_battery_chemical_no_tms_watts=passive[1])
+
+
+def humidity_ratio_series(temp_amb_celsius: np.ndarray, relative_humidity_percent: float,
+                          pressure_pascals: float) -> np.ndarray:
+    """Ambient humidity ratio of each step at a constant relative humidity (kg/kg)."""
+    temps, index = np.unique(np.asarray(temp_amb_celsius, dtype=float), return_inverse=True)
+    values = np.array([humidity_ratio_kilograms_per_kilogram(float(t), relative_humidity_percent / 100.0,
+                                                             pressure_pascals) for t in temps])
+    return np.ascontiguousarray(values[index.reshape(-1)])
+
+
+def final_state(timeseries: dict[str, np.ndarray]) -> InitialState:
+    """The state a run ended in, as the :class:`InitialState` of the next one (the exchanger mass and the
+    controllers start afresh)."""
+    def last(name, offset=KELVIN):
+        return float(timeseries[name][-1]) + offset
+    return InitialState(
+        temp_cabin_kelvin=last("temp_cabin_celsius"), temp_shell_kelvin=last("temp_shell_celsius"),
+        temp_interior_kelvin=last("temp_interior_celsius"), temp_battery_kelvin=last("temp_battery_celsius"),
+        temp_motor_kelvin=last("temp_motor_celsius"),
+        temp_battery_coolant_kelvin=last("temp_battery_coolant_celsius"),
+        humidity_ratio_cabin_kilograms_per_kilogram=last("humidity_ratio_cabin_kilograms_per_kilogram", 0.0),
+        mass_frost_kilograms=last("mass_frost_kilograms", 0.0))
 
 
 @njit
@@ -612,7 +808,7 @@ def kelvin_hours(excess_kelvin: np.ndarray, dt_seconds: np.ndarray) -> float:
 
 
 def _summary(ts: dict[str, np.ndarray], integral: dict[str, float], time_s, ctl: ControlParameters,
-             active: bool) -> dict[str, Any]:
+             active: bool, humid: bool = False) -> dict[str, Any]:
     duration = float(time_s[-1] - time_s[0]) or 1.0
     dt = np.diff(time_s, prepend=time_s[0])
 
@@ -654,4 +850,11 @@ def _summary(ts: dict[str, np.ndarray], integral: dict[str, float], time_s, ctl:
         "unmet_cabin_kelvin_hours": kelvin_hours(excess[graced], dt[graced]) if active else None,
         "time_battery_outside_window_seconds": float(np.sum(dt[outside_window])),
         "cabin_mode_seconds": {k: float(np.sum(dt[mode == v])) for k, v in _MODES.items()},
+        "humid_air": bool(humid),
+        "load_cabin_latent_avg_watts": avg("load_cabin_latent_watts"),
+        "mass_condensate_kilograms": integral["mass_flow_condensate_kilograms_per_second"],
+        "energy_defrost_joules": integral["pwr_defrost_watts"],
+        "defrost_cycles": int(np.count_nonzero(np.diff((ts["pwr_defrost_watts"] > 0.0).astype(np.int8)) > 0)
+                              + (ts["pwr_defrost_watts"][0] > 0.0)),
+        "time_fog_risk_seconds": integral["fog_risk"],
     }

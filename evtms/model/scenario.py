@@ -21,6 +21,7 @@ from typing import Any
 
 from evtms.core import paper
 from evtms.components.control import BATTERY_POLICIES as _BATTERY_POLICIES
+from evtms.components.road import pressure_standard_atmosphere_pascal
 from evtms.model.cycles import CYCLES
 from evtms.core.parameters import ParameterError, ParameterSet, check_range, param
 from evtms.model.vehicles import architecture_of
@@ -83,7 +84,15 @@ class Scenario(ParameterSet):
         :mod:`evtms.components.road`).
     altitude_meters : float
         Altitude above sea level (default 0): the standard-atmosphere
-        pressure sets the air density of the aerodynamic drag.
+        pressure sets the air density of the aerodynamic drag (and the pressure of the humid-air relations).
+    relative_humidity_percent : float, optional
+        Ambient relative humidity.  ``None`` (default) is dry air, the paper's
+        assumption: no latent loads, no anti-fog fresh air, no coil frost, and
+        the paper presets are unchanged.  A value turns on the humid-air model
+        (:mod:`evtms.components.humid_air`): occupants' moisture, evaporator
+        dehumidification, anti-fog fresh air in heating, outdoor-coil frost and
+        defrost; the occupants' heat of Eq. (11) is then split into its sensible
+        part and the latent part of their moisture.
     occupants : int
         Persons on board including the driver (default 1).
     absorptivity, transmittance : float
@@ -195,6 +204,12 @@ class Scenario(ParameterSet):
         help="altitude above sea level: the standard-atmosphere pressure sets the air density of the drag",
         source="International Standard Atmosphere (ISO 2533); roads from the Dead Sea (-430 m) to the highest "
                "passes driven (~5000 m)")
+    relative_humidity_percent: float | None = param(
+        None, unit="%", bounds=(0.0, 100.0), optional=True, flag="--relative-humidity", metavar="RH",
+        help="ambient relative humidity; turns on the humid-air model (latent loads, anti-fog fresh air, "
+             "coil frost). Default: dry air, as the paper",
+        source="relative humidity is 0-100 % by definition (ASHRAE Handbook Fundamentals 2017, ch. 1); "
+               "the paper's presets ignore humidity")
     thermal_set: str | None = param(
         None, unit="", optional=True, text=True, flag="--thermal-set", metavar="NAME|PATH",
         help="the car's thermal architecture and values: a shipped set (evtms vehicles) or a .toml file "
@@ -304,6 +319,11 @@ class Scenario(ParameterSet):
     def solar_direct(self) -> float:
         """Direct irradiance in W/m² after applying the season default."""
         return self._default("solar_direct_watts_per_square_meter")
+
+    @property
+    def pressure_pascals(self) -> float:
+        """Air pressure of the humid-air relations: the standard atmosphere at the altitude, Pa."""
+        return pressure_standard_atmosphere_pascal(float(self.altitude_meters))
 
     @property
     def solar_diffuse(self) -> float:

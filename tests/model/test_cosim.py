@@ -377,9 +377,10 @@ TOP_KEYS = ["range_miles", "range_no_tms_miles", "range_reduction_percent", "dis
             "time_cabin_outside_band_seconds", "unmet_cabin_kelvin_hours", "time_battery_outside_window_seconds",
             "cabin_mode_seconds"]
 NESTED = {
-    "pwr_tms_avg_watts": {"compressor", "fans", "pumps", "ptc", "backup_heater", "total"},
+    "pwr_tms_avg_watts": {"compressor", "fans", "pumps", "ptc", "backup_heater", "defrost", "total"},
     "cabin_mode_seconds": {"idle", "heating", "cooling", "ventilation"},
-    "load_cabin_avg_watts": {"shell", "interior_mass", "occupants", "ventilation", "electronics", "total"},
+    "load_cabin_avg_watts": {"shell", "interior_mass", "occupants", "ventilation", "electronics", "fresh_air",
+                             "total"},
     "temp_final_celsius": {"cabin", "battery", "motor"},
 }
 
