@@ -1,4 +1,4 @@
-"""Command line ``evtms``: simulate, sweep, optimize, map, gsa, calibrate, vehicles, paramdoc and reproduce.
+"""Command line ``evtms``: simulate, sweep, optimize, map, gsa, calibrate, year, vehicles, paramdoc and reproduce.
 
 The flags that set :class:`evtms.Scenario`, :class:`evtms.studies.optimize.GAConfig`,
 :class:`evtms.model.parallel.ParallelConfig`, :class:`evtms.studies.gsa.GSAConfig` and
@@ -46,6 +46,8 @@ from evtms.studies.sensitivity import sweep
 from evtms.studies import gsa
 from evtms.studies.calibration import CalibrationConfig, run_calibration
 from evtms.app.paramdoc import render as render_paramdoc
+from evtms.model.climate import CLIMATES, read_typical_year
+from evtms.studies import year as year_study
 
 __all__ = ["main", "build_parser", "SWEEP_PARAMETERS"]
 
@@ -83,6 +85,11 @@ _EXAMPLES = {
   evtms calibrate --gsa-dir data/uncertainty --out /tmp/calibrated.json --workers 2
   evtms calibrate --gsa-dir data/uncertainty --out evtms/data/paper_calibrated.json   # checkout: the shipped set
   evtms calibrate --popsize 2 --maxiter 1 --subset-maxiter 0 --max-inputs 2 --backend serial --out -""",
+    "year": """examples:
+  evtms year --weather greensboro
+  evtms year --weather miami --json
+  evtms year --weather sand-point --whr S2 --precondition on --csv monthly.csv
+  evtms year --weather ~/weather/USA_CO_Denver.epw --vehicle bolt-2020 --trips trips.csv""",
     "vehicles": """examples:
   evtms vehicles                                    # the cars, their thermal sets and architectures
   evtms vehicles --json
@@ -256,6 +263,30 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--out", metavar="PATH", type=_nonempty("--out"), default=None,
                    help=f"the calibration record as JSON, - for standard output (default: "
                         f"{user_data_dir() / CALIBRATED_FILE_NAME})")
+
+    y = sub.add_parser("year", help="a year of trips, parking and preconditioning in a typical-year climate",
+                       epilog=_EXAMPLES["year"],
+                       description="Drive the schedule on every day of a typical meteorological year (hourly "
+                                   "weather, humid air), parked between trips; print the annual summary and the "
+                                   "monthly table.")
+    y.add_argument("--weather", required=True, metavar="NAME|PATH", type=_nonempty("--weather"),
+                   help=f"{', '.join(CLIMATES)}, or an EPW (.epw), TMY3 (.csv) or TMY2 (.tm2) file")
+    y.add_argument("--vehicle", default="model3-sr", metavar="NAME", type=_nonempty("--vehicle"),
+                   help="as evtms simulate --vehicle (the car's own thermal set)")
+    y.add_argument("--schedule", metavar="CSV", default=None, type=_nonempty("--schedule"),
+                   help="trips as CSV with columns days (daily, weekday, saturday, sunday), start (HH:MM), cycle, "
+                        "repeats (default: weekday commute 07:30 and 17:30, one WLTC each; Saturday 10:00, WLTC twice)")
+    y.add_argument("--whr", choices=("S0", "S1", "S2"), default="S0",
+                   help="waste-heat recovery; S1/S2 take their genes from the WHR map's rule per trip")
+    y.add_argument("--precondition", choices=("on", "off"), default="off",
+                   help=f"thermal management on the grid for {year_study.PRECONDITION_SECONDS / 60:g} min before "
+                        "the first trip of each day")
+    y.add_argument("--occupants", type=int, default=1, metavar="N", help="persons on board (0-5, default 1)")
+    y.add_argument("--days", type=int, default=365, metavar="N", help="days from 1 January (1-365, default 365)")
+    y.add_argument("--json", action="store_true", help="print the summary (with the 12 monthly records) as JSON")
+    y.add_argument("--csv", metavar="PATH", default=None, type=_nonempty("--csv"), help="write the monthly table")
+    y.add_argument("--trips", metavar="PATH", default=None, type=_nonempty("--trips"),
+                   help="write one row per trip")
 
     v = sub.add_parser("vehicles", help="list the vehicles and their thermal architectures",
                        epilog=_EXAMPLES["vehicles"],
@@ -516,6 +547,63 @@ def _cmd_calibrate(args) -> int:
     return 0
 
 
+def _cmd_year(args) -> int:
+    if not 0 <= args.occupants <= 5:
+        raise ParameterError(f"--occupants {args.occupants} is outside the allowed range [0, 5] persons")
+    if not 1 <= args.days <= 365:
+        raise ParameterError(f"--days {args.days} is outside the allowed range [1, 365] days")
+    Scenario(vehicle=args.vehicle, whr="S0")  # the vehicle exists
+    try:
+        read_typical_year(args.weather)
+    except ParameterError as exc:
+        raise ParameterError(f"--weather: {exc}") from None
+    schedule = year_study.read_schedule(args.schedule) if args.schedule else None
+    for path, flag in ((args.csv, "--csv"), (args.trips, "--trips")):
+        outputs.check_output_path(path, flag)
+    bar = None
+    if sys.stderr.isatty():
+        from tqdm.auto import tqdm
+        bar = tqdm(total=args.days, desc=f"year in {args.weather}", unit="day")
+
+    def progress(done, total):
+        if bar is not None:
+            bar.update(done - bar.n)
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", VehicleWarning)
+        result = year_study.simulate_year(args.weather, vehicle=args.vehicle, schedule=schedule, whr=args.whr,
+                                          precondition=args.precondition == "on", occupants=args.occupants,
+                                          days=args.days, progress=progress)
+    if bar is not None:
+        bar.close()
+    for message in sorted({str(w.message) for w in caught}):
+        print(f"evtms year: warning: {message}", file=sys.stderr)
+    if args.csv:
+        outputs.write_output(args.csv, lambda f: result.monthly.to_csv(f, index=False))
+    if args.trips:
+        outputs.write_output(args.trips, lambda f: result.trips.to_csv(f, index=False))
+    s = result.summary
+    if args.json:
+        print(json.dumps(s, indent=2))
+        return 0
+    print(f"{s['climate']} ({s['site']}), {s['vehicle']} (thermal set {s['thermal_set']}), WHR {s['whr']}, "
+          f"preconditioning {'on' if s['precondition'] else 'off'}: {s['trips']} trips, {s['distance_km']:.0f} km")
+    print(f"energy {s['energy_kwh_per_100km']:.2f} kWh/100 km; thermal management {s['energy_tms_kwh']:.0f} kWh "
+          f"({s['tms_share_percent']:.1f} % of the pack's energy); range reduction {s['range_reduction_percent']:.1f} % "
+          f"(trips: median {s['range_reduction_trip_percentiles']['p50']:.1f} %, 5-95 % "
+          f"{s['range_reduction_trip_percentiles']['p5']:.1f}-{s['range_reduction_trip_percentiles']['p95']:.1f} %)")
+    print(f"defrost {s['energy_defrost_kwh']:.2f} kWh; preconditioning from the grid "
+          f"{s['energy_precondition_grid_kwh']:.1f} kWh; cabin latent load {s['load_cabin_latent_avg_watts']:.0f} W "
+          f"while driving")
+    print(f"\n{'month':>5s} {'T_amb C':>8s} {'kWh/100km':>10s} {'range loss %':>13s} {'latent W':>9s} "
+          f"{'defrost kWh':>12s}")
+    for r in s["monthly"]:
+        print(f"{r['month']:5d} {r['temp_amb_mean_celsius']:8.1f} {r['energy_kwh_per_100km']:10.2f} "
+              f"{r['range_reduction_percent']:13.1f} {r['load_cabin_latent_avg_watts']:9.0f} "
+              f"{r['energy_defrost_kwh']:12.2f}")
+    return 0
+
+
 def _cmd_vehicles(args) -> int:
     rows = vehicle_table()
     if args.json:
@@ -549,7 +637,7 @@ def _cmd_reproduce(args) -> int:
 
 
 _COMMANDS = {"simulate": _cmd_simulate, "sweep": _cmd_sweep, "optimize": _cmd_optimize, "map": _cmd_map,
-             "gsa": _cmd_gsa, "calibrate": _cmd_calibrate, "vehicles": _cmd_vehicles,
+             "gsa": _cmd_gsa, "calibrate": _cmd_calibrate, "vehicles": _cmd_vehicles, "year": _cmd_year,
              "paramdoc": _cmd_paramdoc, "reproduce": _cmd_reproduce}
 
 

@@ -70,7 +70,7 @@ from evtms.components.humid_air import (HumidAirConstants, HumidAirParameters, a
 
 __all__ = ["ThermalConfig", "SECTIONS", "ThermalConstants", "DriveInputs", "RunConditions", "InitialState",
            "ThermalResult", "StepRecord", "NodeTemperatures", "COLUMNS", "WEATHER_KEYS", "initial_state_soaked",
-           "final_state", "TMS_POWER_COMPONENTS", "HEAT_PUMP_POWER_COMPONENTS", "CABIN_LOAD_TERMS",
+           "final_state", "park", "TMS_POWER_COMPONENTS", "HEAT_PUMP_POWER_COMPONENTS", "CABIN_LOAD_TERMS",
            "run", "time_integrals", "tms_power_averages", "comfort_excess_kelvin", "kelvin_hours"]
 
 #: Components of the TMS electrical power, ``summary["pwr_tms_avg_watts"]`` (with their ``total``).
@@ -658,6 +658,49 @@ def passive_battery_run(drive, conditions, bc):
         out[0, i] = soc
         out[1, i] = be.pwr_chemical_watts
     return out
+
+
+@njit
+def park(initial, time_seconds, temp_amb_celsius, solar_direct, solar_diffuse, humidity_ratio_amb, pressure_pascals,
+         humid, consts, cabin_parked):
+    """A parked car between trips: thermal management off, nobody inside, nodes relaxing to the weather.
+
+    The same component equations as :func:`_loop` with no supply air, no coolant flow and no current
+    (cabin Eqs. 1-11 with ``cabin_parked``, the cabin constants with the electronics off; the pack's
+    Eq. 15 and its coolant loop; the motor's Eqs. 19-20 without coolant flow), integrated in steps of at
+    most 1 s between the weather samples ``time_seconds`` (values held over each interval).  The
+    cabin's humidity does not change (no people, no ventilation), bounded by saturation at the cabin
+    temperature; frost on the outdoor coil stays.
+
+    Returns
+    -------
+    InitialState
+        The state at the last sample.
+    """
+    bc, mc = consts.battery, consts.motor
+    t_sh, t_m, t_cab = initial.temp_shell_kelvin, initial.temp_interior_kelvin, initial.temp_cabin_kelvin
+    t_bat, t_mot, t_loop = initial.temp_battery_kelvin, initial.temp_motor_kelvin, initial.temp_battery_coolant_kelvin
+    w_cab = initial.humidity_ratio_cabin_kilograms_per_kilogram
+    for i in range(1, time_seconds.shape[0]):
+        span = time_seconds[i] - time_seconds[i - 1]
+        if span <= 0.0:
+            continue
+        n_sub = int(math.ceil(span - 1e-9))
+        dt = span / n_sub
+        t_amb = temp_amb_celsius[i - 1] + KELVIN
+        for _ in range(n_sub):
+            rc = cabin_step(t_sh, t_m, t_cab, t_amb, 0.0, solar_direct[i - 1], solar_diffuse[i - 1], 0, 0.0, t_cab,
+                            dt, cabin_parked)
+            t_sh, t_m, t_cab = rc.temp_shell_kelvin, rc.temp_interior_kelvin, rc.temp_cabin_kelvin
+            rb = battery_step(t_bat, 0.0, 0.0, t_amb, 0.0, 0.0, t_loop, dt, bc)
+            t_loop = coolant_loop_step(t_loop, 0.0, rb.q_coolant_watts, dt, bc)
+            t_bat = rb.temp_battery_kelvin
+            t_mot = motor_step(t_mot, 0.0, t_amb, 0.0, 0.0, 0.0, dt, mc).temp_motor_kelvin
+        if humid:
+            w_sat = humidity_ratio_saturation_kilograms_per_kilogram(t_cab - KELVIN, pressure_pascals)
+            if w_cab > w_sat:
+                w_cab = w_sat
+    return InitialState(t_cab, t_sh, t_m, t_bat, t_mot, t_loop, w_cab, initial.mass_frost_kilograms)
 
 
 def _series(value, n: int, name: str) -> np.ndarray:

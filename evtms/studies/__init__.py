@@ -14,4 +14,5 @@ __all__ = [
     "whr_map",      # WHR map over ambient, cycle and trip; the fitted rule
     "gsa",          # Morris, Sobol' and Monte Carlo campaigns over the uncertain inputs
     "calibration",  # calibration of the uncertain inputs to the paper's numbers
+    "year",         # a year of trips, parking and preconditioning in a typical-year climate
 ]
