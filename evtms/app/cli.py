@@ -556,7 +556,7 @@ def _cmd_year(args) -> int:
     try:
         read_typical_year(args.weather)
     except ParameterError as exc:
-        raise ParameterError(f"--weather: {exc}") from None
+        raise ParameterError(str(exc) if str(exc).startswith("--weather") else f"--weather: {exc}") from None
     schedule = year_study.read_schedule(args.schedule) if args.schedule else None
     for path, flag in ((args.csv, "--csv"), (args.trips, "--trips")):
         outputs.check_output_path(path, flag)
