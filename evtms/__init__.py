@@ -5,10 +5,32 @@ Quick start::
     import evtms
     result = evtms.simulate(evtms.Scenario(season="off"))
     result.summary["range_miles"]
+
+The names below are loaded on first use (PEP 562), so ``import evtms`` and ``evtms --version``
+do not import numba, NumPy or pandas.
 """
-from evtms.core.parameters import ParameterError
+import importlib
+
 from evtms.core.version import __version__
-from evtms.model.scenario import Scenario
-from evtms.model.simulation import SimulationResult, simulate
 
 __all__ = ["ParameterError", "Scenario", "SimulationResult", "simulate", "__version__"]
+
+#: Public name → module defining it (loaded on first access).
+_LAZY = {
+    "ParameterError": "evtms.core.parameters",
+    "Scenario": "evtms.model.scenario",
+    "SimulationResult": "evtms.model.simulation",
+    "simulate": "evtms.model.simulation",
+}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'evtms' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

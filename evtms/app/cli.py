@@ -22,7 +22,7 @@ import warnings
 from pathlib import Path
 
 from evtms.app import outputs
-from evtms.core import paper
+from evtms.core import jit, paper
 from evtms.core.version import __version__
 from evtms.model.parameter_sets import PARAMETER_SETS
 from evtms.model.whr import STRATEGIES
@@ -91,6 +91,10 @@ _EXAMPLES = {
     "paramdoc": """examples:
   evtms paramdoc --out data/thermal_parameters.md   # checkout: the committed document
   evtms paramdoc | less""",
+    "cache": """examples:
+  evtms cache                                       # where it is, its size, which entries are current
+  evtms cache --clear                               # keep only the current compiled code (and the R134a tables)
+  evtms cache --clear --all""",
     "reproduce": """examples:
   evtms reproduce                                   # every notebook, full budgets
   evtms reproduce --quick --only 00 --out /tmp/evtms""",
@@ -275,6 +279,15 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--only", metavar="NN", action="append", type=_nonempty("--only", "a notebook number such as 00"),
                    help="only notebook NN (repeatable)")
     r.add_argument("--out", metavar="DIR", type=_nonempty("--out"), help="output root (default: the repository)")
+
+    k = sub.add_parser("cache", help="show or prune the on-disk cache: compiled code, drive traces, refrigerant tables",
+                       epilog=_EXAMPLES["cache"], description=jit.CACHE_HELP)
+    what = k.add_mutually_exclusive_group()
+    what.add_argument("--info", action="store_true", help="show the cache folder and what it holds (the default)")
+    what.add_argument("--clear", action="store_true",
+                      help="remove the compiled code of other sources or versions and the drive traces")
+    k.add_argument("--all", action="store_true", help="with --clear: remove everything, the current compiled code too")
+    k.add_argument("--json", action="store_true", help="print --info as JSON")
     return p
 
 
@@ -548,9 +561,35 @@ def _cmd_reproduce(args) -> int:
     return 0
 
 
+def _mebibytes(n: int) -> str:
+    return f"{n / 2**20:.1f} MiB"
+
+
+def _cmd_cache(args) -> int:
+    if args.all and not args.clear:
+        raise ParameterError("--all: only with --clear")
+    if args.clear:
+        freed = jit.clear_cache(everything=args.all)
+        print(f"removed {freed['entries']} entries ({_mebibytes(freed['bytes'])}) from {jit.cache_dir()}")
+        return 0
+    info = jit.cache_info()
+    if args.json:
+        print(json.dumps(info, indent=2))
+        return 0
+    current = [c for c in info["compiled"] if c["current"]]
+    print(f"cache folder: {info['location']}" + ("" if info["location"] == info["configured"]
+                                                else f" (configured {info['configured']} is not usable)"))
+    print(f"compiled code: {len(info['compiled'])} version(s), "
+          f"{_mebibytes(sum(c['bytes'] for c in info['compiled']))}; current sources (numba-{info['compile_key']}): "
+          + (f"{current[0]['files']} files, {_mebibytes(current[0]['bytes'])}" if current else "not compiled yet"))
+    print(f"drive traces: {info['traces']['files']} files, {_mebibytes(info['traces']['bytes'])}")
+    print(f"refrigerant tables: {info['tables']['files']} files, {_mebibytes(info['tables']['bytes'])}")
+    return 0
+
+
 _COMMANDS = {"simulate": _cmd_simulate, "sweep": _cmd_sweep, "optimize": _cmd_optimize, "map": _cmd_map,
              "gsa": _cmd_gsa, "calibrate": _cmd_calibrate, "vehicles": _cmd_vehicles,
-             "paramdoc": _cmd_paramdoc, "reproduce": _cmd_reproduce}
+             "paramdoc": _cmd_paramdoc, "reproduce": _cmd_reproduce, "cache": _cmd_cache}
 
 
 #: Resource exhaustion reported in one line (``errno`` -> what to do).

@@ -144,19 +144,28 @@ def run_notebook(path: Path, out: Path, quick: bool = False, progress: bool = Tr
     :class:`NotebookError` (one line; traceback in a log file) if a cell fails; then nothing
     is written below ``out``.
     """
-    import nbformat
-    import papermill as pm
-    from traitlets.config import Config
-
     path = Path(path)
     out = Path(out)
     runs, figs = out / "papermill_runs", out / "figures"
     work = Path(tempfile.mkdtemp(prefix=f"evtms-{path.stem}-"))
+    try:
+        return _run_in(work, path, runs, figs, quick, progress)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+def _run_in(work: Path, path: Path, runs: Path, figs: Path, quick: bool, progress: bool) -> Path:
+    """:func:`run_notebook` in the temporary folder ``work`` (removed by the caller, whatever happens)."""
+    import nbformat
+    import papermill as pm
+    from traitlets.config import Config
+
     staged_nb, staged_figs = work / path.name, work / "figures"
     staged_figs.mkdir()
     # IPC transport: the kernel and papermill talk over local sockets, not unencrypted TCP
-    # (which is what makes ipykernel warn once per notebook)
-    config = Config({"KernelManager": {"transport": "ipc"}})
+    # (which is what makes ipykernel warn once per notebook); the sockets live in the temporary
+    # folder, not in the kernel's working folder (notebooks/, read-only in a read-only checkout)
+    config = Config({"KernelManager": {"transport": "ipc", "ip": str(work / "kernel-ipc")}})
     try:
         with _environment(**{STAGING_ENV: str(staged_figs), _PROGRESS_ENV: "1"}):
             pm.execute_notebook(
@@ -165,9 +174,11 @@ def run_notebook(path: Path, out: Path, quick: bool = False, progress: bool = Tr
                 kernel_name="python3", cwd=str(path.parent), progress_bar=progress, config=config,
             )
     except pm.PapermillExecutionError as exc:
-        log = work / f"{path.stem}.log"
-        log.write_text(f"{path.name}: cell {exc.cell_index} (In [{exc.exec_count}])\n\n{exc.source}\n\n"
-                       + _ANSI.sub("", "\n".join(exc.traceback)) + "\n")
+        # the log outlives the working folder: a folder of its own, named in the message
+        log = Path(tempfile.mkdtemp(prefix=f"evtms-{path.stem}-log-")) / f"{path.stem}.log"
+        with open(log, "w") as f:
+            f.write(f"{path.name}: cell {exc.cell_index} (In [{exc.exec_count}])\n\n{exc.source}\n\n"
+                    + _ANSI.sub("", "\n".join(exc.traceback)) + "\n")
         evalue = str(exc.evalue).splitlines()[0] if str(exc.evalue) else ""
         raise NotebookError(f"{path.name} failed in cell {exc.cell_index} (In [{exc.exec_count}]): "
                             f"{exc.ename}: {evalue}; traceback in {log}") from None
@@ -183,7 +194,6 @@ def run_notebook(path: Path, out: Path, quick: bool = False, progress: bool = Tr
     _install(timing, runs / timing.name)
     target = runs / path.name
     _install(staged_nb, target)
-    shutil.rmtree(work, ignore_errors=True)
     return target
 
 

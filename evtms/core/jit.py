@@ -1,70 +1,450 @@
-"""The one compilation setting of the model's compiled functions.
+"""The one compilation setting of the model's compiled functions, and evtms's on-disk cache folder.
 
 Every function of the time loop is compiled with numba in nopython mode
-and cached on disk (``cache=True``): the first process compiles (about
-10-20 s for the whole loop), later processes load the machine code from
-the cache.  The compiled functions are the model; they are callable from
-Python and from tests.
+and cached on disk: the first process compiles (about 20-30 s for the
+whole loop on a quiet machine), later processes load the machine code
+from the cache.  The compiled functions are the model; they are callable
+from Python and from tests.
 
-numba keys a cached function by its own source file only, not by the
-functions it calls from other modules.  So that an edit anywhere in the
-package can never load stale machine code, the cache lives in a directory
-named after a hash of all of evtms's source files:
-``<cache_dir()>/numba-<hash>`` (:func:`cache_dir`: ``$EVTMS_CACHE_DIR``,
-else ``$XDG_CACHE_HOME/evtms`` or ``~/.cache/evtms``).
+**One compile per machine.**  numba keys a cached function by its own
+source file only, not by the functions it calls from other modules, and
+it files the cache under a hash of the source file's folder, so every
+checkout or virtual environment would compile again.  evtms therefore
+gives its functions a cache of its own (:class:`_ContentCache`):
+
+* the folder is ``<cache_dir()>/numba-<COMPILE_KEY>/<layer>/``, where
+  :data:`COMPILE_KEY` hashes every evtms source file (by its path inside the
+  package and its bytes), the numba, llvmlite, NumPy and Python versions and
+  the CPU; nothing of the checkout's location enters it, so every checkout
+  and environment with the same sources and versions shares one compiled
+  copy, and an edit anywhere in the package compiles afresh;
+* every index (``.nbi``) and data (``.nbc``) file starts with a header and
+  the SHA-256 of its content; a file is unpickled only when it is owned by
+  the user, not writable by group or others, and its digest matches.  An
+  empty, truncated or bit-flipped file is removed and the function is
+  compiled and stored again, with one warning line on standard error;
+* writes are flushed, fsynced and renamed into place.
+
+**The cache folder** (:func:`cache_dir`) is ``$EVTMS_CACHE_DIR``, else
+``$XDG_CACHE_HOME/evtms`` (absolute values only, the XDG rule) or
+``~/.cache/evtms`` (the password database's home when ``$HOME`` is empty
+or relative).  It is used only when it is a folder owned by the user that
+neither group nor others can write (nor replace: its parents are not
+writable by others unless sticky) and that the user can write.  Otherwise
+(someone else's or a shared folder, a read-only one, ``XDG_CACHE_HOME``
+naming a file) the process uses a private temporary cache folder, removed
+when it exits and handed to its child processes (``EVTMS_CACHE_DIR``), and
+prints one warning line naming the reason.  numba never writes next to the
+sources (``__pycache__``).
+
+:func:`cache_info` and :func:`clear_cache` are ``evtms cache --info`` and
+``evtms cache --clear``.
 """
 from __future__ import annotations
 
+import atexit
+import contextlib
 import hashlib
 import os
 import pathlib
+import pickle
+import shutil
+import stat
+import sys
+import tempfile
 
+import llvmlite
+import llvmlite.binding
 import numba
+import numba.core.caching
 import numba.extending
+import numpy
 
-from evtms.core.paths import xdg_dir
+from evtms.core.paths import PACKAGE_DIR, xdg_dir
 
-__all__ = ["njit", "compiled_overload", "cache_dir", "SOURCE_HASH"]
+__all__ = ["njit", "compiled_overload", "cache_dir", "configured_cache_dir", "SOURCE_HASH", "COMPILE_KEY",
+           "numba_cache_dir", "cache_info", "clear_cache", "CorruptCacheWarning"]
+
+#: Description of ``evtms cache``.
+CACHE_HELP = ("evtms keeps compiled machine code (numba-<key>: one folder per set of sources and numba, NumPy, "
+              "Python versions and CPU, shared by every checkout and environment), FASTSim drive traces (traces/) "
+              "and R134a property tables (*.npz) in $EVTMS_CACHE_DIR, else $XDG_CACHE_HOME/evtms or ~/.cache/evtms. "
+              "--clear keeps the current compiled code and the tables; --clear --all removes everything.")
+
+#: Variable naming the cache folder (also set for child processes when a private temporary one is in use).
+CACHE_DIR_ENV = "EVTMS_CACHE_DIR"
 
 
-def cache_dir() -> pathlib.Path:
-    """Directory of evtms's on-disk caches (compiled code, refrigerant tables)."""
-    d = os.environ.get("EVTMS_CACHE_DIR")
+class CorruptCacheWarning(UserWarning):
+    """A cache entry was unreadable and has been removed (it is rebuilt)."""
+
+
+def _warn(message: str) -> None:
+    """One warning line on standard error (never a traceback, once per message and process)."""
+    if message in _WARNED:
+        return
+    _WARNED.add(message)
+    print(f"evtms: warning: {message}", file=sys.stderr, flush=True)
+
+
+_WARNED: set[str] = set()
+
+
+# --------------------------------------------------------------------------------------------- cache folder
+def configured_cache_dir() -> pathlib.Path:
+    """The cache folder as configured (``$EVTMS_CACHE_DIR``, ``$XDG_CACHE_HOME/evtms``, ``~/.cache/evtms``).
+
+    Not checked and not created; :func:`cache_dir` is the folder evtms actually uses.
+    """
+    d = os.environ.get(CACHE_DIR_ENV)
     if d:
-        return pathlib.Path(d)
+        return pathlib.Path(os.path.abspath(d))
     return pathlib.Path(xdg_dir("XDG_CACHE_HOME", ".cache")) / "evtms"
 
 
-def _source_hash() -> str:
+def _unsafe_reason(path: pathlib.Path) -> str | None:
+    """Why ``path`` (an existing folder) must not hold machine code evtms loads, or ``None`` if it may."""
+    uid = os.getuid()
+    st = os.lstat(path)
+    if stat.S_ISLNK(st.st_mode):
+        st = os.stat(path)
+    if not stat.S_ISDIR(st.st_mode):
+        return "not a folder"
+    if st.st_uid != uid:
+        return f"owned by uid {st.st_uid}, not by this user (uid {uid})"
+    if st.st_mode & (stat.S_IWGRP | stat.S_IWOTH):
+        return f"writable by group or others (mode {stat.S_IMODE(st.st_mode):03o})"
+    for parent in path.resolve().parents:  # a parent others may write could have the folder replaced
+        pst = os.stat(parent)
+        if pst.st_uid not in (uid, 0) or (pst.st_mode & (stat.S_IWGRP | stat.S_IWOTH)
+                                          and not pst.st_mode & stat.S_ISVTX):
+            return f"inside {parent}, which others can write"
+    if not os.access(path, os.W_OK | os.X_OK):
+        return "not writable"
+    return None
+
+
+def _checked(path: pathlib.Path) -> str | None:
+    """Create ``path`` (mode 700) if needed; ``None`` if evtms may use it, else the reason it may not."""
+    try:
+        if not path.exists():
+            path.mkdir(mode=0o700, parents=True, exist_ok=True)
+        reason = _unsafe_reason(path)
+        if reason is None:
+            tempfile.TemporaryFile(dir=path).close()  # writable in fact (a read-only mount passes os.access as root)
+        return reason
+    except OSError as exc:
+        return exc.strerror or str(exc)
+
+
+_TEMPORARY: dict[str, pathlib.Path] = {}
+
+
+def _private_temporary(configured: pathlib.Path, reason: str) -> pathlib.Path:
+    key = str(configured)
+    if key not in _TEMPORARY:
+        tmp = pathlib.Path(tempfile.mkdtemp(prefix="evtms-cache-"))
+        atexit.register(shutil.rmtree, tmp, ignore_errors=True)
+        _TEMPORARY[key] = tmp
+        os.environ[CACHE_DIR_ENV] = str(tmp)  # child processes (notebook kernels, workers) share it
+        _warn(f"cache folder {configured} is {reason}; using a private temporary cache {tmp} (compiled code is "
+              "not kept after this run)")
+    return _TEMPORARY[key]
+
+
+def cache_dir() -> pathlib.Path:
+    """Folder of evtms's on-disk caches (compiled code, drive traces, refrigerant tables), checked.
+
+    The configured folder (:func:`configured_cache_dir`, created with mode 700) when it is safe and
+    writable, else a private temporary folder (see the module docstring).
+    """
+    configured = configured_cache_dir()
+    key = str(configured)
+    if key in _TEMPORARY:
+        return _TEMPORARY[key]
+    if key in _CHECKED and configured.is_dir():
+        return configured
+    reason = _checked(configured)
+    if reason is not None:
+        return _private_temporary(configured, reason)
+    _CHECKED.add(key)
+    return configured
+
+
+_CHECKED: set[str] = set()
+
+
+# --------------------------------------------------------------------------------------------- keys
+def _source_hash(root: pathlib.Path = PACKAGE_DIR) -> str:
+    """Hash of the numba version and every ``*.py`` file below ``root`` (its path inside ``root`` and its bytes)."""
     h = hashlib.sha256(numba.__version__.encode())
-    root = pathlib.Path(__file__).resolve().parent.parent
     for p in sorted(root.rglob("*.py")):
         h.update(p.relative_to(root).as_posix().encode())
         h.update(p.read_bytes())
     return h.hexdigest()[:16]
 
 
-#: Hash of evtms's source files (and the numba version): the key of every on-disk cache.
+#: Hash of evtms's source files (and the numba version): part of the key of every on-disk cache.
 SOURCE_HASH = _source_hash()
 
-if not os.environ.get("NUMBA_CACHE_DIR"):
-    numba.config.CACHE_DIR = str(cache_dir() / f"numba-{SOURCE_HASH}")
+
+def _cpu() -> str:
+    name = numba.config.CPU_NAME or llvmlite.binding.get_host_cpu_name()
+    features = numba.config.CPU_FEATURES or llvmlite.binding.get_host_cpu_features().flatten()
+    return f"{name}|{features}"
 
 
-#: The compilation setting of every compiled function.
-_OPTIONS = {"cache": True}
+def _compile_key() -> str:
+    parts = [SOURCE_HASH, f"numba {numba.__version__}", f"llvmlite {llvmlite.__version__}",
+             f"numpy {numpy.__version__}", f"{sys.implementation.cache_tag}{getattr(sys, 'abiflags', '')}",
+             sys.version, _cpu()]
+    return hashlib.sha256("\n".join(parts).encode()).hexdigest()[:16]
+
+
+#: Key of the compiled code: evtms's sources, numba/llvmlite/NumPy/Python versions and the CPU; not the path.
+COMPILE_KEY = _compile_key()
+
+
+def numba_cache_dir() -> pathlib.Path:
+    """Folder of the compiled code of the current sources and versions (``<cache_dir()>/numba-<COMPILE_KEY>``)."""
+    return cache_dir() / f"numba-{COMPILE_KEY}"
+
+
+# --------------------------------------------------------------------------------------------- numba cache
+_MAGIC = b"evtms-numba-cache-1\n"
+
+
+class _CorruptEntry(Exception):
+    """A cache file that must not be unpickled (wrong header or digest, foreign owner, open mode)."""
+
+
+def _read_verified(path: str) -> bytes:
+    """The payload of a cache file written by :func:`_write_verified`; raises ``_CorruptEntry`` when it is not one."""
+    with open(path, "rb") as f:
+        st = os.fstat(f.fileno())
+        if st.st_uid != os.getuid() or st.st_mode & (stat.S_IWGRP | stat.S_IWOTH):
+            raise _CorruptEntry(f"{path}: not owned by this user or writable by others")
+        blob = f.read()
+    head = len(_MAGIC) + 32
+    if len(blob) < head or not blob.startswith(_MAGIC):
+        raise _CorruptEntry(f"{path}: empty, truncated or not written by evtms")
+    payload = blob[head:]
+    if hashlib.sha256(payload).digest() != blob[len(_MAGIC):head]:
+        raise _CorruptEntry(f"{path}: checksum mismatch")
+    return payload
+
+
+def _write_verified(path: str, payload: bytes) -> None:
+    """Write header, digest and payload to a temporary file, fsync it and rename it to ``path``."""
+    fd, tmp = tempfile.mkstemp(dir=os.path.dirname(path), prefix=os.path.basename(path) + ".", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(_MAGIC + hashlib.sha256(payload).digest() + payload)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+class _CheckedIndexDataCacheFile(numba.core.caching.IndexDataCacheFile):
+    """numba's index/data files with a verified header: nothing is unpickled unless its digest matches."""
+
+    def _load_index(self):
+        try:
+            payload = _read_verified(self._index_path)
+        except FileNotFoundError:
+            return {}
+        version, stamp, overloads = pickle.loads(payload)
+        if version != self._version or stamp != self._source_stamp:
+            return {}
+        return overloads
+
+    def _save_index(self, overloads):
+        _write_verified(self._index_path, self._dump((self._version, self._source_stamp, overloads)))
+
+    def _load_data(self, name):
+        return pickle.loads(_read_verified(self._data_path(name)))
+
+    def _save_data(self, name, data):
+        _write_verified(self._data_path(name), self._dump(data))
+
+    def remove_all(self) -> None:
+        """Remove the index and every data file of this function (a corrupt entry)."""
+        folder = pathlib.Path(self._cache_path)
+        stem = self._index_name[:-len(".nbi")]
+        for p in [folder / self._index_name, *folder.glob(f"{stem}.*.nbc")]:
+            with contextlib.suppress(OSError):
+                p.unlink()
+
+
+class _ContentLocator(numba.core.caching._SourceFileBackedLocatorMixin, numba.core.caching._CacheLocator):
+    """Files an evtms function under ``numba-<COMPILE_KEY>/<folder of its module inside the package>``."""
+
+    def __init__(self, py_func, py_file):
+        self._py_file = py_file
+        self._lineno = py_func.__code__.co_firstlineno
+        rel = pathlib.Path(os.path.abspath(py_file)).relative_to(PACKAGE_DIR).parent
+        self._cache_path = str(numba_cache_dir().joinpath(*rel.parts) if rel.parts else numba_cache_dir())
+
+    def ensure_cache_path(self):
+        path = pathlib.Path(self._cache_path)
+        path.mkdir(mode=0o700, parents=True, exist_ok=True)
+        reason = _unsafe_reason(path)
+        if reason is not None:
+            raise PermissionError(f"compiled-code folder {path} is {reason}")
+
+    def get_cache_path(self):
+        return self._cache_path
+
+    @classmethod
+    def from_function(cls, py_func, py_file):
+        try:
+            pathlib.Path(os.path.abspath(py_file)).relative_to(PACKAGE_DIR)
+        except ValueError:
+            return None  # not an evtms function: numba's own error names it
+        return cls(py_func, py_file)
+
+
+class _ContentImpl(numba.core.caching.CompileResultCacheImpl):
+    _locator_classes = [_ContentLocator]
+
+
+class _ContentCache(numba.core.caching.FunctionCache):
+    """numba's per-function cache, filed by content (:class:`_ContentLocator`), with verified files.
+
+    A corrupt entry is removed and rebuilt with one warning line; a folder that cannot be
+    written costs the save (the code is compiled again next time), never the run.
+    """
+
+    _impl_class = _ContentImpl
+
+    def __init__(self, py_func):
+        super().__init__(py_func)
+        self._cache_file = _CheckedIndexDataCacheFile(cache_path=self._cache_path,
+                                                      filename_base=self._impl.filename_base,
+                                                      source_stamp=self._impl.locator.get_source_stamp())
+
+    def _check_folder(self) -> bool:
+        try:
+            self._impl.locator.ensure_cache_path()
+            return True
+        except OSError as exc:
+            _warn(f"compiled code not cached: {exc}")
+            return False
+
+    def load_overload(self, sig, target_context):
+        target_context.refresh()
+        if not self._enabled or not os.path.isdir(self._cache_path):
+            return None
+        try:
+            if _unsafe_reason(pathlib.Path(self._cache_path)) is not None:
+                self._check_folder()  # warns
+                return None
+            return self._load_overload(sig, target_context)
+        except FileNotFoundError:
+            return None
+        except Exception as exc:  # noqa: BLE001 - any unreadable entry is rebuilt, never a traceback
+            self._cache_file.remove_all()
+            _warn(f"corrupt compiled-code cache entry for {self._py_func.__qualname__} removed and rebuilt "
+                  f"({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''})")
+            return None
+
+    def save_overload(self, sig, data):
+        if not self._enabled or not self._impl.check_cachable(data) or not self._check_folder():
+            return
+        try:
+            self._cache_file.save(self._index_key(sig, data.codegen), self._impl.reduce(data))
+        except _CorruptEntry:  # the index went bad: start it afresh
+            self._cache_file.remove_all()
+            with contextlib.suppress(OSError):
+                self._cache_file.save(self._index_key(sig, data.codegen), self._impl.reduce(data))
+        except OSError as exc:  # a full disk or a folder turned read-only: no half-written entry is left
+            _warn(f"compiled code not cached: {exc.strerror or exc}")
+
+
+# --------------------------------------------------------------------------------------------- decorators
+#: The compilation setting of every compiled function (caching is evtms's own, :class:`_ContentCache`).
+_OPTIONS: dict = {}
 
 
 def njit(fn=None, **kw):
-    """``numba.njit(cache=True)`` (decorator, with or without arguments)."""
+    """``numba.njit`` with evtms's content-keyed on-disk cache (decorator, with or without arguments)."""
+    cache = kw.pop("cache", True)
     opts = {**_OPTIONS, **kw}
-    if fn is None:
-        return lambda f: numba.njit(**opts)(f)
-    return numba.njit(**opts)(fn)
+
+    def decorate(f):
+        dispatcher = numba.njit(**opts)(f)
+        if cache:
+            dispatcher._cache = _ContentCache(dispatcher.py_func)  # what Dispatcher.enable_caching does
+        return dispatcher
+
+    return decorate if fn is None else decorate(fn)
 
 
 def compiled_overload(python_fn):
     """``numba.extending.overload(python_fn)`` with the same setting: the decorated function receives the
     argument types and returns the implementation compiled code calls for them (static dispatch by type),
-    inlined into its callers."""
+    inlined into its callers (whose cached code contains it)."""
     return numba.extending.overload(python_fn, jit_options=dict(_OPTIONS), inline="always")
+
+
+# --------------------------------------------------------------------------------------------- evtms cache
+def _size(path: pathlib.Path) -> tuple[int, int]:
+    """(bytes, files) below ``path``."""
+    total = files = 0
+    for root, _, names in os.walk(path):
+        for n in names:
+            with contextlib.suppress(OSError):
+                total += os.lstat(os.path.join(root, n)).st_size
+                files += 1
+    return total, files
+
+
+def cache_info() -> dict:
+    """What the cache folder holds: its location and, per kind of entry, size and count.
+
+    ``compiled``: one row per ``numba-<key>`` folder (``current`` marks the current sources and
+    versions); ``traces``: the FASTSim drive traces; ``tables``: the R134a property tables.
+    """
+    root = cache_dir()
+    compiled = []
+    for d in sorted(root.glob("numba-*")):
+        if d.is_dir():
+            size, files = _size(d)
+            compiled.append({"key": d.name[len("numba-"):], "bytes": size, "files": files,
+                             "current": d.name == f"numba-{COMPILE_KEY}"})
+    traces = root / "traces"
+    t_size, t_files = _size(traces) if traces.is_dir() else (0, 0)
+    tables = [p for p in root.glob("*.npz") if p.is_file()]
+    return {"location": str(root), "configured": str(configured_cache_dir()), "compile_key": COMPILE_KEY,
+            "compiled": compiled, "traces": {"bytes": t_size, "files": t_files},
+            "tables": {"bytes": sum(p.stat().st_size for p in tables), "files": len(tables)}}
+
+
+def clear_cache(everything: bool = False) -> dict:
+    """Prune the cache folder; returns ``{"bytes": freed, "entries": removed folders/files}``.
+
+    By default: the compiled code of other sources or versions (every ``numba-<key>`` but the
+    current one), the drive traces (rebuilt by one FASTSim run each when next needed; their key
+    cannot tell which sources made them) and leftover temporary files.  ``everything``: also the
+    current compiled code and the refrigerant tables, i.e. everything evtms put there.
+    """
+    root = cache_dir()
+    targets = [d for d in root.glob("numba-*") if d.is_dir() and (everything or d.name != f"numba-{COMPILE_KEY}")]
+    targets += [root / "traces"] if (root / "traces").is_dir() else []
+    targets += list(root.glob("*.npz.tmp")) + list(root.glob("tmp*.tmp"))
+    if everything:
+        targets += [p for p in root.glob("*.npz") if p.is_file()]
+    freed = 0
+    for t in targets:
+        if t.is_dir() and not t.is_symlink():
+            freed += _size(t)[0]
+            shutil.rmtree(t, ignore_errors=True)
+        else:
+            with contextlib.suppress(OSError):
+                freed += t.lstat().st_size
+                t.unlink()
+    return {"bytes": freed, "entries": len(targets)}
