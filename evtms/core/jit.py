@@ -30,12 +30,14 @@ gives its functions a cache of its own (:class:`_ContentCache`):
 ``~/.cache/evtms`` (the password database's home when ``$HOME`` is empty
 or relative).  It is used only when it is a folder owned by the user that
 neither group nor others can write (nor replace: its parents are not
-writable by others unless sticky) and that the user can write.  Otherwise
-(someone else's or a shared folder, a read-only one, ``XDG_CACHE_HOME``
-naming a file) the process uses a private temporary cache folder, removed
-when it exits and handed to its child processes (``EVTMS_CACHE_DIR``), and
-prints one warning line naming the reason.  numba never writes next to the
-sources (``__pycache__``).
+writable by others unless sticky) and that the user can write.  A read-only
+folder that holds the current compiled code is used read-only (one warning
+line; nothing new is stored).  Otherwise (someone else's or a shared
+folder, ``XDG_CACHE_HOME`` naming a file, a read-only folder without the
+current compiled code) the process uses a private temporary cache folder,
+removed when it exits and handed to its child processes
+(``EVTMS_CACHE_DIR``), and prints one warning line naming the reason.
+numba never writes next to the sources (``__pycache__``).
 
 :func:`cache_info` and :func:`clear_cache` are ``evtms cache --info`` and
 ``evtms cache --clear``.
@@ -44,6 +46,7 @@ from __future__ import annotations
 
 import atexit
 import contextlib
+import errno
 import hashlib
 import os
 import pathlib
@@ -63,7 +66,7 @@ import numpy
 from evtms.core.paths import PACKAGE_DIR, xdg_dir
 
 __all__ = ["njit", "compiled_overload", "cache_dir", "configured_cache_dir", "SOURCE_HASH", "COMPILE_KEY",
-           "numba_cache_dir", "cache_info", "clear_cache", "CorruptCacheWarning"]
+           "numba_cache_dir", "cache_info", "clear_cache"]
 
 #: Description of ``evtms cache``.
 CACHE_HELP = ("evtms keeps compiled machine code (numba-<key>: one folder per set of sources and numba, NumPy, "
@@ -73,10 +76,6 @@ CACHE_HELP = ("evtms keeps compiled machine code (numba-<key>: one folder per se
 
 #: Variable naming the cache folder (also set for child processes when a private temporary one is in use).
 CACHE_DIR_ENV = "EVTMS_CACHE_DIR"
-
-
-class CorruptCacheWarning(UserWarning):
-    """A cache entry was unreadable and has been removed (it is rebuilt)."""
 
 
 def _warn(message: str) -> None:
@@ -102,8 +101,9 @@ def configured_cache_dir() -> pathlib.Path:
     return pathlib.Path(xdg_dir("XDG_CACHE_HOME", ".cache")) / "evtms"
 
 
-def _unsafe_reason(path: pathlib.Path) -> str | None:
-    """Why ``path`` (an existing folder) must not hold machine code evtms loads, or ``None`` if it may."""
+def _unsafe_reason(path: pathlib.Path, writable: bool = True) -> str | None:
+    """Why ``path`` (an existing folder) must not hold machine code evtms loads (and, if ``writable``, stores),
+    or ``None`` if it may."""
     uid = os.getuid()
     st = os.lstat(path)
     if stat.S_ISLNK(st.st_mode):
@@ -119,9 +119,12 @@ def _unsafe_reason(path: pathlib.Path) -> str | None:
         if pst.st_uid not in (uid, 0) or (pst.st_mode & (stat.S_IWGRP | stat.S_IWOTH)
                                           and not pst.st_mode & stat.S_ISVTX):
             return f"inside {parent}, which others can write"
-    if not os.access(path, os.W_OK | os.X_OK):
-        return "not writable"
+    if writable and not os.access(path, os.W_OK | os.X_OK):
+        return _NOT_WRITABLE
     return None
+
+
+_NOT_WRITABLE = "not writable"
 
 
 def _checked(path: pathlib.Path) -> str | None:
@@ -133,8 +136,10 @@ def _checked(path: pathlib.Path) -> str | None:
         if reason is None:
             tempfile.TemporaryFile(dir=path).close()  # writable in fact (a read-only mount passes os.access as root)
         return reason
+    except PermissionError:
+        return _NOT_WRITABLE
     except OSError as exc:
-        return exc.strerror or str(exc)
+        return _NOT_WRITABLE if exc.errno == errno.EROFS else (exc.strerror or str(exc))
 
 
 _TEMPORARY: dict[str, pathlib.Path] = {}
@@ -165,6 +170,12 @@ def cache_dir() -> pathlib.Path:
     if key in _CHECKED and configured.is_dir():
         return configured
     reason = _checked(configured)
+    if reason == _NOT_WRITABLE and (configured / f"numba-{COMPILE_KEY}").is_dir() \
+            and _unsafe_reason(configured, writable=False) is None:
+        # a read-only warm cache: load its compiled code rather than compile everything again
+        _warn(f"cache folder {configured} is read-only; its compiled code is loaded, nothing new is stored")
+        _READ_ONLY.add(key)
+        reason = None
     if reason is not None:
         return _private_temporary(configured, reason)
     _CHECKED.add(key)
@@ -172,6 +183,8 @@ def cache_dir() -> pathlib.Path:
 
 
 _CHECKED: set[str] = set()
+#: Configured folders used read-only (safe, warm, not writable).
+_READ_ONLY: set[str] = set()
 
 
 # --------------------------------------------------------------------------------------------- keys
@@ -340,8 +353,9 @@ class _ContentCache(numba.core.caching.FunctionCache):
         if not self._enabled or not os.path.isdir(self._cache_path):
             return None
         try:
-            if _unsafe_reason(pathlib.Path(self._cache_path)) is not None:
-                self._check_folder()  # warns
+            reason = _unsafe_reason(pathlib.Path(self._cache_path), writable=False)
+            if reason is not None:
+                _warn(f"compiled code not loaded: folder {self._cache_path} is {reason}")
                 return None
             return self._load_overload(sig, target_context)
         except FileNotFoundError:
@@ -353,6 +367,8 @@ class _ContentCache(numba.core.caching.FunctionCache):
             return None
 
     def save_overload(self, sig, data):
+        if str(configured_cache_dir()) in _READ_ONLY:
+            return  # said once, by cache_dir()
         if not self._enabled or not self._impl.check_cachable(data) or not self._check_folder():
             return
         try:

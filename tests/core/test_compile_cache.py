@@ -2,6 +2,7 @@
 
 The subprocess tests compile one small function (a second or two), not the time loop.
 """
+import contextlib
 import json
 import os
 import pickle
@@ -18,7 +19,7 @@ import pytest
 from evtms.app import cli
 from evtms.components import humid_air
 from evtms.core import jit
-from evtms.core.paths import PACKAGE_DIR
+from evtms.core.paths import PACKAGE_DIR, REPO_ROOT as REPO
 
 FUNCTION = humid_air.pressure_saturation_water_pascals
 
@@ -238,6 +239,58 @@ def test_a_read_only_checkout_with_a_read_only_cache_runs_on_a_temporary_cache()
         assert version.returncode == 0 and version.stdout.startswith("evtms ") and not version.stderr
     finally:
         shutil.rmtree(base, ignore_errors=True)
+
+
+def test_a_read_only_warm_cache_is_loaded_not_recompiled():
+    user = _run_as_nobody()
+    if user is None:
+        pytest.skip("needs root (to run as another user, whose own folder can be made read-only)")
+    base = Path(tempfile.mkdtemp(prefix="evtms-read-only-"))
+    try:
+        base.chmod(0o755)
+        root = _copy_package(base / "checkout")
+        cache = base / "cache"
+        cache.mkdir(mode=0o700)
+        os.chown(cache, 65534, 65534)
+        env = {"EVTMS_CACHE_DIR": str(cache), "HOME": str(base)}
+        first, _ = _probe(root, env, user=user)
+        assert first["misses"] == 1 and first["path"].startswith(str(cache))
+        for p in [cache, *cache.rglob("*")]:
+            p.chmod(stat.S_IMODE(p.stat().st_mode) & ~0o222)
+        second, err = _probe(root, env, user=user)
+        assert (second["hits"], second["misses"]) == (1, 0) and second["path"] == first["path"]
+        assert err.count("\n") == 1 and "read-only" in err and "Traceback" not in err
+    finally:
+        for p in [base, *base.rglob("*")]:
+            with contextlib.suppress(OSError):
+                p.chmod(0o755 if p.is_dir() else 0o644)
+        shutil.rmtree(base, ignore_errors=True)
+
+
+def test_reproduce_keeps_kernel_files_out_of_the_notebook_folder_and_leaves_no_temporary_folder(tmp_path,
+                                                                                                  monkeypatch):
+    """Kernel sockets go to the notebook's temporary folder, not notebooks/ (read-only in a read-only checkout);
+    that folder is removed afterwards.  The notebook lists its working folder while the kernel runs."""
+    import nbformat
+
+    from evtms.app.reproduce import run_notebook
+
+    notebooks, out, tmp = tmp_path / "notebooks", tmp_path / "out", tmp_path / "tmp"
+    for folder in (notebooks, tmp):
+        folder.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp))
+    nb = nbformat.v4.new_notebook()
+    nb.metadata["kernelspec"] = {"display_name": "Python 3", "language": "python", "name": "python3"}
+    params = nbformat.v4.new_code_cell("quick = False\nfigures_dir = None", id="params")
+    params.metadata["tags"] = ["parameters"]
+    nb.cells = [params, nbformat.v4.new_code_cell("import os\nprint(sorted(os.listdir('.')))", id="c0")]
+    nbformat.write(nb, notebooks / "97_listing.ipynb")
+    target = run_notebook(notebooks / "97_listing.ipynb", out, quick=True, progress=False)
+    executed = nbformat.read(target, as_version=4)
+    listing = "".join(o.get("text", "") for c in executed.cells for o in c.get("outputs", []))
+    assert listing.strip() == "['97_listing.ipynb']"  # no kernel-ipc-* sockets beside the notebook
+    assert [p.name for p in notebooks.iterdir()] == ["97_listing.ipynb"]
+    assert not list(tmp.iterdir())  # the working folder (and its sockets) is gone
 
 
 def test_cache_command_reports_and_prunes(fresh_cache, capsys):
