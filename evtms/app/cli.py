@@ -1,4 +1,4 @@
-"""Command line ``evtms``: simulate, sweep, optimize, map, gsa, calibrate, vehicles, paramdoc and reproduce.
+"""Command line ``evtms``: simulate, sweep, optimize, map, gsa, calibrate, vehicles, paramdoc, reproduce and cache.
 
 The flags that set :class:`evtms.Scenario`, :class:`evtms.studies.optimize.GAConfig`,
 :class:`evtms.model.parallel.ParallelConfig`, :class:`evtms.studies.gsa.GSAConfig` and
@@ -281,7 +281,11 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", metavar="DIR", type=_nonempty("--out"), help="output root (default: the repository)")
 
     k = sub.add_parser("cache", help="show or prune the on-disk cache: compiled code, drive traces, refrigerant tables",
-                       epilog=_EXAMPLES["cache"], description=jit.CACHE_HELP)
+                       epilog=_EXAMPLES["cache"],
+                       description="Compiled machine code (numba-KEY: one folder per set of evtms sources, numba, "
+                                   "NumPy and Python\nversions and CPU, shared by every checkout and environment), "
+                                   "FASTSim drive traces (traces/) and\nR134a property tables (*.npz), in "
+                                   "$EVTMS_CACHE_DIR, else $XDG_CACHE_HOME/evtms or ~/.cache/evtms.")
     what = k.add_mutually_exclusive_group()
     what.add_argument("--info", action="store_true", help="show the cache folder and what it holds (the default)")
     what.add_argument("--clear", action="store_true",

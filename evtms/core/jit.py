@@ -68,12 +68,6 @@ from evtms.core.paths import PACKAGE_DIR, xdg_dir
 __all__ = ["njit", "compiled_overload", "cache_dir", "configured_cache_dir", "SOURCE_HASH", "COMPILE_KEY",
            "numba_cache_dir", "cache_info", "clear_cache"]
 
-#: Description of ``evtms cache``.
-CACHE_HELP = ("evtms keeps compiled machine code (numba-<key>: one folder per set of sources and numba, NumPy, "
-              "Python versions and CPU, shared by every checkout and environment), FASTSim drive traces (traces/) "
-              "and R134a property tables (*.npz) in $EVTMS_CACHE_DIR, else $XDG_CACHE_HOME/evtms or ~/.cache/evtms. "
-              "--clear keeps the current compiled code and the tables; --clear --all removes everything.")
-
 #: Variable naming the cache folder (also set for child processes when a private temporary one is in use).
 CACHE_DIR_ENV = "EVTMS_CACHE_DIR"
 

@@ -63,6 +63,7 @@ def fresh_cache(tmp_path, monkeypatch):
     monkeypatch.setattr(jit, "_CHECKED", set())
     monkeypatch.setattr(jit, "_TEMPORARY", {})
     monkeypatch.setattr(jit, "_WARNED", set())
+    monkeypatch.setattr(jit, "_READ_ONLY", set())
     return folder
 
 
