@@ -1,32 +1,54 @@
-"""Speed of the compiled core, measured side by side in one process.
+"""Speed of evtms, each figure compared like with like and labelled with what it compares.
 
-Usage: ``make bench`` or ``.venv/bin/python benchmarks/bench_simulate.py [--runs N] [--no-ga]``.
+Usage: ``make bench`` or ``.venv/bin/python benchmarks/bench_simulate.py [--runs N] [--pairs N] [--json]``
+(``--help`` for the budgets; the defaults finish in a few minutes on two cores).
 
-1. Warm runs (the FASTSim drive trace, the refrigerant table and the
-   compiled loop are built during warm-up and cached, as in a GA): median
-   and minimum wall time of ``evtms.simulate`` for winter S0/S1/S2, summer
-   and off.
-2. The same car with FASTSim 3's own thermal model (cabin, HVAC and
-   battery thermal on, ``2022 Tesla Model 3 RWD thrml.yaml``, 2 x WLTC,
-   -5 degC, cold soak), interleaved with evtms runs so that both see the
-   same machine load; the ratio evtms / FASTSim is the figure of merit.
-3. Table path vs the exact CoolProp path (same compiled solver).
-4. Whole processes (warm compile cache): ``evtms simulate --season winter
-   --json`` wall time and peak memory, and ``evtms optimize --whr S1
-   --t-amb -5`` (paper budget 50 x 40) wall time.
+1. **Warm runs**: ``evtms.simulate`` with the FASTSim drive trace, the R134a table and the compiled
+   loop cached (as in a GA), median and minimum per case.
+2. **Against FASTSim 3's thermal models** (the same car: ``2022 Tesla Model 3 RWD thrml.yaml``,
+   2 x WLTC, -5 degC, cabin and pack cold-soaked, built as in :mod:`evtms.model.fastsim_thermal`).
+   FASTSim re-simulates the whole vehicle on every run, while evtms runs its thermal layer on a
+   cached powertrain trace.  So the like-with-like figure is evtms' warm winter S0 run against
+   FASTSim's *thermal increment*: the same FASTSim run with its thermal models (HVAC, lumped cabin,
+   lumped pack) on minus off, paired (on, off and evtms in one round, the order shuffled per round)
+   and interleaved, the median of the paired differences.  The ratio to the full FASTSim thermal run
+   (powertrain and thermal together) is given too, labelled as such.  Vehicle and cycle objects are
+   built once, outside the timing, as evtms' trace is.
+3. **Per step**: the compiled time loop (``evtms.model.cosim._loop``) alone, on the very arguments
+   ``simulate`` passes it, in microseconds per time step, against the whole ``simulate``; the rest
+   is the Python wrapper (trace lookup, argument preparation, the passive no-TMS reference, the
+   integrals and the summary), whose share is printed.
+4. **Peak memory per process**: each measurement a fresh process that reads its own peak resident
+   set at exit (``VmHWM``; not ``ru_maxrss``, which on Linux keeps the resident set of the large
+   parent it was forked from, nor the parent's RUSAGE_CHILDREN, which includes it too),
+   cross-checked with ``/usr/bin/time -v`` (a small parent) where present.
+5. **Campaign throughput**, simulations per second per core (one process, serial): a GA generation
+   (:func:`evtms.studies.optimize.optimize_whr`), a Monte Carlo chunk of the uncertainty campaign
+   (:func:`evtms.studies.gsa.run_campaign`, four simulations per point) and WHR map cells
+   (:func:`evtms.studies.whr_map.campaign_cell`, one small GA per cell), at small budgets.
+   ``--workers N`` adds the GA on a pool of N processes (throughput divided by N, pool start-up included).
+6. **Process start-up** (warm caches): ``evtms simulate --season winter --json`` and ``evtms --version``
+   processes against a bare ``python -c "import numpy"`` process, medians of several.
+
+The load average is printed at the start and the end (the machine may be shared): compare figures
+only between runs on a similar load.  ``--json`` writes the figures as one JSON object to stdout.
 """
 from __future__ import annotations
 
 import argparse
-import os
-import resource
+import json
+import random
 import statistics
-import subprocess
 import sys
+import tempfile
 import time
+from pathlib import Path
 
-import evtms
-from evtms.model.fastsim_thermal import fastsim_thermal_inputs
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import _measure  # noqa: E402  (the benchmarks' own helpers, next to this file)
+
+import evtms  # noqa: E402
+from evtms.model import cosim  # noqa: E402
 
 CASES = {
     "winter S0": evtms.Scenario(season="winter"),
@@ -35,6 +57,7 @@ CASES = {
     "summer": evtms.Scenario(season="summer"),
     "off": evtms.Scenario(season="off"),
 }
+REFERENCE = "winter S0"
 
 
 def _time(fn) -> float:
@@ -43,70 +66,305 @@ def _time(fn) -> float:
     return time.perf_counter() - t0
 
 
-def _fastsim_thermal_run() -> None:
+def _stats(times: list[float]) -> dict:
+    q = statistics.quantiles(times, n=4) if len(times) >= 2 else [times[0]] * 3
+    return {"median_ms": 1e3 * statistics.median(times), "min_ms": 1e3 * min(times),
+            "q1_ms": 1e3 * q[0], "q3_ms": 1e3 * q[2], "runs": len(times)}
+
+
+def _log(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+# 1 ---------------------------------------------------------------------------------------------
+def warm_runs(runs: int) -> dict:
+    out = {}
+    for name, sc in CASES.items():
+        evtms.simulate(sc)
+        out[name] = _stats([_time(lambda: evtms.simulate(sc)) for _ in range(runs)])
+    return out
+
+
+# 2 ---------------------------------------------------------------------------------------------
+def _fastsim_pair(temp_amb_celsius: float = -5.0):
+    """FASTSim vehicles with the thermal models on and off, and the cycle, as fastsim_thermal builds them."""
     import fastsim
 
-    veh, cyc = fastsim_thermal_inputs(-5.0)
-    fastsim.SimDrive(veh, cyc).run()
+    from evtms.components.fluids import KELVIN
+    from evtms.model import fastsim_thermal as ft
+    from evtms.model.cycles import cycle_speed_meters_per_second
+
+    t = float(temp_amb_celsius) + KELVIN
+    on_dict = ft._vehicle_dict(ft.THERMAL_RESOURCE)
+    ft._cold_soak(on_dict, t)
+    # the reference evtms' FASTSim summary compares against: HVAC, cabin and pack thermal models off
+    off_dict = ft._reference_dict(on_dict, t)
+    cyc = ft._thermal_cycle(cycle_speed_meters_per_second("wltc3b", 2, None), t, 0.0)
+    return fastsim.Vehicle.from_dict(on_dict), fastsim.Vehicle.from_dict(off_dict), cyc, off_dict
 
 
-def _process(cmd: list[str]) -> tuple[float, float]:
-    """Wall time (s) and peak resident memory (MB) of one child process."""
-    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+def against_fastsim(pairs: int, seed: int = 0) -> dict:
+    import fastsim
+
+    von, voff, cyc, off_dict = _fastsim_pair()
+    sc = CASES[REFERENCE]
+
+    def fs(v):
+        return lambda: fastsim.SimDrive(v, cyc).run()
+
+    jobs = {"fastsim_on": fs(von), "fastsim_off": fs(voff), "evtms": lambda: evtms.simulate(sc)}
+    for fn in jobs.values():  # warm-up
+        fn()
+    rng = random.Random(seed)
+    t = {k: [] for k in jobs}
+    for _ in range(pairs):
+        order = list(jobs)
+        rng.shuffle(order)
+        for k in order:
+            t[k].append(_time(jobs[k]))
+    inc = [a - b for a, b in zip(t["fastsim_on"], t["fastsim_off"])]
+    ratio_inc = [e / d for e, d in zip(t["evtms"], inc)]
+    ratio_full = [e / f for e, f in zip(t["evtms"], t["fastsim_on"])]
+    m_inc = statistics.median(inc)
+    return {
+        "case": "2022 Tesla Model 3 RWD thrml.yaml, 2 x WLTC 3b, -5 degC, cold soak; evtms: " + REFERENCE,
+        "thermal_off": {"hvac": off_dict["hvac"], "cabin": off_dict["cabin"],
+                        "battery_thermal": off_dict["pt_type"]["BEV"]["res"]["thrml"]},
+        "pairs": pairs,
+        "fastsim_thermal_on": _stats(t["fastsim_on"]),
+        "fastsim_thermal_off": _stats(t["fastsim_off"]),
+        "fastsim_thermal_increment": _stats(inc),
+        "evtms": _stats(t["evtms"]),
+        "ratio_evtms_to_fastsim_thermal_increment": statistics.median(t["evtms"]) / m_inc if m_inc > 0 else None,
+        "ratio_evtms_to_fastsim_thermal_increment_paired_median": statistics.median(ratio_inc)
+        if m_inc > 0 else None,
+        "ratio_evtms_to_full_fastsim_thermal_run": statistics.median(ratio_full),
+        "increment_share_of_full_run": m_inc / statistics.median(t["fastsim_on"]),
+    }
+
+
+# 3 ---------------------------------------------------------------------------------------------
+def per_step(runs: int) -> dict:
+    """The compiled loop alone (on the arguments simulate gives it) against the whole simulate."""
+    sc = CASES[REFERENCE]
+    captured = {}
+    original_loop, original_passive = cosim._loop, cosim.passive_battery_run
+
+    def capture_loop(*args):
+        captured["loop"] = args
+        return original_loop(*args)
+
+    def capture_passive(*args):
+        captured["passive"] = args
+        return original_passive(*args)
+
+    cosim._loop, cosim.passive_battery_run = capture_loop, capture_passive
+    try:
+        evtms.simulate(sc)
+    finally:
+        cosim._loop, cosim.passive_battery_run = original_loop, original_passive
+    drive, conditions, consts, out = captured["loop"]
+    steps = int(drive.time_seconds.shape[0])
+    loop_t, passive_t, sim_t = [], [], []
+    for _ in range(runs):  # interleaved, so that the load affects all three alike
+        loop_t.append(_time(lambda: original_loop(drive, conditions, consts, out)))
+        passive_t.append(_time(lambda: original_passive(*captured["passive"])))
+        sim_t.append(_time(lambda: evtms.simulate(sc)))
+    lm, pm, sm = (statistics.median(x) for x in (loop_t, passive_t, sim_t))
+    return {
+        "case": REFERENCE, "steps": steps, "columns": int(out.shape[0]),
+        "loop": _stats(loop_t), "loop_us_per_step": 1e6 * lm / steps, "loop_min_us_per_step": 1e6 * min(loop_t) / steps,
+        "passive_reference": _stats(passive_t),
+        "simulate": _stats(sim_t), "simulate_us_per_step": 1e6 * sm / steps,
+        "simulate_over_loop": sm / lm,
+        "wrapper_share": 1.0 - lm / sm,
+        "wrapper_share_without_passive_reference": 1.0 - (lm + pm) / sm,
+    }
+
+
+# 4 ---------------------------------------------------------------------------------------------
+def memory() -> dict:
+    py = sys.executable
+    cases = {
+        'python -c "import numpy"': (["-c", "import numpy"], [py, "-c", "import numpy"]),
+        "evtms --version": (["evtms", "--version"], [py, "-m", "evtms", "--version"]),
+        "evtms simulate --season winter --json": (["evtms", "simulate", "--season", "winter", "--json"],
+                                                  [py, "-m", "evtms", "simulate", "--season", "winter", "--json"]),
+        "evtms optimize --whr S1 --population 10 --generations 3": (
+            ["evtms", "optimize", "--whr", "S1", "--population", "10", "--generations", "3"],
+            [py, "-m", "evtms", "optimize", "--whr", "S1", "--population", "10", "--generations", "3"]),
+    }
+    out = {}
+    for name, (args, cmd) in cases.items():
+        out[name] = {"self_peak_mb": _measure.peak_memory_mb(args), "gnu_time_peak_mb": _measure.gnu_time_peak_mb(cmd)}
+    return out
+
+
+# 5 ---------------------------------------------------------------------------------------------
+def campaigns(ga_population: int, ga_generations: int, gsa_points: int, map_cells: int, workers: int) -> dict:
+    from evtms.studies import gsa, whr_map
+    from evtms.studies.optimize import GAConfig, optimize_whr
+
+    out = {}
+    cfg = GAConfig(population=ga_population, generations=ga_generations)
+    res = optimize_whr("S1", -5.0, cfg, backend="serial", progress=False)
+    sims = res.simulations + 1  # the S0 baseline
+    out["GA S1 -5 degC, serial"] = {
+        "budget": f"{ga_population} x {ga_generations} (distinct genes simulated once)", "simulations": sims,
+        "wall_seconds": res.wall_time_seconds, "cores": 1,
+        "simulations_per_second_per_core": sims / res.wall_time_seconds}
+    if workers > 1:
+        t0 = time.perf_counter()
+        res = optimize_whr("S1", -5.0, cfg, backend="processes", workers=workers, progress=False)
+        w = time.perf_counter() - t0
+        out[f"GA S1 -5 degC, {workers} worker processes"] = {
+            "budget": f"{ga_population} x {ga_generations}", "simulations": res.simulations + 1, "wall_seconds": w,
+            "cores": workers, "simulations_per_second_per_core": (res.simulations + 1) / w / workers,
+            "note": "pool start-up included"}
+
+    with tempfile.TemporaryDirectory(prefix="evtms-bench-gsa-") as tmp:
+        for s in gsa.paper_scenarios().values():  # traces cached, as in a running campaign
+            evtms.simulate(s)
+        t0 = time.perf_counter()
+        gsa.run_campaign("mc", Path(tmp) / "mc", size=gsa_points, backend="serial", chunk=gsa_points)
+        w = time.perf_counter() - t0
+    sims = 4 * gsa_points
+    out["GSA Monte Carlo chunk, serial"] = {
+        "budget": f"{gsa_points} points x 4 scenarios (summer, S0, S1, S2), new parameters per point",
+        "simulations": sims, "wall_seconds": w, "cores": 1, "simulations_per_second_per_core": sims / w}
+
+    cells = [("S1", -10.0, "udds", "cold2"), ("S2", 0.0, "hwfet", "cold4"), ("S1", -15.0, "wltc3b", "cold1")]
+    cells = cells[:max(1, map_cells)]
+    map_cfg = GAConfig(population=ga_population, generations=max(1, ga_generations - 1))
+    for cell in cells:  # the drive traces of the cells, cached as after a campaign's first cell
+        evtms.simulate(evtms.Scenario(season="winter", temp_amb_celsius=cell[1], cycle=cell[2],
+                                      repeats=whr_map.trip_scenario(cell[3], cell[2])[0]))
     t0 = time.perf_counter()
-    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
-    wall = time.perf_counter() - t0
-    peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    return wall, max(peak, before) / 1024.0
+    rows = [whr_map.campaign_cell(c, map_cfg) for c in cells]
+    w = time.perf_counter() - t0
+    sims = sum(int(r["simulations"]) + 1 for r in rows)
+    steps = sum((int(r["simulations"]) + 1) * r["trip_duration_seconds"] for r in rows)
+    out["WHR map cells, serial"] = {
+        "budget": f"{len(cells)} cells {', '.join('/'.join(map(str, c)) for c in cells)}, "
+                  f"GA {map_cfg.population} x {map_cfg.generations} each",
+        "simulations": sims, "wall_seconds": w, "cores": 1, "simulations_per_second_per_core": sims / w,
+        "simulated_hours_per_second_per_core": steps / 3600.0 / w}
+    return out
+
+
+# 6 ---------------------------------------------------------------------------------------------
+def startup(runs: int) -> dict:
+    py = sys.executable
+    out = {
+        'python -c "import numpy"': _measure.median_wall([py, "-c", "import numpy"], runs),
+        "evtms --version": _measure.median_wall([py, "-m", "evtms", "--version"], runs),
+        "evtms simulate --season winter --json": _measure.median_wall(
+            [py, "-m", "evtms", "simulate", "--season", "winter", "--json"], runs),
+    }
+    base = out['python -c "import numpy"']["median_seconds"]
+    for v in out.values():
+        v["ratio_to_numpy_import"] = v["median_seconds"] / base
+    return out
+
+
+# report ----------------------------------------------------------------------------------------
+def _table(rows: list[tuple], head: tuple) -> list[str]:
+    w = [max(len(str(x)) for x in col) for col in zip(head, *rows)]
+    fmt = lambda r: "   " + "  ".join(str(x).ljust(w[i]) if i == 0 else str(x).rjust(w[i]) for i, x in enumerate(r))
+    return [fmt(head), "   " + "  ".join("-" * n for n in w), *map(fmt, rows)]
+
+
+def report(res: dict) -> str:
+    m = res["machine"]
+    lines = [f"machine: {m['nproc']} cores, {m['cpu_model']}, Python {m['python']}, "
+             + ", ".join(f"{k} {v}" for k, v in m["versions"].items()),
+             f"load average (1, 5, 15 min): start {res['load_start']}, end {res['load_end']}"]
+    if "warm" in res:
+        lines += ["", "1. warm evtms.simulate (trace, refrigerant table and compiled loop cached)"]
+        lines += _table([(k, f"{v['median_ms']:.2f}", f"{v['min_ms']:.2f}", v["runs"]) for k, v in res["warm"].items()],
+                        ("case", "median ms", "min ms", "runs"))
+    if "fastsim" in res:
+        f = res["fastsim"]
+        lines += ["", f"2. evtms against FASTSim 3's thermal models ({f['case']}; {f['pairs']} interleaved rounds)"]
+        rows = [("FASTSim, thermal models on (powertrain + thermal)", f["fastsim_thermal_on"]),
+                ("FASTSim, thermal models off (powertrain only)", f["fastsim_thermal_off"]),
+                ("FASTSim thermal increment (on - off, paired)", f["fastsim_thermal_increment"]),
+                (f"evtms {REFERENCE} warm run (thermal layer on a cached trace)", f["evtms"])]
+        lines += _table([(k, f"{v['median_ms']:.1f}", f"{v['q1_ms']:.1f} - {v['q3_ms']:.1f}") for k, v in rows],
+                        ("run", "median ms", "quartiles ms"))
+        r = f["ratio_evtms_to_fastsim_thermal_increment"]
+        lines += [f"   like with like: evtms / FASTSim thermal increment = {r:.3f}" if r else
+                  "   like with like: the FASTSim thermal increment is not above the noise (ratio not defined)",
+                  f"   evtms / full FASTSim thermal run (powertrain + thermal, unlike work) = "
+                  f"{f['ratio_evtms_to_full_fastsim_thermal_run']:.3f}",
+                  f"   the thermal increment is {100 * f['increment_share_of_full_run']:.0f} % of FASTSim's full run"]
+    if "per_step" in res:
+        p = res["per_step"]
+        lines += ["", f"3. per step ({p['case']}, {p['steps']} steps, {p['columns']} stored columns)",
+                  f"   compiled loop cosim._loop    {p['loop']['median_ms']:7.2f} ms  "
+                  f"{p['loop_us_per_step']:.2f} us/step (min {p['loop_min_us_per_step']:.2f})",
+                  f"   passive no-TMS reference     {p['passive_reference']['median_ms']:7.2f} ms",
+                  f"   whole evtms.simulate         {p['simulate']['median_ms']:7.2f} ms  "
+                  f"{p['simulate_us_per_step']:.2f} us/step",
+                  f"   simulate / loop = {p['simulate_over_loop']:.2f}; wrapper share {100 * p['wrapper_share']:.0f} % "
+                  f"({100 * p['wrapper_share_without_passive_reference']:.0f} % besides the passive reference)"]
+    if "memory" in res:
+        lines += ["", "4. peak resident memory, one fresh process per figure (its own VmHWM at exit)"]
+        lines += _table([(k, f"{v['self_peak_mb']:.0f}", "-" if v["gnu_time_peak_mb"] is None else
+                          f"{v['gnu_time_peak_mb']:.0f}") for k, v in res["memory"].items()],
+                        ("process", "MB (self)", "MB (/usr/bin/time -v)"))
+    if "campaigns" in res:
+        lines += ["", "5. campaign throughput (simulations per second per core)"]
+        lines += _table([(k, v["simulations"], f"{v['wall_seconds']:.2f}", f"{v['simulations_per_second_per_core']:.1f}")
+                         for k, v in res["campaigns"].items()], ("campaign", "simulations", "wall s", "sim/s/core"))
+        lines += [f"   {k}: {v['budget']}" for k, v in res["campaigns"].items()]
+    if "startup" in res:
+        lines += ["", "6. process start-up, warm caches (median of several processes)"]
+        lines += _table([(k, f"{v['median_seconds']:.2f}", f"{v['min_seconds']:.2f}", f"{v['ratio_to_numpy_import']:.1f}")
+                         for k, v in res["startup"].items()], ("process", "median s", "min s", "x numpy import"))
+    lines += ["", "not measured (no such entry point yet): a batched evtms.simulate_many, a year simulation"]
+    return "\n".join(lines)
+
+
+SECTIONS = ("warm", "fastsim", "per_step", "memory", "campaigns", "startup")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--runs", type=int, default=30, help="timed runs per case (default 30)")
-    ap.add_argument("--no-ga", action="store_true", help="skip the GA process timing")
+    ap.add_argument("--runs", type=int, default=30, help="timed warm runs per case and for the loop (default 30)")
+    ap.add_argument("--pairs", type=int, default=25, help="interleaved rounds against FASTSim (default 25)")
+    ap.add_argument("--processes", type=int, default=5, help="processes per start-up figure (default 5)")
+    ap.add_argument("--ga", type=int, nargs=2, default=(10, 3), metavar=("POPULATION", "GENERATIONS"),
+                    help="GA budget of the throughput figures (default 10 3)")
+    ap.add_argument("--gsa-points", type=int, default=8, help="Monte Carlo points (default 8: 32 simulations)")
+    ap.add_argument("--map-cells", type=int, default=2, help="WHR map cells, 1 to 3 (default 2)")
+    ap.add_argument("--workers", type=int, default=1, help="also run the GA on a pool of this many processes")
+    ap.add_argument("--only", nargs="+", choices=SECTIONS, default=SECTIONS, help="sections to run")
+    ap.add_argument("--json", action="store_true", help="print the figures as one JSON object instead of the table")
     args = ap.parse_args()
 
-    print(f"1. warm evtms.simulate, {args.runs} runs after warm-up")
-    print(f"   {'case':12s} {'median ms':>10s} {'min ms':>10s}")
-    medians = {}
-    for name, sc in CASES.items():
-        evtms.simulate(sc)
-        times = [_time(lambda: evtms.simulate(sc)) for _ in range(args.runs)]
-        medians[name] = statistics.median(times)
-        print(f"   {name:12s} {1e3 * medians[name]:10.2f} {1e3 * min(times):10.2f}")
-
-    print("\n2. FASTSim 3 thermal model of the same car (-5 degC, 2 x WLTC, cold soak), interleaved")
-    _fastsim_thermal_run()
-    fs, ev_w, ev_s = [], [], []
-    for _ in range(max(5, args.runs // 3)):
-        fs.append(_time(_fastsim_thermal_run))
-        ev_w.append(_time(lambda: evtms.simulate(CASES["winter S0"])))
-        ev_s.append(_time(lambda: evtms.simulate(CASES["summer"])))
-    f = statistics.median(fs)
-    w, s = statistics.median(ev_w), statistics.median(ev_s)
-    print(f"   FASTSim thermal median {1e3 * f:8.1f} ms")
-    print(f"   evtms winter S0 median {1e3 * w:8.2f} ms   ratio {w / f:.3f}")
-    print(f"   evtms summer    median {1e3 * s:8.2f} ms   ratio {s / f:.3f}")
-
-    print("\n3. table path vs exact CoolProp path (TMS energy)")
-    for name in ("winter S0", "summer"):
-        sc = CASES[name]
-        fast = evtms.simulate(sc).summary["energy_tms_joules"]
-        evtms.simulate(sc, thermal={"exact": True})
-        t_exact = _time(lambda: evtms.simulate(sc, thermal={"exact": True}))
-        exact = evtms.simulate(sc, thermal={"exact": True}).summary["energy_tms_joules"]
-        print(f"   {name:12s} table {fast / 3.6e6:.4f} kWh, exact {exact / 3.6e6:.4f} kWh, "
-              f"difference {100 * (fast / exact - 1):+.4f} %, exact run {t_exact:.2f} s")
-
-    exe = os.path.join(os.path.dirname(sys.executable), "evtms")
-    print("\n4. whole processes (warm compile cache)")
-    _process([exe, "simulate", "--season", "winter", "--json"])
-    runs = [_process([exe, "simulate", "--season", "winter", "--json"]) for _ in range(3)]
-    print(f"   evtms simulate --season winter --json: {statistics.median(r[0] for r in runs):.2f} s wall, "
-          f"peak memory {max(r[1] for r in runs):.0f} MB")
-    if not args.no_ga:
-        wall, peak = _process([exe, "optimize", "--whr", "S1", "--t-amb", "-5"])
-        print(f"   evtms optimize --whr S1 --t-amb -5 (50 x 40): {wall:.2f} s wall, peak memory {peak:.0f} MB")
+    res: dict = {"machine": _measure.machine(), "load_start": _measure.load()}
+    t0 = time.perf_counter()
+    steps = {
+        "warm": lambda: warm_runs(args.runs),
+        "fastsim": lambda: against_fastsim(args.pairs),
+        "per_step": lambda: per_step(args.runs),
+        "memory": memory,
+        "campaigns": lambda: campaigns(args.ga[0], args.ga[1], args.gsa_points, args.map_cells, args.workers),
+        "startup": lambda: startup(args.processes),
+    }
+    for name in SECTIONS:
+        if name in args.only:
+            _log(f"[bench] {name} (load {_measure.load()[0]})")
+            res[name] = steps[name]()
+    res["load_end"] = _measure.load()
+    res["wall_seconds"] = time.perf_counter() - t0
+    if args.json:
+        json.dump(res, sys.stdout, indent=1, default=str)
+        print()
+    else:
+        print(report(res))
+        print(f"\n(bench wall time {res['wall_seconds']:.0f} s)")
 
 
 if __name__ == "__main__":
