@@ -41,8 +41,9 @@ reproduce: $(STAMP)
 reproduce-quick: $(STAMP)
 	$(VENV)/bin/evtms reproduce --quick --out /tmp/evtms-quick
 
+# like-with-like speed figures (a few minutes on two cores); BENCH_ARGS=--json for machine-readable output
 bench: $(STAMP)
-	$(PY) benchmarks/bench_simulate.py
+	$(PY) benchmarks/bench_simulate.py $(BENCH_ARGS)
 
 lab: $(STAMP)
 	$(VENV)/bin/jupyter lab notebooks/
