@@ -30,8 +30,11 @@ Usage: ``make bench`` or ``.venv/bin/python benchmarks/bench_simulate.py [--runs
 6. **Process start-up** (warm caches): ``evtms simulate --season winter --json`` and ``evtms --version``
    processes against a bare ``python -c "import numpy"`` process, medians of several.
 
-The load average is printed at the start and the end (the machine may be shared): compare figures
-only between runs on a similar load.  ``--json`` writes the figures as one JSON object to stdout.
+Times in 1-3 and 5 are CPU time of the benchmark process (``time.process_time``; every run is
+single-threaded), which other processes on a shared machine inflate far less than wall time (they
+still do, through shared caches and hyper-threads); wall-time medians are printed beside them.  The
+load average is printed at the start and the end: compare figures only between runs on a similar
+load.  ``--json`` writes the figures as one JSON object to stdout.
 """
 from __future__ import annotations
 
@@ -60,16 +63,24 @@ CASES = {
 REFERENCE = "winter S0"
 
 
-def _time(fn) -> float:
-    t0 = time.perf_counter()
+def _time(fn) -> tuple[float, float]:
+    """CPU time of this process and wall time (s) of one call."""
+    c0, t0 = time.process_time(), time.perf_counter()
     fn()
-    return time.perf_counter() - t0
+    return time.process_time() - c0, time.perf_counter() - t0
 
 
-def _stats(times: list[float]) -> dict:
-    q = statistics.quantiles(times, n=4) if len(times) >= 2 else [times[0]] * 3
-    return {"median_ms": 1e3 * statistics.median(times), "min_ms": 1e3 * min(times),
-            "q1_ms": 1e3 * q[0], "q3_ms": 1e3 * q[2], "runs": len(times)}
+def _cpu(times: list[tuple[float, float]]) -> list[float]:
+    return [c for c, _ in times]
+
+
+def _stats(times: list[tuple[float, float]]) -> dict:
+    """CPU-time statistics (ms) of ``(cpu, wall)`` samples, with the wall-time median and minimum."""
+    cpu, wall = [c for c, _ in times], [w for _, w in times]
+    q = statistics.quantiles(cpu, n=4) if len(cpu) >= 2 else [cpu[0]] * 3
+    return {"median_ms": 1e3 * statistics.median(cpu), "min_ms": 1e3 * min(cpu),
+            "q1_ms": 1e3 * q[0], "q3_ms": 1e3 * q[2], "runs": len(cpu),
+            "wall_median_ms": 1e3 * statistics.median(wall), "wall_min_ms": 1e3 * min(wall)}
 
 
 def _log(msg: str) -> None:
@@ -122,10 +133,12 @@ def against_fastsim(pairs: int, seed: int = 0) -> dict:
         rng.shuffle(order)
         for k in order:
             t[k].append(_time(jobs[k]))
-    inc = [a - b for a, b in zip(t["fastsim_on"], t["fastsim_off"])]
-    ratio_inc = [e / d for e, d in zip(t["evtms"], inc)]
-    ratio_full = [e / f for e, f in zip(t["evtms"], t["fastsim_on"])]
-    m_inc = statistics.median(inc)
+    inc = [(a[0] - b[0], a[1] - b[1]) for a, b in zip(t["fastsim_on"], t["fastsim_off"])]
+    ev, on = _cpu(t["evtms"]), _cpu(t["fastsim_on"])
+    ratio_inc = [e / d[0] if d[0] > 0 else float("inf") for e, d in zip(ev, inc)]
+    ratio_full = [e / f for e, f in zip(ev, on)]
+    m_inc = statistics.median(_cpu(inc))
+    min_inc = min(on) - min(_cpu(t["fastsim_off"]))
     return {
         "case": "2022 Tesla Model 3 RWD thrml.yaml, 2 x WLTC 3b, -5 degC, cold soak; evtms: " + REFERENCE,
         "thermal_off": {"hvac": off_dict["hvac"], "cabin": off_dict["cabin"],
@@ -135,11 +148,13 @@ def against_fastsim(pairs: int, seed: int = 0) -> dict:
         "fastsim_thermal_off": _stats(t["fastsim_off"]),
         "fastsim_thermal_increment": _stats(inc),
         "evtms": _stats(t["evtms"]),
-        "ratio_evtms_to_fastsim_thermal_increment": statistics.median(t["evtms"]) / m_inc if m_inc > 0 else None,
+        "fastsim_thermal_increment_of_minima_ms": 1e3 * min_inc,
+        "ratio_evtms_to_fastsim_thermal_increment": statistics.median(ev) / m_inc if m_inc > 0 else None,
+        "ratio_evtms_to_fastsim_thermal_increment_of_minima": min(ev) / min_inc if min_inc > 0 else None,
         "ratio_evtms_to_fastsim_thermal_increment_paired_median": statistics.median(ratio_inc)
         if m_inc > 0 else None,
         "ratio_evtms_to_full_fastsim_thermal_run": statistics.median(ratio_full),
-        "increment_share_of_full_run": m_inc / statistics.median(t["fastsim_on"]),
+        "increment_share_of_full_run": m_inc / statistics.median(on),
     }
 
 
@@ -170,10 +185,10 @@ def per_step(runs: int) -> dict:
         loop_t.append(_time(lambda: original_loop(drive, conditions, consts, out)))
         passive_t.append(_time(lambda: original_passive(*captured["passive"])))
         sim_t.append(_time(lambda: evtms.simulate(sc)))
-    lm, pm, sm = (statistics.median(x) for x in (loop_t, passive_t, sim_t))
+    lm, pm, sm = (statistics.median(_cpu(x)) for x in (loop_t, passive_t, sim_t))
     return {
         "case": REFERENCE, "steps": steps, "columns": int(out.shape[0]),
-        "loop": _stats(loop_t), "loop_us_per_step": 1e6 * lm / steps, "loop_min_us_per_step": 1e6 * min(loop_t) / steps,
+        "loop": _stats(loop_t), "loop_us_per_step": 1e6 * lm / steps, "loop_min_us_per_step": 1e6 * min(_cpu(loop_t)) / steps,
         "passive_reference": _stats(passive_t),
         "simulate": _stats(sim_t), "simulate_us_per_step": 1e6 * sm / steps,
         "simulate_over_loop": sm / lm,
@@ -207,31 +222,26 @@ def campaigns(ga_population: int, ga_generations: int, gsa_points: int, map_cell
 
     out = {}
     cfg = GAConfig(population=ga_population, generations=ga_generations)
+    c0, t0 = time.process_time(), time.perf_counter()
     res = optimize_whr("S1", -5.0, cfg, backend="serial", progress=False)
-    sims = res.simulations + 1  # the S0 baseline
-    out["GA S1 -5 degC, serial"] = {
-        "budget": f"{ga_population} x {ga_generations} (distinct genes simulated once)", "simulations": sims,
-        "wall_seconds": res.wall_time_seconds, "cores": 1,
-        "simulations_per_second_per_core": sims / res.wall_time_seconds}
+    out["GA S1 -5 degC, serial"] = _throughput(
+        f"{ga_population} x {ga_generations} (distinct genes simulated once)", res.simulations + 1, c0, t0)
     if workers > 1:
         t0 = time.perf_counter()
         res = optimize_whr("S1", -5.0, cfg, backend="processes", workers=workers, progress=False)
         w = time.perf_counter() - t0
         out[f"GA S1 -5 degC, {workers} worker processes"] = {
             "budget": f"{ga_population} x {ga_generations}", "simulations": res.simulations + 1, "wall_seconds": w,
-            "cores": workers, "simulations_per_second_per_core": (res.simulations + 1) / w / workers,
-            "note": "pool start-up included"}
+            "cores": workers, "cpu_seconds": None, "simulations_per_second_per_core": (res.simulations + 1) / w / workers,
+            "simulations_per_wall_second": (res.simulations + 1) / w, "note": "pool start-up included, wall time"}
 
     with tempfile.TemporaryDirectory(prefix="evtms-bench-gsa-") as tmp:
         for s in gsa.paper_scenarios().values():  # traces cached, as in a running campaign
             evtms.simulate(s)
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         gsa.run_campaign("mc", Path(tmp) / "mc", size=gsa_points, backend="serial", chunk=gsa_points)
-        w = time.perf_counter() - t0
-    sims = 4 * gsa_points
-    out["GSA Monte Carlo chunk, serial"] = {
-        "budget": f"{gsa_points} points x 4 scenarios (summer, S0, S1, S2), new parameters per point",
-        "simulations": sims, "wall_seconds": w, "cores": 1, "simulations_per_second_per_core": sims / w}
+        out["GSA Monte Carlo chunk, serial"] = _throughput(
+            f"{gsa_points} points x 4 scenarios (summer, S0, S1, S2), new parameters per point", 4 * gsa_points, c0, t0)
 
     cells = [("S1", -10.0, "udds", "cold2"), ("S2", 0.0, "hwfet", "cold4"), ("S1", -15.0, "wltc3b", "cold1")]
     cells = cells[:max(1, map_cells)]
@@ -239,17 +249,22 @@ def campaigns(ga_population: int, ga_generations: int, gsa_points: int, map_cell
     for cell in cells:  # the drive traces of the cells, cached as after a campaign's first cell
         evtms.simulate(evtms.Scenario(season="winter", temp_amb_celsius=cell[1], cycle=cell[2],
                                       repeats=whr_map.trip_scenario(cell[3], cell[2])[0]))
-    t0 = time.perf_counter()
+    c0, t0 = time.process_time(), time.perf_counter()
     rows = [whr_map.campaign_cell(c, map_cfg) for c in cells]
-    w = time.perf_counter() - t0
     sims = sum(int(r["simulations"]) + 1 for r in rows)
-    steps = sum((int(r["simulations"]) + 1) * r["trip_duration_seconds"] for r in rows)
-    out["WHR map cells, serial"] = {
-        "budget": f"{len(cells)} cells {', '.join('/'.join(map(str, c)) for c in cells)}, "
-                  f"GA {map_cfg.population} x {map_cfg.generations} each",
-        "simulations": sims, "wall_seconds": w, "cores": 1, "simulations_per_second_per_core": sims / w,
-        "simulated_hours_per_second_per_core": steps / 3600.0 / w}
+    out["WHR map cells, serial"] = _throughput(
+        f"{len(cells)} cells {', '.join('/'.join(map(str, c)) for c in cells)}, "
+        f"GA {map_cfg.population} x {map_cfg.generations} each", sims, c0, t0)
+    hours = sum((int(r["simulations"]) + 1) * r["trip_duration_seconds"] for r in rows) / 3600.0
+    out["WHR map cells, serial"]["driven_hours_per_cpu_second"] = hours / out["WHR map cells, serial"]["cpu_seconds"]
     return out
+
+
+def _throughput(budget: str, simulations: int, cpu0: float, wall0: float) -> dict:
+    cpu, wall = time.process_time() - cpu0, time.perf_counter() - wall0
+    return {"budget": budget, "simulations": simulations, "cpu_seconds": cpu, "wall_seconds": wall, "cores": 1,
+            "simulations_per_second_per_core": simulations / cpu,
+            "simulations_per_wall_second": simulations / wall}
 
 
 # 6 ---------------------------------------------------------------------------------------------
@@ -281,8 +296,8 @@ def report(res: dict) -> str:
              f"load average (1, 5, 15 min): start {res['load_start']}, end {res['load_end']}"]
     if "warm" in res:
         lines += ["", "1. warm evtms.simulate (trace, refrigerant table and compiled loop cached)"]
-        lines += _table([(k, f"{v['median_ms']:.2f}", f"{v['min_ms']:.2f}", v["runs"]) for k, v in res["warm"].items()],
-                        ("case", "median ms", "min ms", "runs"))
+        lines += _table([(k, f"{v['median_ms']:.2f}", f"{v['min_ms']:.2f}", f"{v['wall_median_ms']:.2f}", v["runs"])
+                         for k, v in res["warm"].items()], ("case", "median ms", "min ms", "wall median ms", "runs"))
     if "fastsim" in res:
         f = res["fastsim"]
         lines += ["", f"2. evtms against FASTSim 3's thermal models ({f['case']}; {f['pairs']} interleaved rounds)"]
@@ -290,11 +305,14 @@ def report(res: dict) -> str:
                 ("FASTSim, thermal models off (powertrain only)", f["fastsim_thermal_off"]),
                 ("FASTSim thermal increment (on - off, paired)", f["fastsim_thermal_increment"]),
                 (f"evtms {REFERENCE} warm run (thermal layer on a cached trace)", f["evtms"])]
-        lines += _table([(k, f"{v['median_ms']:.1f}", f"{v['q1_ms']:.1f} - {v['q3_ms']:.1f}") for k, v in rows],
-                        ("run", "median ms", "quartiles ms"))
-        r = f["ratio_evtms_to_fastsim_thermal_increment"]
-        lines += [f"   like with like: evtms / FASTSim thermal increment = {r:.3f}" if r else
-                  "   like with like: the FASTSim thermal increment is not above the noise (ratio not defined)",
+        lines += _table([(k, f"{v['median_ms']:.1f}", f"{v['q1_ms']:.1f} - {v['q3_ms']:.1f}", f"{v['min_ms']:.1f}",
+                          f"{v['wall_median_ms']:.1f}") for k, v in rows],
+                        ("run", "median ms", "quartiles ms", "min ms", "wall median ms"))
+        r, rm = f["ratio_evtms_to_fastsim_thermal_increment"], f["ratio_evtms_to_fastsim_thermal_increment_of_minima"]
+        lines += [(f"   like with like: evtms / FASTSim thermal increment = {r:.3f} (medians), "
+                   if r else "   like with like: the median increment is not above the noise; ")
+                  + (f"{rm:.3f} (minima: evtms min / (on min - off min = "
+                     f"{f['fastsim_thermal_increment_of_minima_ms']:.1f} ms))" if rm else "minima: not defined"),
                   f"   evtms / full FASTSim thermal run (powertrain + thermal, unlike work) = "
                   f"{f['ratio_evtms_to_full_fastsim_thermal_run']:.3f}",
                   f"   the thermal increment is {100 * f['increment_share_of_full_run']:.0f} % of FASTSim's full run"]
@@ -315,8 +333,10 @@ def report(res: dict) -> str:
                         ("process", "MB (self)", "MB (/usr/bin/time -v)"))
     if "campaigns" in res:
         lines += ["", "5. campaign throughput (simulations per second per core)"]
-        lines += _table([(k, v["simulations"], f"{v['wall_seconds']:.2f}", f"{v['simulations_per_second_per_core']:.1f}")
-                         for k, v in res["campaigns"].items()], ("campaign", "simulations", "wall s", "sim/s/core"))
+        lines += _table([(k, v["simulations"], "-" if v["cpu_seconds"] is None else f"{v['cpu_seconds']:.2f}",
+                          f"{v['wall_seconds']:.2f}", f"{v['simulations_per_second_per_core']:.1f}",
+                          f"{v['simulations_per_wall_second']:.1f}") for k, v in res["campaigns"].items()],
+                        ("campaign", "simulations", "CPU s", "wall s", "sim/s per core (CPU)", "sim/s (wall)"))
         lines += [f"   {k}: {v['budget']}" for k, v in res["campaigns"].items()]
     if "startup" in res:
         lines += ["", "6. process start-up, warm caches (median of several processes)"]
