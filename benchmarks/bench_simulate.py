@@ -138,7 +138,8 @@ def against_fastsim(pairs: int, seed: int = 0) -> dict:
     ratio_inc = [e / d[0] if d[0] > 0 else float("inf") for e, d in zip(ev, inc)]
     ratio_full = [e / f for e, f in zip(ev, on)]
     m_inc = statistics.median(_cpu(inc))
-    min_inc = min(on) - min(_cpu(t["fastsim_off"]))
+    lo, hi = _median_interval(_cpu(inc))
+    m_ev = statistics.median(ev)
     return {
         "case": "2022 Tesla Model 3 RWD thrml.yaml, 2 x WLTC 3b, -5 degC, cold soak; evtms: " + REFERENCE,
         "thermal_off": {"hvac": off_dict["hvac"], "cabin": off_dict["cabin"],
@@ -148,14 +149,22 @@ def against_fastsim(pairs: int, seed: int = 0) -> dict:
         "fastsim_thermal_off": _stats(t["fastsim_off"]),
         "fastsim_thermal_increment": _stats(inc),
         "evtms": _stats(t["evtms"]),
-        "fastsim_thermal_increment_of_minima_ms": 1e3 * min_inc,
-        "ratio_evtms_to_fastsim_thermal_increment": statistics.median(ev) / m_inc if m_inc > 0 else None,
-        "ratio_evtms_to_fastsim_thermal_increment_of_minima": min(ev) / min_inc if min_inc > 0 else None,
+        "fastsim_thermal_increment_median_95_interval_ms": [1e3 * lo, 1e3 * hi],
+        "ratio_evtms_to_fastsim_thermal_increment": m_ev / m_inc if m_inc > 0 else None,
+        "ratio_evtms_to_fastsim_thermal_increment_95_interval": [m_ev / hi if hi > 0 else None,
+                                                                 m_ev / lo if lo > 0 else None],
         "ratio_evtms_to_fastsim_thermal_increment_paired_median": statistics.median(ratio_inc)
         if m_inc > 0 else None,
         "ratio_evtms_to_full_fastsim_thermal_run": statistics.median(ratio_full),
         "increment_share_of_full_run": m_inc / statistics.median(on),
     }
+
+
+def _median_interval(x: list[float]) -> tuple[float, float]:
+    """Distribution-free 95 % interval of the median: order statistics n/2 -+ 0.98 sqrt(n)."""
+    x, n = sorted(x), len(x)
+    k = 0.98 * n ** 0.5
+    return x[max(0, int(n / 2 - k))], x[min(n - 1, int(n / 2 + k))]
 
 
 # 3 ---------------------------------------------------------------------------------------------
@@ -308,11 +317,14 @@ def report(res: dict) -> str:
         lines += _table([(k, f"{v['median_ms']:.1f}", f"{v['q1_ms']:.1f} - {v['q3_ms']:.1f}", f"{v['min_ms']:.1f}",
                           f"{v['wall_median_ms']:.1f}") for k, v in rows],
                         ("run", "median ms", "quartiles ms", "min ms", "wall median ms"))
-        r, rm = f["ratio_evtms_to_fastsim_thermal_increment"], f["ratio_evtms_to_fastsim_thermal_increment_of_minima"]
-        lines += [(f"   like with like: evtms / FASTSim thermal increment = {r:.3f} (medians), "
-                   if r else "   like with like: the median increment is not above the noise; ")
-                  + (f"{rm:.3f} (minima: evtms min / (on min - off min = "
-                     f"{f['fastsim_thermal_increment_of_minima_ms']:.1f} ms))" if rm else "minima: not defined"),
+        r, (rlo, rhi) = f["ratio_evtms_to_fastsim_thermal_increment"], f["ratio_evtms_to_fastsim_thermal_increment_95_interval"]
+        ilo, ihi = f["fastsim_thermal_increment_median_95_interval_ms"]
+        lines += [f"   median increment {f['fastsim_thermal_increment']['median_ms']:.1f} ms, "
+                  f"95 % interval {ilo:.1f} - {ihi:.1f} ms",
+                  (f"   like with like: evtms / FASTSim thermal increment = {r:.3f} (medians; "
+                   + (f"{rlo:.2f} - {rhi:.2f}" if rlo and rhi else f"from {rlo:.2f}, no upper bound")
+                   + " over the increment's interval)") if r else
+                  "   like with like: the median increment is not above the noise (ratio not defined)",
                   f"   evtms / full FASTSim thermal run (powertrain + thermal, unlike work) = "
                   f"{f['ratio_evtms_to_full_fastsim_thermal_run']:.3f}",
                   f"   the thermal increment is {100 * f['increment_share_of_full_run']:.0f} % of FASTSim's full run"]
@@ -352,7 +364,7 @@ SECTIONS = ("warm", "fastsim", "per_step", "memory", "campaigns", "startup")
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=30, help="timed warm runs per case and for the loop (default 30)")
-    ap.add_argument("--pairs", type=int, default=25, help="interleaved rounds against FASTSim (default 25)")
+    ap.add_argument("--pairs", type=int, default=40, help="interleaved rounds against FASTSim (default 40)")
     ap.add_argument("--processes", type=int, default=5, help="processes per start-up figure (default 5)")
     ap.add_argument("--ga", type=int, nargs=2, default=(10, 3), metavar=("POPULATION", "GENERATIONS"),
                     help="GA budget of the throughput figures (default 10 3)")
