@@ -29,6 +29,7 @@ Usage: ``make bench`` or ``.venv/bin/python benchmarks/bench_simulate.py [--runs
    ``--workers N`` adds the GA on a pool of N processes (throughput divided by N, pool start-up included).
 6. **Process start-up** (warm caches): ``evtms simulate --season winter --json`` and ``evtms --version``
    processes against a bare ``python -c "import numpy"`` process, medians of several.
+7. Optional (``--only exact``): the tabulated refrigerant path against the exact CoolProp path.
 
 Times in 1-3 and 5 are CPU time of the benchmark process (``time.process_time``; every run is
 single-threaded), which other processes on a shared machine inflate far less than wall time (they
@@ -291,6 +292,22 @@ def startup(runs: int) -> dict:
     return out
 
 
+# optional --------------------------------------------------------------------------------------
+def exact_path() -> dict:
+    """The tabulated refrigerant path against the exact CoolProp path (same compiled solver)."""
+    out = {}
+    for name in (REFERENCE, "summer"):
+        sc = CASES[name]
+        fast = evtms.simulate(sc).summary["energy_tms_joules"]
+        evtms.simulate(sc, thermal={"exact": True})
+        cpu, wall = _time(lambda: evtms.simulate(sc, thermal={"exact": True}))
+        exact = evtms.simulate(sc, thermal={"exact": True}).summary["energy_tms_joules"]
+        out[name] = {"energy_tms_table_joules": fast, "energy_tms_exact_joules": exact,
+                     "difference_percent": 100.0 * (fast / exact - 1.0), "exact_run_cpu_seconds": cpu,
+                     "exact_run_wall_seconds": wall}
+    return out
+
+
 # report ----------------------------------------------------------------------------------------
 def _table(rows: list[tuple], head: tuple) -> list[str]:
     w = [max(len(str(x)) for x in col) for col in zip(head, *rows)]
@@ -354,11 +371,16 @@ def report(res: dict) -> str:
         lines += ["", "6. process start-up, warm caches (median of several processes)"]
         lines += _table([(k, f"{v['median_seconds']:.2f}", f"{v['min_seconds']:.2f}", f"{v['ratio_to_numpy_import']:.1f}")
                          for k, v in res["startup"].items()], ("process", "median s", "min s", "x numpy import"))
+    if "exact" in res:
+        lines += ["", "7. tabulated against exact CoolProp path (TMS energy)"]
+        lines += [f"   {k:10s} difference {v['difference_percent']:+.4f} %, exact run {v['exact_run_cpu_seconds']:.2f} s CPU"
+                  for k, v in res["exact"].items()]
     lines += ["", "not measured (no such entry point yet): a batched evtms.simulate_many, a year simulation"]
     return "\n".join(lines)
 
 
 SECTIONS = ("warm", "fastsim", "per_step", "memory", "campaigns", "startup")
+OPTIONAL = ("exact",)  # run only when named in --only
 
 
 def main() -> None:
@@ -371,7 +393,8 @@ def main() -> None:
     ap.add_argument("--gsa-points", type=int, default=8, help="Monte Carlo points (default 8: 32 simulations)")
     ap.add_argument("--map-cells", type=int, default=2, help="WHR map cells, 1 to 3 (default 2)")
     ap.add_argument("--workers", type=int, default=1, help="also run the GA on a pool of this many processes")
-    ap.add_argument("--only", nargs="+", choices=SECTIONS, default=SECTIONS, help="sections to run")
+    ap.add_argument("--only", nargs="+", choices=SECTIONS + OPTIONAL, default=SECTIONS,
+                    help="sections to run (default all but 'exact', the tabulated against the exact CoolProp path)")
     ap.add_argument("--json", action="store_true", help="print the figures as one JSON object instead of the table")
     args = ap.parse_args()
 
@@ -384,8 +407,9 @@ def main() -> None:
         "memory": memory,
         "campaigns": lambda: campaigns(args.ga[0], args.ga[1], args.gsa_points, args.map_cells, args.workers),
         "startup": lambda: startup(args.processes),
+        "exact": exact_path,
     }
-    for name in SECTIONS:
+    for name in SECTIONS + OPTIONAL:
         if name in args.only:
             _log(f"[bench] {name} (load {_measure.load()[0]})")
             res[name] = steps[name]()

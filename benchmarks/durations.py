@@ -37,9 +37,10 @@ import _measure  # noqa: E402  (the benchmarks' own helpers, next to this file)
 
 #: What README and the Makefile state for each measured command (checked by hand against the text).
 STATED = {
-    "first process (compile, trace, table)": "README: about 20-30 s",
-    "second process (loads the compiled code)": "README: about 1 s",
-    "evtms optimize --whr S1 --t-amb -5": "README: about 3 s on two cores",
+    "first process (compile, trace, table)": "README: 103 s at load 2-3.6",
+    "second process (loads the compiled code)": "README: 4-7 s at load 3-4",
+    "evtms --version": "README: 2.6-3.0 s at load 3.7-4",
+    "evtms optimize --whr S1 --t-amb -5": "README: 48-49 s at load 3.9-6.4",
     "evtms reproduce --quick": "",
     "evtms reproduce (make reproduce)": "README: about 2 min; Makefile: about 8 min",
     "install (make install)": "README: about 2 min; Makefile: typically 2 min",
