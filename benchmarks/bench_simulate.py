@@ -28,7 +28,8 @@ Usage: ``make bench`` or ``.venv/bin/python benchmarks/bench_simulate.py [--runs
    (:func:`evtms.studies.whr_map.campaign_cell`, one small GA per cell), at small budgets.
    ``--workers N`` adds the GA on a pool of N processes (throughput divided by N, pool start-up included).
 6. **Process start-up** (warm caches): ``evtms simulate --season winter --json`` and ``evtms --version``
-   processes against a bare ``python -c "import numpy"`` process, medians of several.
+   processes (run as ``python -m evtms``, what the console script calls) against a bare
+   ``python -c "import numpy"`` process, medians of several.
 7. Optional (``--only exact``): the tabulated refrigerant path against the exact CoolProp path.
 
 Times in 1-3 and 5 are CPU time of the benchmark process (``time.process_time``; every run is
@@ -188,6 +189,9 @@ def per_step(runs: int) -> dict:
         evtms.simulate(sc)
     finally:
         cosim._loop, cosim.passive_battery_run = original_loop, original_passive
+    if set(captured) != {"loop", "passive"}:
+        raise SystemExit("bench: evtms.simulate no longer calls cosim._loop and cosim.passive_battery_run from "
+                         "Python; update per_step() to time the compiled loop it calls")
     drive, conditions, consts, out = captured["loop"]
     steps = int(drive.time_seconds.shape[0])
     loop_t, passive_t, sim_t = [], [], []
