@@ -51,6 +51,7 @@ __all__ = [
     "MotorConstants",
     "MotorStep",
     "motor_jacket_outlet_kelvin",
+    "motor_parked_step",
     "motor_heat_generation_watts",
     "radiator_effectiveness",
     "motor_step",
@@ -99,6 +100,12 @@ class MotorParameters(ParameterSet):
         0.6, plausible=(0.4, 0.9), unit="kg/s", bounds=(0.0, 5.0),
         source="engineering estimate: radiator fan ~0.5 m3/s"
                "; plausible range: radiator fan 0.35-0.75 m3/s")
+    conductance_parked_watts_per_kelvin: float = param(
+        8.0, plausible=(3.0, 20.0), unit="W/K", bounds=(0.0, 200.0),
+        source="engineering estimate: natural convection and radiation from the drive unit's ~1 m2 housing and its "
+               "coolant loop to still air, 5-10 W/(m2 K) (Incropera et al. 2007, ch. 9); used only while the car is "
+               "parked (the paper's Eqs. 17-20 have no path to the air without coolant flow); plausible range: "
+               "0.5-2 m2 at 4-10 W/(m2 K)")
 
     def constants(self, fluids: FluidParameters | None = None) -> "MotorConstants":
         """Derived constants for the step functions, computed once (fluids: default :class:`FluidParameters`)."""
@@ -113,6 +120,7 @@ class MotorParameters(ParameterSet):
             control_band=self.control_band_kelvin,
             mass_flow_coolant_max=self.mass_flow_coolant_max_kilograms_per_second,
             mass_flow_air_max=self.mass_flow_radiator_air_max_kilograms_per_second,
+            conductance_parked=self.conductance_parked_watts_per_kelvin,
         )
 
 
@@ -138,6 +146,7 @@ class MotorConstants(NamedTuple):
     control_band: float
     mass_flow_coolant_max: float
     mass_flow_air_max: float
+    conductance_parked: float  # drive unit to still air while parked, W/K
 
 
 @njit
@@ -210,7 +219,7 @@ def motor_step(temp_motor_k, q_motor_watts, temp_amb_k, mass_flow_coolant_kgps,
         jacket (the WHR exchanger inlet).  ``q_to_coolant = q_whr +
         q_radiator`` and ``C (T_new - T) = (q_motor - q_to_coolant) dt``.
     """
-    (cap, g_jacket, ua_rad, cp_c, cp_a, _, _, _, _) = const
+    (cap, g_jacket, ua_rad, cp_c, cp_a, _, _, _, _, _) = const
     if mass_flow_coolant_kgps <= 0.0:
         t_new = temp_motor_k + q_motor_watts * dt_s / cap
         return MotorStep(t_new, 0.0, 0.0, 0.0, temp_motor_k)
@@ -230,6 +239,13 @@ def motor_step(temp_motor_k, q_motor_watts, temp_amb_k, mass_flow_coolant_kgps,
     q_rad = c * b * (t_w - temp_amb_k)
     t_new = temp_motor_k + (q_motor_watts - q_coolant) * dt_s / cap
     return MotorStep(t_new, q_coolant, q_rad, q_whr, t_out)
+
+
+@njit
+def motor_parked_step(temp_motor_k, temp_amb_k, dt_s, const):
+    """Motor temperature after ``dt_s`` of a parked car: the drive unit relaxes to the air by natural convection,
+    ``C dT/dt = -UA_parked (T - T_amb)``, integrated exactly over the step (stable at any step)."""
+    return temp_amb_k + (temp_motor_k - temp_amb_k) * math.exp(-const.conductance_parked * dt_s / const.capacitance)
 
 
 @njit

@@ -58,8 +58,8 @@ from evtms.components.heat_pump import (SOURCE_AIR, SOURCE_DUAL, SOURCE_MOTOR, C
                                         HeatPumpParameters, ThermalRequest, cabin_exchanger_step,
                                         conditioning_power_estimate, fan_and_pump_power_watts, front_end_air_flows,
                                         off_state, thermal_system_step)
-from evtms.components.motor import (MotorConstants, MotorParameters, motor_cooling_command, motor_step,
-                                    waste_heat_command)
+from evtms.components.motor import (MotorConstants, MotorParameters, motor_cooling_command, motor_parked_step,
+                                    motor_step, waste_heat_command)
 from evtms.core.parameters import ParameterError, cached_constants
 from evtms.components.refrigerant import default_table
 from evtms.components.humid_air import (HumidAirConstants, HumidAirParameters, anti_fog_fresh_air_fraction,
@@ -667,7 +667,8 @@ def park(initial, time_seconds, temp_amb_celsius, solar_direct, solar_diffuse, h
 
     The same component equations as :func:`_loop` with no supply air, no coolant flow and no current
     (cabin Eqs. 1-11 with ``cabin_parked``, the cabin constants with the electronics off; the pack's
-    Eq. 15 and its coolant loop; the motor's Eqs. 19-20 without coolant flow), integrated in steps of at
+    Eq. 15 and its coolant loop; the drive unit's natural convection, :func:`evtms.components.motor.motor_parked_step`,
+    which Eqs. 17-20 lack without coolant flow), integrated in steps of at
     most 1 s between the weather samples ``time_seconds`` (values held over each interval).  The
     cabin's humidity does not change (no people, no ventilation), bounded by saturation at the cabin
     temperature; frost on the outdoor coil stays.
@@ -695,7 +696,7 @@ def park(initial, time_seconds, temp_amb_celsius, solar_direct, solar_diffuse, h
             rb = battery_step(t_bat, 0.0, 0.0, t_amb, 0.0, 0.0, t_loop, dt, bc)
             t_loop = coolant_loop_step(t_loop, 0.0, rb.q_coolant_watts, dt, bc)
             t_bat = rb.temp_battery_kelvin
-            t_mot = motor_step(t_mot, 0.0, t_amb, 0.0, 0.0, 0.0, dt, mc).temp_motor_kelvin
+            t_mot = motor_parked_step(t_mot, t_amb, dt, mc)
         if humid:
             w_sat = humidity_ratio_saturation_kilograms_per_kilogram(t_cab - KELVIN, pressure_pascals)
             if w_cab > w_sat:
