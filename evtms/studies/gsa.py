@@ -49,7 +49,7 @@ from evtms.core.paths import DATA_DIR as REPOSITORY_DATA_DIR
 from evtms.core.paths import user_data_dir
 from evtms.studies.uncertainty import UncertainInput, thermal_mapping, uncertain_inputs
 from evtms.model.cosim import ThermalConfig
-from evtms.model.parallel import Executor
+from evtms.model.parallel import Executor, ParallelConfig
 from evtms.model.parameter_sets import parameter_set
 from evtms.model.scenario import Scenario
 from evtms.model.simulation import simulate
@@ -57,7 +57,7 @@ from evtms.model.simulation import simulate
 __all__ = [
     "OUTPUTS", "NEEDS", "SENSITIVITY_OUTPUTS", "DATA_DIR", "CAMPAIGNS", "GSAConfig", "default_out_dir", "evaluate",
     "outputs_of", "paper_scenarios", "problem", "run_campaign", "load_campaign", "morris_indices",
-    "select_influential", "sobol_indices", "intervals", "check_order", "run_all",
+    "read_morris_indices", "select_influential", "sobol_indices", "intervals", "check_order", "run_all",
 ]
 
 #: The repository's stored campaigns (``data/uncertainty`` of a checkout; what the notebooks read).
@@ -88,8 +88,8 @@ SENSITIVITY_OUTPUTS = ("range_reduction_summer_percent", "range_reduction_winter
                        "compressor_share_summer_percent", "ptc_share_winter_percent", "pwr_heat_pump_s0_watts",
                        "savings_s1_percent", "savings_s2_percent")
 
-#: Points per write to ``results.csv``.
-CHUNK = 256
+#: Points per worker in one batch sent to the workers (a batch's rows are written when it is back).
+CHUNK = 4
 _STORED = "evtms choice (the stored campaigns in data/uncertainty)"
 
 
@@ -281,6 +281,60 @@ def _check_request(method: str, out: Path, size: Any, seed: Any, chunk: Any, lim
         raise ParameterError(f"{out}: {existing} is a file; expected a campaign folder")
 
 
+def _read_meta(meta_file: Path) -> dict | None:
+    """``campaign.json`` checked (``None`` when missing), or a one-line :class:`ParameterError` saying what is wrong."""
+    if not meta_file.exists():
+        return None
+    meta = read_json(meta_file, "campaign description")
+    if not isinstance(meta, dict):
+        kind = "null" if meta is None else type(meta).__name__
+        raise ParameterError(f"{meta_file}: the campaign description is a JSON {kind}, not an object; "
+                             f"use another directory")
+
+    def bad(what: str) -> ParameterError:
+        return ParameterError(f"{meta_file}: the campaign description {what}; use another directory")
+
+    if meta.get("method") not in CAMPAIGNS:
+        raise bad(f"has no known 'method' ({', '.join(CAMPAIGNS)})")
+    for k in ("size", "seed", "points"):
+        v = meta.get(k)
+        if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+            raise bad(f"has no whole number {k!r}")
+    entries = meta.get("inputs")
+    fields = ("input", "default", "low", "high", "unit")
+    if not isinstance(entries, list) or not entries or not all(
+            isinstance(d, dict) and all(f in d for f in fields) and isinstance(d["input"], str)
+            and "." in d["input"] for d in entries):
+        raise bad(f"has no list of 'inputs' (each with {', '.join(fields)})")
+    return meta
+
+
+def _read_samples(samples_file: Path, columns: Sequence[str], points: int) -> pd.DataFrame:
+    """``samples.csv``: ``points`` rows indexed 0.. of finite ``columns``, or a one-line :class:`ParameterError`."""
+    def bad(what: str) -> ParameterError:
+        return ParameterError(f"{samples_file}: {what}; use another directory")
+
+    try:
+        samples = pd.read_csv(samples_file, index_col="index")
+    except FileNotFoundError:
+        raise bad("missing beside campaign.json") from None
+    except (ValueError, pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+        raise bad(f"not a sample table ({str(exc).splitlines()[0] if str(exc) else type(exc).__name__})") from None
+    missing = [c for c in columns if c not in samples.columns]
+    if missing:
+        raise bad(f"has no column {missing[0]}")
+    samples = samples[list(columns)]
+    if len(samples) != points or not samples.index.equals(pd.RangeIndex(points)):
+        raise bad(f"holds {len(samples)} points, not the {points} (indexed 0 to {points - 1}) of campaign.json")
+    try:
+        values = samples.to_numpy(dtype=float)
+    except (TypeError, ValueError):
+        raise bad("holds values that are not numbers") from None
+    if not np.all(np.isfinite(values)):
+        raise bad("holds empty or non-finite values")
+    return samples.astype(float)
+
+
 def _design_mismatch(out: Path, old: Mapping, design: Mapping) -> ParameterError:
     for k in ("method", "seed", "inputs", "size"):
         if old.get(k) != design[k]:
@@ -299,7 +353,7 @@ def _design_mismatch(out: Path, old: Mapping, design: Mapping) -> ParameterError
 def run_campaign(method: str, out_dir: str | Path, *, size: int, seed: int = GSAConfig.seed,
                  inputs: Sequence[UncertainInput] | None = None, backend: str = "processes",
                  workers: int | None = None, dask_address: str | None = None, progress: bool = False,
-                 chunk: int = CHUNK, limit: int | None = None, extra: Mapping | None = None) -> Path:
+                 chunk: int | None = None, limit: int | None = None, extra: Mapping | None = None) -> Path:
     """Run (or resume) one campaign and return its directory.
 
     ``results.csv`` is a campaign log (:class:`evtms.core.campaign.CampaignLog`): the call holds
@@ -327,14 +381,17 @@ def run_campaign(method: str, out_dir: str | Path, *, size: int, seed: int = GSA
         Where the runs go (:class:`evtms.model.parallel.Executor`).
     progress : bool
         Show a progress bar over the points.
-    chunk : int
-        Points per batch sent to the workers (each row is written as soon as its batch is back).
+    chunk : int, optional
+        Points per batch sent to the workers (each row is written as soon as its batch is back; an
+        interruption loses the batch that runs).  Default: :data:`CHUNK` per worker.
     limit : int, optional
         Stop after this many new points (for tests); the campaign stays resumable.
     extra : mapping, optional
         More metadata for ``campaign.json`` (e.g. how the inputs were selected).
     """
     out = Path(out_dir)
+    if chunk is None:
+        chunk = 1 if backend == "serial" else CHUNK * ParallelConfig(backend=backend, workers=workers).worker_count
     _check_request(method, out, size, seed, chunk, limit)
     inputs = tuple(uncertain_inputs() if inputs is None else inputs)
     if not inputs:
@@ -350,13 +407,17 @@ def run_campaign(method: str, out_dir: str | Path, *, size: int, seed: int = GSA
     design = {k: meta[k] for k in ("method", "size", "seed", "inputs")}
     columns = ["index", *OUTPUTS]
     with CampaignLog(results_file, _index_key, float_format="%.10g") as log:
-        old = read_json(meta_file, "campaign description")
-        if old is not None and not isinstance(old, dict):
-            raise ParameterError(f"{meta_file}: the campaign description is not a JSON object")
+        old = _read_meta(meta_file)
+        if old is None and log.rows:  # rows whose sample points are unknown: never counted as done
+            raise ParameterError(f"{results_file}: results without the campaign.json they belong to; "
+                                 f"use another directory")
         if old is not None and not samples_file.is_file():
             raise ParameterError(f"{out}: campaign.json without samples.csv; use another directory")
+        if old is not None and {k: old.get(k) for k in ("method", "seed", "inputs")} != \
+                {k: design[k] for k in ("method", "seed", "inputs")}:
+            raise _design_mismatch(out, old, design)
         if old is not None:
-            x = pd.read_csv(samples_file, index_col="index")[[u.key for u in inputs]].to_numpy()
+            x = _read_samples(samples_file, [u.key for u in inputs], old["points"]).to_numpy()
             same = {k: old.get(k) for k in design if k != "size"} == {k: v for k, v in design.items() if k != "size"}
             if same and method in ("sobol", "mc") and size > old["size"]:
                 # a larger Saltelli (Sobol' sequence) or Monte Carlo sample starts with the smaller one: grow it
@@ -415,14 +476,22 @@ def run_campaign(method: str, out_dir: str | Path, *, size: int, seed: int = GSA
 def load_campaign(path: str | Path) -> tuple[dict, pd.DataFrame, pd.DataFrame]:
     """``(metadata, samples, results)`` of a stored campaign, results sorted by point index."""
     path = Path(path)
-    meta = read_json(path / "campaign.json", "campaign description")
-    if not isinstance(meta, dict):
-        raise ParameterError(f"{path}: no campaign here (campaign.json missing or not a JSON object)")
-    samples = pd.read_csv(path / "samples.csv", index_col="index")
+    meta = _read_meta(path / "campaign.json")
+    if meta is None:
+        raise ParameterError(f"{path}: no campaign here (campaign.json missing)")
+    samples = _read_samples(path / "samples.csv", [d["input"] for d in meta["inputs"]], meta["points"])
     header, lines, _, _ = read_rows(path / "results.csv", _index_key)  # a running campaign's last row may be cut
     if not header:
         header = (",".join(["index", *OUTPUTS]) + "\n").encode()
     results = pd.read_csv(io.BytesIO(header + b"".join(lines)), index_col="index").sort_index()
+    missing = [c for c in OUTPUTS if c not in results.columns]
+    if missing:
+        raise ParameterError(f"{path / 'results.csv'}: has no column {missing[0]}; use another directory")
+    try:
+        results = results[list(OUTPUTS)].astype(float)  # a column of whole numbers is read as integers
+    except (TypeError, ValueError):
+        raise ParameterError(f"{path / 'results.csv'}: holds values that are not numbers; "
+                             f"use another directory") from None
     return meta, samples, results
 
 
@@ -452,7 +521,9 @@ def morris_indices(path: str | Path, outputs: Sequence[str] = SENSITIVITY_OUTPUT
     prob = problem(_inputs_of(meta))
     frames = []
     for out in outputs:
-        y = results[out].to_numpy()
+        y = results[out].to_numpy(dtype=float)
+        if not np.all(np.isfinite(y)):
+            raise ParameterError(f"morris: output {out} has non-finite values")
         r = morris.analyze(prob, samples.to_numpy(), y, num_levels=4, conf_level=0.95, num_resamples=1000,
                            seed=seed)
         df = pd.DataFrame({"input": prob["names"], "mu_star": r["mu_star"], "mu_star_conf": r["mu_star_conf"],
@@ -461,6 +532,24 @@ def morris_indices(path: str | Path, outputs: Sequence[str] = SENSITIVITY_OUTPUT
         df.insert(0, "output", out)
         frames.append(df)
     return pd.concat(frames, ignore_index=True)
+
+
+def read_morris_indices(path: str | Path) -> pd.DataFrame:
+    """``morris_indices.csv`` (of :func:`run_all`), or a one-line :class:`ParameterError` saying what is wrong."""
+    def bad(what: str) -> ParameterError:
+        return ParameterError(f"{path}: {what}; rerun the morris campaign")
+
+    try:
+        df = pd.read_csv(path)
+    except (ValueError, pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+        raise bad(f"not a Morris index table ({str(exc).splitlines()[0] if str(exc) else type(exc).__name__})") from None
+    for c in ("output", "input", "mu_star_relative"):
+        if c not in df.columns:
+            raise bad(f"has no column {c}")
+    rel = pd.to_numeric(df["mu_star_relative"], errors="coerce")
+    if df.empty or not np.all(np.isfinite(rel)):
+        raise bad("holds no rows or non-finite mu_star_relative")
+    return df.assign(mu_star_relative=rel.astype(float), input=df["input"].astype(str))
 
 
 def select_influential(morris: pd.DataFrame, threshold: float = GSAConfig.threshold,
@@ -482,7 +571,7 @@ def sobol_indices(path: str | Path, outputs: Sequence[str] = SENSITIVITY_OUTPUTS
     prob = problem(_inputs_of(meta))
     frames = []
     for out in outputs:
-        y = results[out].to_numpy()
+        y = results[out].to_numpy(dtype=float)
         if not np.all(np.isfinite(y)):
             raise ParameterError(f"sobol: output {out} has non-finite values")
         if np.ptp(y) == 0.0:
@@ -573,8 +662,14 @@ def run_all(out_dir: str | Path | None = None, config: GSAConfig | None = None, 
         indices = out / "morris_indices.csv"
         if not indices.is_file():
             raise ParameterError(f"sobol: no Morris screening in {out} (run the morris campaign there first)")
-        chosen = select_influential(pd.read_csv(indices), config.threshold, config.max_sobol_inputs)
+        chosen = select_influential(read_morris_indices(indices), config.threshold, config.max_sobol_inputs)
         by_key = {u.key: u for u in uncertain_inputs()}
+        unknown = [k for k in chosen if k not in by_key]
+        if unknown:
+            raise ParameterError(f"{indices}: names {unknown[0]}, not an uncertain input of this version; "
+                                 f"rerun the morris campaign")
+        if not chosen:
+            raise ParameterError(f"{indices}: no input reaches --threshold {config.threshold:g}; lower it")
         inputs = [by_key[k] for k in chosen]
         extra = {"selection": f"inputs whose Morris mu* reaches {config.threshold:g} x the largest mu* of one of the "
                               f"sensitivity outputs, at most {config.max_sobol_inputs}; the others at their estimates",
