@@ -372,8 +372,19 @@ def _cmd_sweep(args) -> int:
     if auto:
         raise ParameterError(f"{'/'.join(auto)} auto: not available in sweep (the rule's values depend on the swept "
                              f"conditions); run evtms simulate per case")
-    # the base at the first swept value: limits that depend on it (S1 thresholds on the ambient) hold per value
-    base = Scenario(**{**_fields(args, Scenario), field: values[0]})
+    # every swept value checked as simulate checks it (S1 thresholds depend on the ambient)
+    fields, failures = _fields(args, Scenario), []
+    for v in values:
+        try:
+            Scenario(**{**fields, field: v})
+        except ParameterError as exc:
+            failures.append((v, str(exc)))
+    if failures:
+        v, message = failures[0]
+        if len(failures) < len(values) or len({m for _, m in failures}) > 1:  # the swept value matters
+            message = f"--values: at {args.parameter} {format_number(v)}: {message}"
+        raise ParameterError(message)
+    base = Scenario(**{**fields, field: values[0]})
     run = ParallelConfig(**_fields(args, ParallelConfig))
     outputs.check_output_path(args.csv, "--csv")
     check_repeats(base.vehicle, base.cycle, base.repeats)
@@ -452,7 +463,11 @@ def _cmd_map(args) -> int:
                                  f"add it or run --part campaign")
     config = GAConfig(**_fields(args, GAConfig))
     outputs.check_output_path(args.rule_out, "--rule-out")
-    out = _folder(args.out_dir, user_data_dir(), "--out-dir")
+    if args.part == "rule":  # reads the campaign there: nothing to create
+        out = Path(args.out_dir) if args.out_dir else user_data_dir()
+        outputs.check_output_dir(str(out), "--out-dir")
+    else:
+        out = _folder(args.out_dir, user_data_dir(), "--out-dir")
     tty = sys.stderr.isatty()
     if args.part in ("all", "verify"):
         files = whr_map.write_verification(seeds=range(args.seeds), config=config, workers=args.workers,

@@ -85,4 +85,8 @@ def parameter_set(name: str) -> ThermalConfig:
 
 @functools.lru_cache(maxsize=1)
 def _calibrated_config() -> ThermalConfig:
-    return ThermalConfig.from_mapping(calibrated_mapping())
+    try:
+        return ThermalConfig.from_mapping(calibrated_mapping())
+    except ParameterError as exc:  # an unknown name or a value outside its bounds: name the file
+        raise ParameterError(f"{data_file(CALIBRATED_FILE_NAME)}: {exc}; reinstall evtms or rerun "
+                             f"'evtms calibrate'") from None

@@ -404,12 +404,13 @@ def rule_choice(strategy: str, temp_amb_celsius: float, cycle: str, repeats: int
     evtms.ParameterError
         ``strategy`` has no genes, ``cycle`` is not in the map (e.g. ``parked``), or the rule file is missing.
     """
+    source = f"{RULE_FILE}" if rule is None else "the rule"
     rule = load_rule() if rule is None else rule
     if strategy not in STRATEGIES:
         raise ParameterError(f"auto WHR parameters apply to --whr S1 or S2, not {strategy}")
     missing = [g for g in GENE_NAMES[strategy] if g not in rule["coefficients"]]
     if missing:
-        raise ParameterError(f"auto WHR parameters: the rule has no coefficients for --whr {strategy} "
+        raise ParameterError(f"auto WHR parameters: {source} has no coefficients for --whr {strategy} "
                              f"({', '.join(missing)}); refit it with 'evtms map --part rule'")
     feats = rule["cycles"].get(cycle)
     if feats is None:

@@ -505,8 +505,9 @@ def _check_design(log, config: GAConfig, objective: str) -> dict:
         raise ParameterError(f"{meta_file}: the campaign design is not a JSON object")
     from_rows = {k: sorted({r[k] for r in log.rows}) for k in wanted if log.rows and k in log.header}
     check_design(log.path, from_rows, wanted, _DESIGN_FLAGS)
-    check_design(meta_file, stored or {}, wanted, _DESIGN_FLAGS)
-    if stored is not None and "versions" in stored:
+    if log.rows:  # a design left beside a removed or emptied file binds nothing
+        check_design(meta_file, stored or {}, wanted, _DESIGN_FLAGS)
+    if log.rows and stored is not None and "versions" in stored:
         versions = stored["versions"]
     else:  # a new campaign, or rows made before their design was recorded
         versions = "not recorded" if log.rows else package_versions()
