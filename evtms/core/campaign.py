@@ -72,13 +72,19 @@ def _say(message: str) -> None:
 class CampaignLock:
     """``<path>.lock`` held with ``fcntl.flock`` while a campaign writes ``path`` (a context manager).
 
+    The lock file sits beside the file ``path`` resolves to (symbolic links followed), so every
+    name of one campaign file takes one lock.
+
     Raises :class:`~evtms.core.parameters.ParameterError` (one line) when another live process
     holds it.  The lock file is removed on release.
     """
 
     def __init__(self, path: str | os.PathLike):
         self.path = Path(path)
-        self.file = self.path.with_name(self.path.name + ".lock")
+        # beside the file itself: a campaign reached through a symbolic link (of the file or of a folder
+        # on the way) takes the same lock as one given the real path
+        real = Path(os.path.realpath(self.path))
+        self.file = real.with_name(real.name + ".lock")
         self._fd: int | None = None
 
     @property

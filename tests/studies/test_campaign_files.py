@@ -532,3 +532,61 @@ def test_gsa_interrupted_is_one_line_and_resumes_to_every_point_once(tmp_path, m
     assert list(results.index) == list(samples.index) == list(range(5))
     with campaign.CampaignLock(tmp_path / "mc" / "results.csv"):  # a second campaign on the folder
         _one_line(capsys, argv, "another campaign")
+
+
+# --------------------------------------------------------------------------- more rows
+def test_every_name_of_a_campaign_file_takes_one_lock(tmp_path):
+    (tmp_path / "real").mkdir()
+    (tmp_path / "via").symlink_to(tmp_path / "real")
+    with campaign.CampaignLock(tmp_path / "real" / "log.csv") as lock:
+        assert lock.file == tmp_path / "real" / "log.csv.lock"
+        with pytest.raises(ParameterError, match="another campaign"):
+            campaign.CampaignLock(tmp_path / "via" / "log.csv").acquire()
+    with campaign.CampaignLock(tmp_path / "via" / "log.csv") as lock:  # free again once released
+        assert lock.file == tmp_path / "real" / "log.csv.lock"
+
+
+def test_a_design_beside_a_removed_map_binds_nothing(tmp_path, monkeypatch):
+    monkeypatch.setattr(whr_map, "_run_cells", _fake_cells)
+    path = tmp_path / "map.csv"
+    whr_map.run_campaign(path, [("S1", -5, "udds", "cold1")], TINY, progress=False)
+    path.unlink()  # a fresh start; the design file stays
+    df = whr_map.run_campaign(path, [("S1", -5, "udds", "cold1")], TINY.replace(seed=4), progress=False)
+    assert list(df["seed"]) == [4] and json.loads(whr_map.design_file(path).read_text())["seed"] == 4
+    with pytest.raises(ParameterError, match="seed 4, not 3"):
+        whr_map.run_campaign(path, [("S1", -5, "udds", "cold2")], TINY, progress=False)
+
+
+def test_gsa_results_without_their_design_never_count_as_done(tmp_path, fake_gsa):
+    out = tmp_path / "mc"
+    gsa.run_campaign("mc", out, size=4, seed=1, inputs=fake_gsa, backend="serial", limit=2)
+    (out / "campaign.json").unlink()
+    before = (out / "results.csv").read_bytes()
+    with pytest.raises(ParameterError, match="results without the campaign.json they belong to"):
+        gsa.run_campaign("mc", out, size=4, seed=2, inputs=fake_gsa, backend="serial")
+    assert (out / "results.csv").read_bytes() == before
+
+
+def test_gsa_outputs_of_whole_numbers_are_analysed_as_floats(tmp_path, monkeypatch, fake_gsa):
+    """``%.10g`` writes 3.0 as 3: the analysis must not see an integer column (SALib refuses one)."""
+    monkeypatch.setattr(gsa, "_evaluate_point", lambda item: {"index": item[0], **dict.fromkeys(gsa.OUTPUTS,
+                                                                                                 float(item[0]))})
+    out = tmp_path / "morris"
+    gsa.run_campaign("morris", out, size=2, seed=1, inputs=fake_gsa, backend="serial")
+    _, _, results = gsa.load_campaign(out)
+    assert all(dtype.kind == "f" for dtype in results.dtypes)
+    assert len(gsa.morris_indices(out)) == len(gsa.SENSITIVITY_OUTPUTS) * len(fake_gsa)
+
+
+def test_gsa_batches_are_a_few_points_per_worker(tmp_path, monkeypatch, fake_gsa):
+    sizes = []
+
+    class Recording(gsa.Executor):
+        def map(self, fn, items, **kw):
+            items = list(items)
+            sizes.append(len(items))
+            return [fn(it) for it in items]
+
+    monkeypatch.setattr(gsa, "Executor", Recording)
+    gsa.run_campaign("mc", tmp_path / "mc", size=20, seed=1, inputs=fake_gsa, backend="processes", workers=2)
+    assert sum(sizes) == 20 and max(sizes) == gsa.CHUNK * 2  # an interruption loses at most one batch
