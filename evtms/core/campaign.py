@@ -265,6 +265,14 @@ def _split(line: bytes) -> list[str] | None:
     return rows[0] if len(rows) == 1 else None
 
 
+def _check_regular(path: str | os.PathLike, what: str) -> None:
+    """:class:`ParameterError` when ``path`` exists but is no regular file (a folder, or a FIFO that would block)."""
+    st = os.stat(path)  # FileNotFoundError passes to the caller
+    if not stat.S_ISREG(st.st_mode):
+        kind = "a folder" if stat.S_ISDIR(st.st_mode) else "not a regular file"
+        raise ParameterError(f"{path}: is {kind}; expected {what} (move it away or use another folder)")
+
+
 def read_rows(path: str | os.PathLike, key: Callable[[dict], Hashable]) -> tuple[bytes, list[bytes], list[dict], list[str]]:
     """The complete rows of a campaign log: ``(header line, row lines, rows as dicts, what was discarded)``.
 
@@ -275,9 +283,12 @@ def read_rows(path: str | os.PathLike, key: Callable[[dict], Hashable]) -> tuple
     format: :class:`ParameterError`, and nothing is discarded.
     """
     try:
+        _check_regular(path, "a campaign CSV")
         data = Path(path).read_bytes()
     except FileNotFoundError:
         return b"", [], [], []
+    except OSError as exc:
+        raise ParameterError(f"{path}: cannot read the campaign ({exc.strerror or exc})") from None
     if not data:
         return b"", [], [], []
     lines = data.split(b"\n")
@@ -491,6 +502,7 @@ def package_versions(packages: Iterable[str] = ("evtms", "numpy", "pandas", "fas
 def read_json(path: str | os.PathLike, what: str) -> Any:
     """JSON of ``path`` (``None`` if missing), or :class:`ParameterError` naming the file and what is wrong."""
     try:
+        _check_regular(path, f"the {what} (JSON)")
         text = Path(path).read_text(encoding="utf-8")
     except FileNotFoundError:
         return None

@@ -415,3 +415,26 @@ def test_an_interrupted_gsa_campaign_is_one_line_and_resumes_to_every_point_once
     assert not [q.name for q in tmp_path.rglob("*") if q.name.endswith((".tmp", ".lock"))]
     _, _, res = gsa.load_campaign(tmp_path / "mc")
     assert list(res.index) == list(range(kept))
+
+
+@pytest.mark.parametrize("command,name,kind", [
+    ("map", whr_map.MAP_FILE.name, "folder"), ("map", whr_map.MAP_FILE.name, "fifo"),
+    ("map", "whr_map.campaign.json", "folder"), ("gsa", "mc/results.csv", "fifo"), ("gsa", "mc/campaign.json", "fifo"),
+])
+def test_a_campaign_file_that_is_no_regular_file_is_one_line_not_a_hang(tmp_path, capsys, fake_gsa, monkeypatch,
+                                                                        command, name, kind):
+    monkeypatch.setattr(whr_map, "_run_cells", lambda *a, **k: pytest.fail("nothing may run"))
+    target = tmp_path / name
+    target.parent.mkdir(exist_ok=True)
+    if name.endswith(".campaign.json"):
+        shutil.copy(whr_map.MAP_FILE, tmp_path / whr_map.MAP_FILE.name)
+    if kind == "folder":
+        target.mkdir()
+    else:
+        os.mkfifo(target)  # reading it would block for ever
+    argv = (["map", "--part", "campaign", "--ambients", "-5", "--out-dir", str(tmp_path)] if command == "map" else
+            ["gsa", "mc", "--mc-n", "4", "--backend", "serial", "--out-dir", str(tmp_path)])
+    before = _snapshot(tmp_path) if kind == "folder" else None
+    _one_line(capsys, argv, f"{target}: is {'a folder' if kind == 'folder' else 'not a regular file'}; expected")
+    if before is not None:
+        assert _snapshot(tmp_path) == before
