@@ -89,7 +89,7 @@ SENSITIVITY_OUTPUTS = ("range_reduction_summer_percent", "range_reduction_winter
                        "savings_s1_percent", "savings_s2_percent")
 
 #: Points per worker in one batch sent to the workers (a batch's rows are written when it is back).
-CHUNK = 4
+CHUNK = 16
 _STORED = "evtms choice (the stored campaigns in data/uncertainty)"
 
 

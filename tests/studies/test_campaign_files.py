@@ -588,5 +588,6 @@ def test_gsa_batches_are_a_few_points_per_worker(tmp_path, monkeypatch, fake_gsa
             return [fn(it) for it in items]
 
     monkeypatch.setattr(gsa, "Executor", Recording)
-    gsa.run_campaign("mc", tmp_path / "mc", size=20, seed=1, inputs=fake_gsa, backend="processes", workers=2)
-    assert sum(sizes) == 20 and max(sizes) == gsa.CHUNK * 2  # an interruption loses at most one batch
+    n = 5 * gsa.CHUNK
+    gsa.run_campaign("mc", tmp_path / "mc", size=n, seed=1, inputs=fake_gsa, backend="processes", workers=2)
+    assert sum(sizes) == n and max(sizes) == gsa.CHUNK * 2 < n  # an interruption loses at most one batch
