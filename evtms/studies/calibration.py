@@ -328,4 +328,5 @@ def s2_optimum(thermal: Any = None, q_values: Sequence[float] | None = None) -> 
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit("the calibration runs with: evtms calibrate (see evtms calibrate --help)")
+    print("the calibration runs with: evtms calibrate (see evtms calibrate --help)", file=sys.stderr)
+    sys.exit(2)

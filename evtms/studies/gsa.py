@@ -687,4 +687,5 @@ def run_all(out_dir: str | Path | None = None, config: GSAConfig | None = None, 
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit("the campaigns run with: evtms gsa {morris,sobol,mc,all} (see evtms gsa --help)")
+    print("the campaigns run with: evtms gsa {morris,sobol,mc,all} (see evtms gsa --help)", file=sys.stderr)
+    sys.exit(2)
