@@ -487,7 +487,7 @@ def _cmd_map(args) -> int:
               f"({df.attrs['wall_time_seconds']:.0f} s wall for this run)")
     if args.part in ("all", "rule"):
         path = out / whr_map.MAP_FILE.name
-        campaign = whr_map.read_campaign(path)
+        campaign = whr_map.read_campaign(path, finished=True)
         if campaign.empty:
             raise ParameterError(f"--part rule: no campaign results in {path} (run --part campaign first)")
         whr_map.check_rule_inputs(campaign, f"the campaign in {path}")

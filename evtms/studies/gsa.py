@@ -542,7 +542,8 @@ def read_morris_indices(path: str | Path) -> pd.DataFrame:
     try:
         df = pd.read_csv(path)
     except (ValueError, pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
-        raise bad(f"not a Morris index table ({str(exc).splitlines()[0] if str(exc) else type(exc).__name__})") from None
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise bad(f"not a Morris index table ({reason})") from None
     for c in ("output", "input", "mu_star_relative"):
         if c not in df.columns:
             raise bad(f"has no column {c}")

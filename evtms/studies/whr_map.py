@@ -58,7 +58,7 @@ import numpy as np
 import pandas as pd
 
 from evtms.core import paper
-from evtms.core.campaign import CampaignLog, check_design, package_versions, read_json, read_rows, replace_files, replace_text
+from evtms.core.campaign import CampaignLock, CampaignLog, check_design, package_versions, read_json, read_rows, replace_files, replace_text
 from evtms.model.cosim import HEAT_PUMP_POWER_COMPONENTS, comfort_excess_kelvin, kelvin_hours, tms_power_averages
 from evtms.core.parameters import ParameterError
 from evtms.core.paths import DATA_DIR, user_data_dir
@@ -514,8 +514,20 @@ def _check_design(log, config: GAConfig, objective: str) -> dict:
     return {**wanted, "versions": versions}
 
 
-def read_campaign(path: str | os.PathLike) -> pd.DataFrame:
-    """The complete rows of a campaign file (an incomplete last row, e.g. of a running campaign, left out)."""
+def read_campaign(path: str | os.PathLike, *, finished: bool = False) -> pd.DataFrame:
+    """The complete rows of a campaign file (an incomplete last row, e.g. of a running campaign, left out).
+
+    ``finished``: refuse (one line, :class:`ParameterError`) while a campaign writes the file, so a
+    rule is never fitted on a campaign still running (the lock is taken while the file is read; in a
+    folder where no lock can be created, no campaign can write either).
+    """
+    if finished:
+        try:
+            with CampaignLock(path):
+                return read_campaign(path)
+        except ParameterError as exc:
+            if "another campaign" in str(exc) or os.access(Path(path).parent, os.W_OK):
+                raise
     header, lines, _, _ = read_rows(path, _row_key)
     if not header:
         return pd.DataFrame(columns=list(_CELL_KEYS))

@@ -438,3 +438,12 @@ def test_a_campaign_file_that_is_no_regular_file_is_one_line_not_a_hang(tmp_path
     _one_line(capsys, argv, f"{target}: is {'a folder' if kind == 'folder' else 'not a regular file'}; expected")
     if before is not None:
         assert _snapshot(tmp_path) == before
+
+
+def test_the_rule_is_never_fitted_on_a_campaign_still_running(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(whr_map, "evaluate_rules", lambda *a, **k: pytest.fail("nothing may be evaluated"))
+    path = _shipped_copy(tmp_path)
+    before = _snapshot(tmp_path)
+    with campaign.CampaignLock(path):  # the campaign is still writing
+        _one_line(capsys, ["map", "--part", "rule", "--out-dir", str(tmp_path)], "another campaign")
+    assert _snapshot(tmp_path) == before
