@@ -286,7 +286,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help=f"thermal management on the grid for {year_study.PRECONDITION_SECONDS / 60:g} min before "
                         "the first trip of each day")
     y.add_argument("--occupants", type=int, default=1, metavar="N", help="persons on board (0-5, default 1)")
-    y.add_argument("--days", type=int, default=365, metavar="N", help="days from 1 January (1-365, default 365)")
+    y.add_argument("--days", type=int, default=365, metavar="N", help="days to drive (1-365, default 365)")
+    y.add_argument("--first-day", type=int, default=1, metavar="N",
+                   help="day of the year to start on (1 = 1 January, default; the year wraps round)")
     y.add_argument("--json", action="store_true", help="print the summary (with the 12 monthly records) as JSON")
     y.add_argument("--csv", metavar="PATH", default=None, type=_nonempty("--csv"), help="write the monthly table")
     y.add_argument("--trips", metavar="PATH", default=None, type=_nonempty("--trips"),
@@ -584,6 +586,8 @@ def _cmd_year(args) -> int:
         raise ParameterError(f"--occupants {args.occupants} is outside the allowed range [0, 5] persons")
     if not 1 <= args.days <= 365:
         raise ParameterError(f"--days {args.days} is outside the allowed range [1, 365] days")
+    if not 1 <= args.first_day <= 365:
+        raise ParameterError(f"--first-day {args.first_day} is outside the allowed range [1, 365]")
     Scenario(vehicle=args.vehicle, whr="S0")  # the vehicle exists
     try:
         read_typical_year(args.weather)
@@ -605,7 +609,7 @@ def _cmd_year(args) -> int:
         warnings.simplefilter("always", VehicleWarning)
         result = year_study.simulate_year(args.weather, vehicle=args.vehicle, schedule=schedule, whr=args.whr,
                                           precondition=args.precondition == "on", occupants=args.occupants,
-                                          days=args.days, progress=progress)
+                                          days=args.days, first_day=args.first_day, progress=progress)
     if bar is not None:
         bar.close()
     for message in sorted({str(w.message) for w in caught}):

@@ -667,7 +667,8 @@ def park(initial, time_seconds, temp_amb_celsius, solar_direct, solar_diffuse, h
 
     The same component equations as :func:`_loop` with no supply air, no coolant flow and no current
     (cabin Eqs. 1-11 with ``cabin_parked``, the cabin constants with the electronics off; the pack's
-    Eq. 15 and its coolant loop; the drive unit's natural convection, :func:`evtms.components.motor.motor_parked_step`,
+    Eq. 15, its coolant loop taking the pack's temperature (the coolant and cold plates sit in the pack, a few
+    per cent of its heat capacity); the drive unit's natural convection, :func:`evtms.components.motor.motor_parked_step`,
     which Eqs. 17-20 lack without coolant flow), integrated in steps of at
     most 1 s between the weather samples ``time_seconds`` (values held over each interval).  The
     cabin's humidity does not change (no people, no ventilation), bounded by saturation at the cabin
@@ -693,10 +694,9 @@ def park(initial, time_seconds, temp_amb_celsius, solar_direct, solar_diffuse, h
             rc = cabin_step(t_sh, t_m, t_cab, t_amb, 0.0, solar_direct[i - 1], solar_diffuse[i - 1], 0, 0.0, t_cab,
                             dt, cabin_parked)
             t_sh, t_m, t_cab = rc.temp_shell_kelvin, rc.temp_interior_kelvin, rc.temp_cabin_kelvin
-            rb = battery_step(t_bat, 0.0, 0.0, t_amb, 0.0, 0.0, t_loop, dt, bc)
-            t_loop = coolant_loop_step(t_loop, 0.0, rb.q_coolant_watts, dt, bc)
-            t_bat = rb.temp_battery_kelvin
+            t_bat = battery_step(t_bat, 0.0, 0.0, t_amb, 0.0, 0.0, t_loop, dt, bc).temp_battery_kelvin
             t_mot = motor_parked_step(t_mot, t_amb, dt, mc)
+        t_loop = t_bat  # without flow the loop's coolant and cold plates sit in the pack and take its temperature
         if humid:
             w_sat = humidity_ratio_saturation_kilograms_per_kilogram(t_cab - KELVIN, pressure_pascals)
             if w_cab > w_sat:

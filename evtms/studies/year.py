@@ -134,10 +134,11 @@ def read_schedule(path) -> tuple[Trip, ...]:
     trips = []
     for k, row in table.iterrows():
         try:
-            trips.append(Trip(str(row["days"]).strip(), _parse_time(row["start"]), str(row["cycle"]).strip(),
-                              int(str(row["repeats"]).strip())))
+            start, repeats = _parse_time(row["start"]), int(str(row["repeats"]).strip())
         except (ValueError, TypeError):
             raise ParameterError(f"schedule {path}, row {k + 2}: start must be HH:MM and repeats an integer") from None
+        try:
+            trips.append(Trip(str(row["days"]).strip(), start, str(row["cycle"]).strip(), repeats))
         except ParameterError as exc:
             raise ParameterError(f"schedule {path}, row {k + 2}: {str(exc).removeprefix('schedule: ')}") from None
     if not trips:
@@ -211,7 +212,7 @@ def _trip_scenario(base: Scenario, trip: Trip, temp_amb_celsius: float) -> Scena
 
 def simulate_year(weather, *, vehicle: str = "model3-sr", schedule: Sequence[Trip] | None = None,
                   whr: str = "S0", precondition: bool = False, occupants: int = 1,
-                  battery_policy: str = "paper", thermal=None, days: int = 365,
+                  battery_policy: str = "paper", thermal=None, days: int = 365, first_day: int = 1,
                   progress: Callable[[int, int], None] | None = None) -> YearResult:
     """Drive a year (or its first ``days``) in a typical-year climate.
 
@@ -233,7 +234,10 @@ def simulate_year(weather, *, vehicle: str = "model3-sr", schedule: Sequence[Tri
     thermal : optional
         Overrides of the vehicle's thermal set (as :func:`evtms.simulate`).
     days : int
-        Days from 1 January (1-365).
+        Days to drive (1-365), from ``first_day``.
+    first_day : int
+        Day of the year the run starts on (1 = 1 January, ... 365 = 31 December); the typical year wraps
+        round from 31 December to 1 January.
     progress : callable, optional
         ``progress(done_days, days)`` after each day.
 
@@ -243,6 +247,8 @@ def simulate_year(weather, *, vehicle: str = "model3-sr", schedule: Sequence[Tri
     """
     if not (1 <= int(days) <= 365):
         raise ParameterError(f"days = {days!r} is outside [1, 365]")
+    if not (1 <= int(first_day) <= 365):
+        raise ParameterError(f"first_day = {first_day!r} is outside [1, 365]")
     schedule = tuple(sorted(schedule or DEFAULT_SCHEDULE, key=lambda t: t.start_hours))
     genes = {} if whr == "S0" else ({"temp_whr_on_celsius": "auto", "temp_whr_off_celsius": "auto"} if whr == "S1"
                                     else {"q_whr_watts": "auto"})
@@ -263,7 +269,8 @@ def simulate_year(weather, *, vehicle: str = "model3-sr", schedule: Sequence[Tri
     t_last: pd.Timestamp | None = None
     soc = math.nan
     for d in range(int(days)):
-        day = day0 + pd.Timedelta(days=d)
+        day_index = (int(first_day) - 1 + d) % 365
+        day = day0 + pd.Timedelta(days=day_index)
         first_today = True
         for trip in schedule:
             if not trip.runs_on(day.weekday()):
@@ -299,7 +306,7 @@ def simulate_year(weather, *, vehicle: str = "model3-sr", schedule: Sequence[Tri
             e_no = float(cosim.time_integrals(th.pwr_battery_chemical_no_tms_watts[None, :], t)[0])
             s = th.summary
             rows.append({
-                "month": int(start.month), "day_of_year": d + 1, "start": start.strftime("%Y-%m-%d %H:%M"),
+                "month": int(start.month), "day_of_year": day_index + 1, "start": start.strftime("%Y-%m-%d %H:%M"),
                 "cycle": trip.cycle, "repeats": int(trip.repeats),
                 "temp_amb_mean_celsius": temp_mean,
                 "distance_km": float(trace.distance_meters[-1]) / 1e3,
