@@ -1639,3 +1639,64 @@ def plot_vehicle_comparison(df, title: str = "The cars FASTSim ships: 2×WLTC Cl
     fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.02), ncol=max(len(cars), 1),
                fontsize="small")
     return fig, axes
+
+
+_MONTHS = "JFMAMJJASOND"
+
+
+def plot_year_monthly(monthly, variant: str = "S0", title: str = "A typical year per climate"):
+    """Monthly energy per distance (A), range reduction (B), cabin latent load (C) and defrost energy (D), one line
+    per climate, from :func:`evtms.studies.year.year_campaign`'s monthly table (rows of ``variant``)."""
+    d = monthly[monthly["variant"] == variant]
+    climates = list(dict.fromkeys(d["climate"]))
+    colors = dict(zip(climates, sns_palette(max(len(climates), 1))))
+    fig, axes = _subplots(2, 2, figsize=(11.0, 7.0), sharex=True)
+    panels = (("energy_kwh_per_100km", 1.0, "pack energy [kWh/100 km]", "Energy per distance", "A"),
+              ("range_reduction_percent", 1.0, "range reduction by the TMS [%]", "Range reduction", "B"),
+              ("load_cabin_latent_avg_watts", 1.0, "latent load while driving [W]", "Cabin latent load", "C"),
+              ("energy_defrost_kwh", 1.0, "defrost energy [kWh per month]", "Outdoor-coil defrost", "D"))
+    for ax, (column, scale, ylabel, panel, letter) in zip(axes.flat, panels):
+        for c in climates:
+            m = d[d["climate"] == c].sort_values("month")
+            ax.plot(m["month"], m[column] * scale, marker="o", color=colors[c], label=c)
+        ax.set_ylabel(ylabel)
+        ax.set_title(panel)
+        ax.set_ylim(bottom=0.0)
+        ax.set_xticks(range(1, 13), list(_MONTHS))
+        panel_letter(ax, letter)
+    for ax in axes[1]:
+        ax.set_xlabel("month")
+    axes[0, 0].legend(fontsize="small")
+    fig.suptitle(title, y=1.0)
+    fig.tight_layout()
+    return fig, axes
+
+
+def plot_year_variants(annual, title: str = "What pays where: a year per climate and choice"):
+    """Annual pack energy per distance (A) and range reduction (B) per climate (groups) and variant (bars), from
+    :func:`evtms.studies.year.year_campaign`'s annual table; the preconditioning's grid energy is printed on its bar."""
+    climates = list(dict.fromkeys(annual["climate"]))
+    variants = list(dict.fromkeys(annual["variant"]))
+    colors = dict(zip(variants, sns_palette(max(len(variants), 1))))
+    fig, axes = _subplots(1, 2, figsize=(12.0, 4.8))
+    width = 0.8 / max(len(variants), 1)
+    for ax, column, ylabel, panel, letter in (
+            (axes[0], "energy_kwh_per_100km", "pack energy [kWh/100 km]", "Annual energy per distance", "A"),
+            (axes[1], "range_reduction_percent", "range reduction by the TMS [%]", "Annual range reduction", "B")):
+        for k, v in enumerate(variants):
+            rows = annual[annual["variant"] == v].set_index("climate").reindex(climates)
+            x = np.arange(len(climates)) + (k - (len(variants) - 1) / 2) * width
+            bars = ax.bar(x, rows[column].to_numpy(float), width, color=colors[v], label=v)
+            if column == "energy_kwh_per_100km" and "energy_precondition_grid_kwh" in rows:
+                for b, grid in zip(bars, rows["energy_precondition_grid_kwh"].to_numpy(float)):
+                    if grid > 0:
+                        ax.annotate(f"+{grid:.0f} kWh grid", (b.get_x() + b.get_width() / 2, b.get_height()),
+                                    ha="center", va="bottom", fontsize="x-small", rotation=90)
+        ax.set_xticks(range(len(climates)), climates)
+        ax.set_ylabel(ylabel)
+        ax.set_title(panel)
+        panel_letter(ax, letter)
+    axes[1].legend(fontsize="small")
+    fig.suptitle(title, y=1.0)
+    fig.tight_layout()
+    return fig, axes

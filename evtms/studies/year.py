@@ -48,11 +48,12 @@ from evtms.components.humid_air import humidity_ratio_kilograms_per_kilogram, \
 from evtms.core.parameters import ParameterError, cached_constants
 from evtms.model import climate, cosim
 from evtms.model.cycles import CYCLES
+from evtms.model.parallel import map_parallel
 from evtms.model.scenario import Scenario
 from evtms.model.simulation import thermal_config_for, trace_for
 
 __all__ = ["Trip", "DEFAULT_SCHEDULE", "PRECONDITION_SECONDS", "DAY_TYPES", "read_schedule", "simulate_year",
-           "YearResult", "MONTHLY_COLUMNS"]
+           "YearResult", "MONTHLY_COLUMNS", "VARIANTS", "year_campaign"]
 
 #: Day types of a schedule: every day, Monday-Friday, Saturday, Sunday.
 DAY_TYPES = ("daily", "weekday", "saturday", "sunday")
@@ -201,6 +202,19 @@ class _YearWeather:
         return times - t0_seconds, self.at(0.0, times)
 
 
+_GRIDS: dict[tuple, "_YearWeather"] = {}
+
+
+def _year_weather(year: pd.DataFrame) -> "_YearWeather":
+    """The year's weather grid, built once per process for each distinct typical year (keyed by its content)."""
+    key = (year.attrs.get("climate"), int(pd.util.hash_pandas_object(year, index=True).sum()))
+    if key not in _GRIDS:
+        if len(_GRIDS) >= 4:
+            _GRIDS.pop(next(iter(_GRIDS)))
+        _GRIDS[key] = _YearWeather(year)
+    return _GRIDS[key]
+
+
 def _departure_humidity(state: cosim.InitialState, w_amb: float, pressure: float) -> cosim.InitialState:
     w_sat = humidity_ratio_saturation_kilograms_per_kilogram(state.temp_cabin_kelvin - KELVIN, pressure)
     return state._replace(humidity_ratio_cabin_kilograms_per_kilogram=min(w_amb, w_sat))
@@ -260,7 +274,7 @@ def simulate_year(weather, *, vehicle: str = "model3-sr", schedule: Sequence[Tri
                     thermal_management="on", altitude_meters=altitude)
     if whr != "S0":
         Scenario(vehicle=vehicle, whr=whr, season="winter", **genes)  # the architecture allows it (one-line error)
-    grid = _YearWeather(year)
+    grid = _year_weather(year)
     config, tset, warning = thermal_config_for(base, thermal)
     tz = site.tz
     day0 = pd.Timestamp(climate.REFERENCE_YEAR, 1, 1, tz=tz)
@@ -440,3 +454,50 @@ def _year_summary(trips, monthly, year, vehicle, set_name, warning, whr, precond
         "monthly": [{k: (int(v) if k in ("month", "trips") else float(v)) for k, v in r.items()}
                     for r in monthly.to_dict("records")],
     }
+
+
+#: What a year campaign compares, by name: keyword arguments of :func:`simulate_year` beside the climate.
+VARIANTS: dict[str, dict[str, Any]] = {
+    "S0": {},
+    "S1 (rule)": {"whr": "S1"},
+    "S2 (rule)": {"whr": "S2"},
+    "S0, cold-only PTC": {"battery_policy": "cold-only"},
+    "S0, preconditioned": {"precondition": True},
+}
+
+
+def _year_job(job) -> tuple[dict[str, Any], pd.DataFrame]:
+    """One year of a campaign (a top-level function: it runs in worker processes)."""
+    c, v, vehicle, days, first_day = job
+    r = simulate_year(c, vehicle=vehicle, days=days, first_day=first_day, **VARIANTS[v])
+    annual = {"climate": c, "variant": v, "vehicle": vehicle,
+              **{k: val for k, val in r.summary.items()
+                 if k != "vehicle" and (isinstance(val, (int, float, str, bool)) or val is None)}}
+    return annual, r.monthly.assign(climate=c, variant=v, vehicle=vehicle)
+
+
+def year_campaign(climates: Sequence[str], variants: Sequence[str] = ("S0",), *,
+                  vehicles: Sequence[str] = ("model3-sr",), days: int = 365, first_day: int = 1,
+                  backend: str = "processes", workers: int | None = None, dask_address: str | None = None,
+                  progress: bool = False) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Years for every climate, vehicle and variant (:data:`VARIANTS`): the annual summaries and the monthly tables.
+
+    The years run in parallel (:func:`evtms.model.parallel.map_parallel`: ``serial``, ``processes`` or ``dask``).
+
+    Returns
+    -------
+    tuple of pandas.DataFrame
+        ``(annual, monthly)``: one row per climate, vehicle and variant (``climate``, ``variant``, ``vehicle`` and
+        the scalar keys of :func:`simulate_year`'s summary), and the monthly tables stacked with the same three
+        columns.
+    """
+    unknown = [v for v in variants if v not in VARIANTS]
+    if unknown:
+        raise ParameterError(f"year campaign: unknown variant(s) {', '.join(unknown)}; known: {', '.join(VARIANTS)}")
+    for c in climates:
+        climate.read_typical_year(c)  # every climate readable before any work
+    jobs = [(c, v, car, int(days), int(first_day)) for c in climates for car in vehicles for v in variants]
+    results = map_parallel(_year_job, jobs, backend=backend, workers=workers, dask_address=dask_address,
+                           progress=progress, description="years")
+    return (pd.DataFrame([a for a, _ in results]),
+            pd.concat([m for _, m in results], ignore_index=True))

@@ -21,6 +21,7 @@ EXPECTED = {
     "08": ["08_morris", "08_sobol", "08_intervals", "08_calibration_residuals"],
     "07": ["07_s1_landscape", "07_s2_scan", "07_whr_map", "07_steady_state", "07_rule_penalty"],
     "09": ["09_vehicles"],
+    "10": ["10_real_year_monthly", "10_real_year_variants"],
 }
 
 
