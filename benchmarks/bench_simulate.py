@@ -31,6 +31,7 @@ Usage: ``make bench`` or ``.venv/bin/python benchmarks/bench_simulate.py [--runs
    processes (run as ``python -m evtms``, what the console script calls) against a bare
    ``python -c "import numpy"`` process, medians of several.
 7. Optional (``--only exact``): the tabulated refrigerant path against the exact CoolProp path.
+8. Optional (``--only year``): a simulated year (``evtms year --weather greensboro``), in-process and as a process.
 
 Times in 1-3 and 5 are CPU time of the benchmark process (``time.process_time``; every run is
 single-threaded), which other processes on a shared machine inflate far less than wall time (they
@@ -44,6 +45,7 @@ import argparse
 import json
 import random
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -54,6 +56,7 @@ import _measure  # noqa: E402  (the benchmarks' own helpers, next to this file)
 
 import evtms  # noqa: E402
 from evtms.model import cosim  # noqa: E402
+from evtms.studies.year import simulate_year  # noqa: E402
 
 CASES = {
     "winter S0": evtms.Scenario(season="winter"),
@@ -312,6 +315,19 @@ def exact_path() -> dict:
     return out
 
 
+def year() -> dict:
+    """A simulated year (Greensboro, Model 3 SR, S0, the default schedule): in-process with warm caches, and as a
+    whole ``evtms year --json`` process (its drive traces cached by the in-process runs)."""
+    first_cpu, first_wall = _time(lambda: simulate_year("greensboro"))  # builds the missing drive traces
+    cpu, wall = _time(lambda: simulate_year("greensboro"))
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "evtms", "year", "--weather", "greensboro", "--json"], check=True,
+                   capture_output=True)
+    process_wall = time.perf_counter() - t0
+    return {"first_cpu_seconds": first_cpu, "first_wall_seconds": first_wall, "warm_cpu_seconds": cpu,
+            "warm_wall_seconds": wall, "process_wall_seconds": process_wall}
+
+
 # report ----------------------------------------------------------------------------------------
 def _table(rows: list[tuple], head: tuple) -> list[str]:
     w = [max(len(str(x)) for x in col) for col in zip(head, *rows)]
@@ -379,12 +395,17 @@ def report(res: dict) -> str:
         lines += ["", "7. tabulated against exact CoolProp path (TMS energy)"]
         lines += [f"   {k:10s} difference {v['difference_percent']:+.4f} %, exact run {v['exact_run_cpu_seconds']:.2f} s CPU"
                   for k, v in res["exact"].items()]
-    lines += ["", "not measured (no such entry point yet): a batched evtms.simulate_many, a year simulation"]
+    if "year" in res:
+        y = res["year"]
+        lines += ["", "8. a simulated year (Greensboro, S0, 574 trips, humid air, parking)",
+                  f"   first in this process (builds missing traces) {y['first_cpu_seconds']:.1f} s CPU, "
+                  f"{y['first_wall_seconds']:.1f} s wall; warm {y['warm_cpu_seconds']:.1f} s CPU, "
+                  f"{y['warm_wall_seconds']:.1f} s wall; whole `evtms year --json` process {y['process_wall_seconds']:.1f} s wall"]
     return "\n".join(lines)
 
 
 SECTIONS = ("warm", "fastsim", "per_step", "memory", "campaigns", "startup")
-OPTIONAL = ("exact",)  # run only when named in --only
+OPTIONAL = ("exact", "year")  # run only when named in --only
 
 
 def main() -> None:
@@ -412,6 +433,7 @@ def main() -> None:
         "campaigns": lambda: campaigns(args.ga[0], args.ga[1], args.gsa_points, args.map_cells, args.workers),
         "startup": lambda: startup(args.processes),
         "exact": exact_path,
+        "year": year,
     }
     for name in SECTIONS + OPTIONAL:
         if name in args.only:
