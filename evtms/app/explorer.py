@@ -119,6 +119,8 @@ class Explorer:
             "solar_diffuse_watts_per_square_meter": _slider("solar_diffuse_watts_per_square_meter", "diffuse sun",
                                                             50.0, winter["solar_diffuse_watts_per_square_meter"]),
             "occupants": _slider("occupants", "occupants", 1, 1, integer=True),
+            "humid_air": w.Checkbox(value=False, description="humid air (off: dry air, as the paper)", indent=False),
+            "relative_humidity_percent": _slider("relative_humidity_percent", "humidity", 5.0, 60.0),
             "battery_policy": w.ToggleButtons(options=list(BATTERY_POLICIES), value="paper",
                                               description="battery policy", style={**_STYLE, "button_width": "6em"}),
             "whr": w.ToggleButtons(options=list(WHR_STRATEGIES), value="S0", description="WHR strategy",
@@ -145,7 +147,8 @@ class Explorer:
         self.figure = w.Image(format="png", layout=w.Layout(width="760px"))
         controls = w.VBox([self.preset, c["vehicle"], c["cycle"], c["repeats"], c["temp_amb_celsius"],
                            c["solar_direct_watts_per_square_meter"], c["solar_diffuse_watts_per_square_meter"],
-                           c["occupants"], c["battery_policy"], c["whr"], self._auto_box, self._s1_box,
+                           c["occupants"], w.VBox([c["humid_air"]], layout=w.Layout(margin="0 0 0 10.5em")),
+                           c["relative_humidity_percent"], c["battery_policy"], c["whr"], self._auto_box, self._s1_box,
                            self._s2_box, self.timing_label], layout=w.Layout(width="31em"))
         results = w.VBox([self.error_label, self.range_label, self.note_label, self.figure])
         self.widget = w.HBox([controls, results])
@@ -167,6 +170,7 @@ class Explorer:
                                                    "solar_diffuse_watts_per_square_meter", "occupants",
                                                    "battery_policy", "whr")}
         fields["season"] = "neutral"
+        fields["relative_humidity_percent"] = c["relative_humidity_percent"].value if c["humid_air"].value else None
         auto = c["whr_auto"].value
         if fields["whr"] == "S1":
             fields["temp_whr_on_celsius"] = "auto" if auto else c["temp_whr_on_celsius"].value
