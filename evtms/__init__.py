@@ -13,7 +13,7 @@ import importlib
 
 from evtms.core.version import __version__
 
-__all__ = ["ParameterError", "Scenario", "SimulationResult", "simulate", "__version__"]
+__all__ = ["ParameterError", "Scenario", "SimulationResult", "simulate", "simulate_many", "__version__"]
 
 #: Public name → module defining it (loaded on first access).
 _LAZY = {
@@ -21,6 +21,7 @@ _LAZY = {
     "Scenario": "evtms.model.scenario",
     "SimulationResult": "evtms.model.simulation",
     "simulate": "evtms.model.simulation",
+    "simulate_many": "evtms.model.simulation",
 }
 
 

@@ -41,6 +41,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any, Callable, NamedTuple
 
 import numpy as np
@@ -71,7 +73,8 @@ from evtms.components.humid_air import (HumidAirConstants, HumidAirParameters, a
 __all__ = ["ThermalConfig", "SECTIONS", "ThermalConstants", "DriveInputs", "RunConditions", "InitialState",
            "ThermalResult", "StepRecord", "NodeTemperatures", "COLUMNS", "WEATHER_KEYS", "initial_state_soaked",
            "final_state", "park", "TMS_POWER_COMPONENTS", "HEAT_PUMP_POWER_COMPONENTS", "CABIN_LOAD_TERMS",
-           "run", "time_integrals", "tms_power_averages", "comfort_excess_kelvin", "kelvin_hours"]
+           "run", "prepare", "run_many", "BatchRun", "REDUCTIONS", "RUN_TOTALS", "summary_from_reductions",
+           "time_integrals", "tms_power_averages", "comfort_excess_kelvin", "kelvin_hours"]
 
 #: Components of the TMS electrical power, ``summary["pwr_tms_avg_watts"]`` (with their ``total``).
 TMS_POWER_COMPONENTS = ("compressor", "fans", "pumps", "ptc", "backup_heater", "defrost")
@@ -737,6 +740,25 @@ def run(trace, scenario, thermal: ThermalConfig | dict | None = None, *, weather
     ThermalResult
     """
     cfg = thermal if isinstance(thermal, ThermalConfig) else ThermalConfig.from_mapping(thermal)
+    consts, drive, conditions = prepare(trace, scenario, cfg, weather=weather, initial=initial,
+                                        soc_initial=soc_initial)
+    time_s = drive.time_seconds
+    out = np.empty((len(COLUMNS), time_s.shape[0]))
+    _loop(drive, conditions, consts, out)
+    ts = dict(zip(COLUMNS, out))
+    integral = dict(zip(COLUMNS, time_integrals(out, time_s).tolist()))
+    passive = passive_battery_run(drive, conditions, consts.battery)
+    return ThermalResult(pwr_tms_watts=ts["pwr_tms_watts"],
+                         summary=_summary(ts, integral, time_s, cfg.control, scenario.thermal_management_on,
+                                          conditions.humid_air), timeseries=ts,
+                         soc_no_tms=passive[0], pwr_battery_chemical_no_tms_watts=passive[1])
+
+
+def prepare(trace, scenario, cfg: ThermalConfig, *, weather: dict | None = None, initial: InitialState | None = None,
+            soc_initial: float | None = None) -> tuple[ThermalConstants, DriveInputs, RunConditions]:
+    """The arguments of the compiled loop for one run (see :func:`run` for the parameters):
+    ``(constants, drive inputs, run conditions)``; equal configurations and scenario constants share one
+    constants record."""
     weather = dict(weather or {})
     unknown = set(weather) - set(WEATHER_KEYS)
     if unknown:
@@ -779,15 +801,7 @@ def run(trace, scenario, thermal: ThermalConfig | dict | None = None, *, weather
         q_whr_set_watts=float(scenario.q_whr_watts or 0.0),
         energy_capacity_joules=float(trace.energy_capacity_joules),
         soc_initial=float(trace.soc_max if soc_initial is None else soc_initial))
-    out = np.empty((len(COLUMNS), n))
-    _loop(drive, conditions, consts, out)
-    ts = dict(zip(COLUMNS, out))
-    active = scenario.thermal_management_on
-    integral = dict(zip(COLUMNS, time_integrals(out, time_s).tolist()))
-    passive = passive_battery_run(drive, conditions, consts.battery)
-    return ThermalResult(pwr_tms_watts=ts["pwr_tms_watts"],
-                         summary=_summary(ts, integral, time_s, cfg.control, active, humid), timeseries=ts,
-                         soc_no_tms=passive[0], pwr_battery_chemical_no_tms_watts=passive[1])
+    return consts, drive, conditions
 
 
 def humidity_ratio_series(temp_amb_celsius: np.ndarray, relative_humidity_percent: float,
@@ -850,17 +864,26 @@ def kelvin_hours(excess_kelvin: np.ndarray, dt_seconds: np.ndarray) -> float:
     return float(np.sum(excess_kelvin * dt_seconds) / 3600.0)
 
 
-def _summary(ts: dict[str, np.ndarray], integral: dict[str, float], time_s, ctl: ControlParameters,
-             active: bool, humid: bool = False) -> dict[str, Any]:
-    duration = float(time_s[-1] - time_s[0]) or 1.0
+#: What a summary reads from a run's time series besides the column integrals (:func:`_reductions`), in order.
+REDUCTIONS = ("temp_final_cabin_celsius", "temp_final_battery_celsius", "temp_final_motor_celsius",
+              "temp_cabin_min_celsius", "temp_cabin_max_celsius", "temp_motor_max_celsius", "index_setpoint",
+              "time_regen_limited_seconds", "time_discharge_limited_seconds", "time_cabin_outside_band_seconds",
+              "unmet_cabin_kelvin_hours", "time_battery_outside_window_seconds", "cabin_mode_idle_seconds",
+              "cabin_mode_heating_seconds", "cabin_mode_cooling_seconds", "cabin_mode_ventilation_seconds",
+              "defrost_cycles")
+_C = {name: COLUMNS.index(name) for name in ("temp_cabin_celsius", "temp_battery_celsius", "temp_motor_celsius",
+                                              "pwr_regen_refused_watts", "pwr_discharge_unmet_watts", "cabin_mode",
+                                              "pwr_defrost_watts")}
+_CAB, _BAT, _MOT = _C["temp_cabin_celsius"], _C["temp_battery_celsius"], _C["temp_motor_celsius"]
+_REGEN, _UNMET, _MODE, _DEFROST = (_C["pwr_regen_refused_watts"], _C["pwr_discharge_unmet_watts"], _C["cabin_mode"],
+                                   _C["pwr_defrost_watts"])
+_N_COLUMNS = len(COLUMNS)
+_N_REDUCTIONS = len(REDUCTIONS)
+
+
+def _reductions_numpy(ts: dict[str, np.ndarray], time_s, ctl: ControlParameters) -> dict[str, float]:
+    """:data:`REDUCTIONS` of one run's time series (NumPy; :func:`_reductions` is the compiled twin)."""
     dt = np.diff(time_s, prepend=time_s[0])
-
-    def avg(name):
-        return integral[name] / duration
-
-    pwr = tms_power_averages(avg)
-    loads = {t: avg(f"load_{t}_watts") for t in CABIN_LOAD_TERMS}
-    loads["total"] = sum(loads.values())
     cab = ts["temp_cabin_celsius"]
     bat = ts["temp_battery_celsius"]
     after = time_s >= time_s[0] + 10.0
@@ -870,16 +893,115 @@ def _summary(ts: dict[str, np.ndarray], integral: dict[str, float], time_s, ctl:
     excess = comfort_excess_kelvin(cab, ctl)
     outside_window = (bat < ctl.temp_battery_window_min_celsius) | (bat > ctl.temp_battery_window_max_celsius)
     mode = ts["cabin_mode"]
+    defrost = ts["pwr_defrost_watts"] > 0.0
+    red = {
+        "temp_final_cabin_celsius": float(cab[-1]), "temp_final_battery_celsius": float(bat[-1]),
+        "temp_final_motor_celsius": float(ts["temp_motor_celsius"][-1]),
+        "temp_cabin_min_celsius": float(np.min(cab[after])) if after.any() else float(cab.min()),
+        "temp_cabin_max_celsius": float(np.max(cab[after])) if after.any() else float(cab.max()),
+        "temp_motor_max_celsius": float(np.max(ts["temp_motor_celsius"])),
+        "index_setpoint": float(near[0]) if near.size else -1.0,
+        "time_regen_limited_seconds": float(np.sum(dt[ts["pwr_regen_refused_watts"] > 0.0])),
+        "time_discharge_limited_seconds": float(np.sum(dt[ts["pwr_discharge_unmet_watts"] > 0.0])),
+        "time_cabin_outside_band_seconds": float(np.sum(dt[graced & (excess > 0.0)])),
+        "unmet_cabin_kelvin_hours": kelvin_hours(excess[graced], dt[graced]),
+        "time_battery_outside_window_seconds": float(np.sum(dt[outside_window])),
+        **{f"cabin_mode_{k}_seconds": float(np.sum(dt[mode == v])) for k, v in _MODES.items()},
+        "defrost_cycles": float(np.count_nonzero(np.diff(defrost.astype(np.int8)) > 0) + defrost[0]),
+    }
+    return red
+
+
+@njit
+def _reductions(out, time_s, setpoint_celsius, band_kelvin, grace_seconds, window_min_celsius, window_max_celsius,
+                red):
+    """:data:`REDUCTIONS` of one run's time series ``out[column, step]`` into ``red`` (the compiled twin of
+    :func:`_reductions_numpy`: the same sums, in step order)."""
+    n = time_s.shape[0]
+    t0 = time_s[0]
+    red[:] = 0.0
+    red[0] = out[_CAB, n - 1]
+    red[1] = out[_BAT, n - 1]
+    red[2] = out[_MOT, n - 1]
+    cab_min = math.inf
+    cab_max = -math.inf
+    any_after = False
+    mot_max = -math.inf
+    near = -1
+    defrost_prev = False
+    for i in range(n):
+        dt = time_s[i] - time_s[i - 1] if i > 0 else 0.0
+        cab = out[_CAB, i]
+        bat = out[_BAT, i]
+        if time_s[i] >= t0 + 10.0:
+            any_after = True
+            cab_min = min(cab_min, cab)
+            cab_max = max(cab_max, cab)
+        mot_max = max(mot_max, out[_MOT, i])
+        if near < 0 and abs(cab - setpoint_celsius) <= band_kelvin:
+            near = i
+        if out[_REGEN, i] > 0.0:
+            red[7] += dt
+        if out[_UNMET, i] > 0.0:
+            red[8] += dt
+        if time_s[i] >= t0 + grace_seconds:
+            excess = max(abs(cab - setpoint_celsius) - band_kelvin, 0.0)
+            if excess > 0.0:
+                red[9] += dt
+            red[10] += excess * dt
+        if bat < window_min_celsius or bat > window_max_celsius:
+            red[11] += dt
+        mode = out[_MODE, i]
+        if mode == MODE_IDLE:
+            red[12] += dt
+        elif mode == MODE_HEATING:
+            red[13] += dt
+        elif mode == MODE_COOLING:
+            red[14] += dt
+        elif mode == MODE_VENTILATION:
+            red[15] += dt
+        defrost = out[_DEFROST, i] > 0.0
+        if defrost and (i == 0 or not defrost_prev):
+            red[16] += 1.0
+        defrost_prev = defrost
+    if not any_after:
+        for i in range(n):
+            cab_min = min(cab_min, out[_CAB, i])
+            cab_max = max(cab_max, out[_CAB, i])
+    red[3] = cab_min
+    red[4] = cab_max
+    red[5] = mot_max
+    red[6] = float(near)
+    red[10] /= 3600.0
+
+
+def _summary(ts: dict[str, np.ndarray], integral: dict[str, float], time_s, ctl: ControlParameters,
+             active: bool, humid: bool = False) -> dict[str, Any]:
+    return summary_from_reductions(_reductions_numpy(ts, time_s, ctl), integral, time_s, active, humid)
+
+
+def summary_from_reductions(red: dict[str, float], integral: dict[str, float], time_s, active: bool,
+                            humid: bool = False) -> dict[str, Any]:
+    """The thermal layer's summary entries from a run's :data:`REDUCTIONS` and column integrals."""
+    duration = float(time_s[-1] - time_s[0]) or 1.0
+
+    def avg(name):
+        return integral[name] / duration
+
+    pwr = tms_power_averages(avg)
+    loads = {t: avg(f"load_{t}_watts") for t in CABIN_LOAD_TERMS}
+    loads["total"] = sum(loads.values())
+    near = int(red["index_setpoint"])
     return {
         "pwr_tms_avg_watts": pwr,
         "pwr_heat_pump_avg_watts": sum(pwr[c] for c in HEAT_PUMP_POWER_COMPONENTS),
         "load_cabin_avg_watts": loads,
-        "temp_final_celsius": {"cabin": float(cab[-1]), "battery": float(bat[-1]),
-                               "motor": float(ts["temp_motor_celsius"][-1])},
-        "temp_cabin_min_celsius": float(np.min(cab[after])) if after.any() else float(cab.min()),
-        "temp_cabin_max_celsius": float(np.max(cab[after])) if after.any() else float(cab.max()),
-        "temp_motor_max_celsius": float(np.max(ts["temp_motor_celsius"])),
-        "time_to_setpoint_seconds": float(time_s[near[0]] - time_s[0]) if (active and near.size) else None,
+        "temp_final_celsius": {"cabin": red["temp_final_cabin_celsius"], "battery": red["temp_final_battery_celsius"],
+                               "motor": red["temp_final_motor_celsius"]},
+        "temp_cabin_min_celsius": red["temp_cabin_min_celsius"],
+        "temp_cabin_max_celsius": red["temp_cabin_max_celsius"],
+        "temp_motor_max_celsius": red["temp_motor_max_celsius"],
+        "time_to_setpoint_seconds": float(time_s[near] - time_s[0]) if (active and near >= 0) else None,
         "whr_active_seconds": integral["whr_active"],
         "heat_pump_limited_seconds": integral["heat_pump_limited"],
         "capacity_limited_seconds": integral["capacity_limited"],
@@ -887,17 +1009,157 @@ def _summary(ts: dict[str, np.ndarray], integral: dict[str, float], time_s, ctl:
         "energy_battery_loss_joules": integral["pwr_battery_loss_watts"],
         "energy_regen_refused_joules": integral["pwr_regen_refused_watts"],
         "energy_discharge_unmet_joules": integral["pwr_discharge_unmet_watts"],
-        "time_regen_limited_seconds": float(np.sum(dt[ts["pwr_regen_refused_watts"] > 0.0])),
-        "time_discharge_limited_seconds": float(np.sum(dt[ts["pwr_discharge_unmet_watts"] > 0.0])),
-        "time_cabin_outside_band_seconds": float(np.sum(dt[graced & (excess > 0.0)])) if active else None,
-        "unmet_cabin_kelvin_hours": kelvin_hours(excess[graced], dt[graced]) if active else None,
-        "time_battery_outside_window_seconds": float(np.sum(dt[outside_window])),
-        "cabin_mode_seconds": {k: float(np.sum(dt[mode == v])) for k, v in _MODES.items()},
+        "time_regen_limited_seconds": red["time_regen_limited_seconds"],
+        "time_discharge_limited_seconds": red["time_discharge_limited_seconds"],
+        "time_cabin_outside_band_seconds": red["time_cabin_outside_band_seconds"] if active else None,
+        "unmet_cabin_kelvin_hours": red["unmet_cabin_kelvin_hours"] if active else None,
+        "time_battery_outside_window_seconds": red["time_battery_outside_window_seconds"],
+        "cabin_mode_seconds": {k: red[f"cabin_mode_{k}_seconds"] for k in _MODES},
         "humid_air": bool(humid),
         "load_cabin_latent_avg_watts": avg("load_cabin_latent_watts"),
         "mass_condensate_kilograms": integral["mass_flow_condensate_kilograms_per_second"],
         "energy_defrost_joules": integral["pwr_defrost_watts"],
-        "defrost_cycles": int(np.count_nonzero(np.diff((ts["pwr_defrost_watts"] > 0.0).astype(np.int8)) > 0)
-                              + (ts["pwr_defrost_watts"][0] > 0.0)),
+        "defrost_cycles": int(red["defrost_cycles"]),
         "time_fog_risk_seconds": integral["fog_risk"],
     }
+
+
+#: What :func:`run_many` computes per run besides the reductions: traction energy, chemical energy without the
+#: TMS, the last state of charge, the first step below the window's bottom with and without the TMS (-1: none).
+RUN_TOTALS = ("energy_traction_joules", "energy_battery_chemical_no_tms_joules", "soc_last", "index_empty",
+              "index_empty_no_tms")
+
+
+@njit(nogil=True)
+def _loop_many(runs, starts, time_s, speed, p_trac, q_mot, amb, sun_dir, sun_dif, w_amb, initial, flags, values, soc_min,
+               setpoint_celsius, band_kelvin, grace_seconds, window_min_celsius, window_max_celsius, consts, out,
+               integrals, red, totals):
+    """:func:`_loop` over the runs ``runs`` of a batch sharing ``consts``, without the interpreter lock (so
+    threads run disjoint ``runs`` of one batch on several cores at once).
+
+    Run ``j`` covers samples ``starts[j]:starts[j + 1]`` of the concatenated drive arrays; its
+    :class:`RunConditions` are ``initial[j]`` (:class:`InitialState`), ``flags[j]`` (humid, occupants,
+    thermal management, WHR strategy) and ``values[j]`` (pressure, WHR on/off temperatures, S2 set point,
+    pack energy, initial state of charge).  Its time series go to ``out[starts[j] * C : starts[j + 1] * C]``
+    (C-ordered ``(len(COLUMNS), steps)``), its column integrals to ``integrals[j]``, its :data:`REDUCTIONS`
+    to ``red[j]`` and its :data:`RUN_TOTALS` to ``totals[j]``.
+    """
+    for j in runs:
+        a, b = starts[j], starts[j + 1]
+        n = b - a
+        drive = DriveInputs(time_s[a:b], speed[a:b], p_trac[a:b], q_mot[a:b], amb[a:b], sun_dir[a:b], sun_dif[a:b],
+                            w_amb[a:b])
+        ini = initial[j]
+        conditions = RunConditions(
+            InitialState(ini[0], ini[1], ini[2], ini[3], ini[4], ini[5], ini[6], ini[7]), flags[j, 0] != 0,
+            values[j, 0], flags[j, 1], flags[j, 2] != 0, flags[j, 3], values[j, 1], values[j, 2], values[j, 3],
+            values[j, 4], values[j, 5])
+        o = out[a * _N_COLUMNS:b * _N_COLUMNS].reshape((_N_COLUMNS, n))
+        _loop(drive, conditions, consts, o)
+        integrals[j, :] = time_integrals(o, drive.time_seconds)
+        _reductions(o, drive.time_seconds, setpoint_celsius, band_kelvin, grace_seconds, window_min_celsius,
+                    window_max_celsius, red[j])
+        passive = passive_battery_run(drive, conditions, consts.battery)
+        totals[j, 0] = time_integrals(drive.pwr_battery_traction_watts.reshape((1, n)), drive.time_seconds)[0]
+        totals[j, 1] = time_integrals(passive[1:2], drive.time_seconds)[0]
+        totals[j, 2] = o[_SOC, n - 1]
+        totals[j, 3] = -1.0
+        totals[j, 4] = -1.0
+        for i in range(n):
+            if o[_SOC, i] < soc_min[j]:
+                totals[j, 3] = i
+                break
+        for i in range(n):
+            if passive[0, i] < soc_min[j]:
+                totals[j, 4] = i
+                break
+
+
+def _default_threads() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not on Linux
+        return os.cpu_count() or 1
+
+
+class BatchRun(NamedTuple):
+    """One run of :func:`run_many`: its thermal summary entries, its :data:`RUN_TOTALS` (with
+    ``energy_tms_joules`` and ``energy_battery_chemical_joules``) and, if asked for, its time series
+    (columns of :data:`COLUMNS`)."""
+
+    summary: dict[str, Any]
+    totals: dict[str, float]
+    timeseries: dict[str, np.ndarray] | None
+
+
+def run_many(runs, *, timeseries: bool = False, threads: int | None = None) -> list[BatchRun]:
+    """The thermal layer of many runs in compiled batches, parallel across cores.
+
+    Parameters
+    ----------
+    runs : sequence of (trace, scenario, ThermalConfig)
+        As :func:`run` takes them (the scenario's weather, a cold-soaked start, the top of the trace's window).
+        Runs that share constants (configuration, shell absorptivity, window transmittance, battery policy,
+        humid air) go through one compiled call.
+    timeseries : bool
+        Also return each run's time series (views of the batch's buffer).
+    threads : int, optional
+        Threads that run a batch's compiled calls (default: the cores this process may use).
+
+    Returns
+    -------
+    list of BatchRun
+        In the order of ``runs``; the summaries equal :func:`run`'s (sums in step order, so to round-off).
+    """
+    prepared = [(prepare(trace, scenario, cfg), scenario, cfg) for trace, scenario, cfg in runs]
+    groups: dict[int, list[int]] = {}
+    for k, ((consts, _, _), _, cfg) in enumerate(prepared):
+        groups.setdefault(id(consts), []).append(k)  # one constants record per equal key (cached_constants)
+    results: list[BatchRun | None] = [None] * len(prepared)
+    for members in groups.values():
+        items = [prepared[k] for k in members]
+        consts = items[0][0][0]
+        ctl = items[0][2].control
+        lengths = np.array([p[0][1].time_seconds.shape[0] for p in items], dtype=np.int64)
+        starts = np.zeros(len(items) + 1, dtype=np.int64)
+        np.cumsum(lengths, out=starts[1:])
+        cat = [np.concatenate([p[0][1][f] for p in items]) for f in range(len(DriveInputs._fields))]
+        conds = [p[0][2] for p in items]
+        initial = np.array([tuple(c.initial) for c in conds], dtype=float)
+        flags = np.array([(int(c.humid_air), c.occupants, int(c.thermal_management_on), c.whr_strategy)
+                          for c in conds], dtype=np.int64)
+        values = np.array([(c.pressure_pascals, c.temp_whr_on_kelvin, c.temp_whr_off_kelvin, c.q_whr_set_watts,
+                            c.energy_capacity_joules, c.soc_initial) for c in conds], dtype=float)
+        soc_min = np.array([float(trace.soc_min) for trace, _, _ in (runs[k] for k in members)], dtype=float)
+        out = np.empty(_N_COLUMNS * int(starts[-1]))
+        integrals = np.empty((len(items), _N_COLUMNS))
+        red = np.empty((len(items), _N_REDUCTIONS))
+        totals = np.empty((len(items), len(RUN_TOTALS)))
+        args = (starts, *cat, initial, flags, values, soc_min, float(ctl.temp_cabin_setpoint_celsius),
+                float(ctl.temp_cabin_comfort_band_kelvin), float(ctl.time_comfort_grace_seconds),
+                float(ctl.temp_battery_window_min_celsius), float(ctl.temp_battery_window_max_celsius), consts,
+                out, integrals, red, totals)
+        # the longest runs first, dealt round-robin: every thread gets about the same number of steps
+        order = np.argsort(-lengths, kind="stable")
+        n_threads = max(1, min(int(threads or _default_threads()), len(items)))
+        shares = [np.ascontiguousarray(order[t::n_threads], dtype=np.int64) for t in range(n_threads)]
+        if n_threads == 1:
+            _loop_many(shares[0], *args)
+        else:
+            with ThreadPoolExecutor(max_workers=n_threads) as pool:
+                for f in [pool.submit(_loop_many, share, *args) for share in shares]:
+                    f.result()
+        for row, k in enumerate(members):
+            (_, drive, cond), scenario, _ = prepared[k]
+            integral = dict(zip(COLUMNS, integrals[row].tolist()))
+            summary = summary_from_reductions(dict(zip(REDUCTIONS, red[row].tolist())), integral,
+                                              drive.time_seconds, scenario.thermal_management_on, cond.humid_air)
+            ts = None
+            if timeseries:
+                a, b = int(starts[row]), int(starts[row + 1])
+                ts = dict(zip(COLUMNS, out[a * _N_COLUMNS:b * _N_COLUMNS].reshape((_N_COLUMNS, b - a))))
+            run_totals = dict(zip(RUN_TOTALS, totals[row].tolist()))
+            run_totals["energy_tms_joules"] = integral["pwr_tms_watts"]
+            run_totals["energy_battery_chemical_joules"] = integral["pwr_battery_chemical_watts"]
+            results[k] = BatchRun(summary=summary, totals=run_totals, timeseries=ts)
+    return results  # type: ignore[return-value]

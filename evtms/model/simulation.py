@@ -16,7 +16,7 @@ import warnings
 import zipfile
 from importlib import metadata
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
@@ -29,7 +29,7 @@ from evtms.model.parameter_sets import parameter_set
 from evtms.model.vehicles import DEFAULT_SET, ThermalSet, thermal_set_for
 from evtms.model.scenario import Scenario
 
-__all__ = ["SimulationResult", "VehicleWarning", "simulate", "thermal_config_for", "trace_for", "shortfall_message", "flat_summary", "COMFORT_WARNING_SECONDS"]
+__all__ = ["SimulationResult", "VehicleWarning", "simulate", "simulate_many", "thermal_config_for", "trace_for", "shortfall_message", "flat_summary", "COMFORT_WARNING_SECONDS"]
 
 #: A run whose cabin spends longer than this outside its comfort band (after the grace period) is reported
 #: by :func:`shortfall_message`; shorter excursions are transients of the controller, not a capacity shortfall.
@@ -237,10 +237,7 @@ def simulate(scenario: Scenario, *, thermal: Any = None) -> SimulationResult:
     """
     if not isinstance(scenario, Scenario):
         raise ParameterError("simulate: expected an evtms.Scenario")
-    config, tset, warning = thermal_config_for(scenario, thermal)
-    if warning:
-        warnings.warn(warning, VehicleWarning, stacklevel=2)
-    trace = trace_for(scenario, energy_capacity_joules=config.pack.energy_capacity_joules)
+    config, tset, warning, trace = _setup(scenario, thermal)
     th = cosim.run(trace, scenario, config)
     ts = th.timeseries
     pwr_tms = th.pwr_tms_watts
@@ -249,11 +246,30 @@ def simulate(scenario: Scenario, *, thermal: Any = None) -> SimulationResult:
     soc = ts["soc"]
     # the drive empties the battery where the state of charge reaches the bottom of its window
     empty = np.flatnonzero(soc < trace.soc_min)
-    depleted = empty.size > 0
     empty_no = np.flatnonzero(th.soc_no_tms < trace.soc_min)
     e_chem_no = float(cosim.time_integrals(th.pwr_battery_chemical_no_tms_watts[None, :], trace.time_seconds)[0])
-    range_no = float(trace.distance_meters[empty_no[0]]) if empty_no.size else range_meters(trace, e_chem_no)
-    range_with = float(trace.distance_meters[empty[0]]) if depleted else range_meters(trace, float(e_chem))
+    summary = _summary(scenario, trace, tset, warning, th.summary, float(e_trac), float(e_tms), float(e_chem),
+                       e_chem_no, float(soc[-1]), int(empty[0]) if empty.size else -1,
+                       int(empty_no[0]) if empty_no.size else -1)
+    return SimulationResult(scenario=scenario, summary=summary, columns=_columns(trace, ts))
+
+
+def _setup(scenario: Scenario, thermal: Any) -> tuple[cosim.ThermalConfig, ThermalSet, str | None, DriveTrace]:
+    """Configuration, thermal set, its warning (issued here) and drive trace of one run."""
+    config, tset, warning = thermal_config_for(scenario, thermal)
+    if warning:
+        warnings.warn(warning, VehicleWarning, stacklevel=3)
+    trace = trace_for(scenario, energy_capacity_joules=config.pack.energy_capacity_joules)
+    return config, tset, warning, trace
+
+
+def _summary(scenario: Scenario, trace: DriveTrace, tset: ThermalSet, warning: str | None, thermal_summary: dict,
+             e_trac: float, e_tms: float, e_chem: float, e_chem_no: float, soc_last: float, index_empty: int,
+             index_empty_no: int) -> dict[str, Any]:
+    """A run's summary from its thermal summary, energies and the first steps below the SOC window (-1: none)."""
+    depleted = index_empty >= 0
+    range_no = float(trace.distance_meters[index_empty_no]) if index_empty_no >= 0 else range_meters(trace, e_chem_no)
+    range_with = float(trace.distance_meters[index_empty]) if depleted else range_meters(trace, e_chem)
     summary: dict[str, Any] = {
         "range_miles": _finite_or_none(range_with / METERS_PER_MILE),
         "range_no_tms_miles": _finite_or_none(range_no / METERS_PER_MILE),
@@ -261,23 +277,27 @@ def simulate(scenario: Scenario, *, thermal: Any = None) -> SimulationResult:
         if np.isfinite(range_no) else None,
         "distance_meters": float(trace.distance_meters[-1]),
         "duration_seconds": float(trace.time_seconds[-1] - trace.time_seconds[0]),
-        "energy_traction_joules": float(e_trac),
-        "energy_tms_joules": float(e_tms),
-        "energy_battery_chemical_joules": float(e_chem),
+        "energy_traction_joules": e_trac,
+        "energy_tms_joules": e_tms,
+        "energy_battery_chemical_joules": e_chem,
         "energy_battery_chemical_no_tms_joules": e_chem_no,
         "energy_drag_joules": trace.energy_drag_joules,
         "energy_rolling_resistance_joules": trace.energy_rolling_resistance_joules,
         "air_density_kilograms_per_cubic_meter": trace.air_density_kilograms_per_cubic_meter,
         "factor_rolling_resistance": trace.factor_rolling_resistance,
-        "soc_final": float(max(soc[-1], trace.soc_min)),
+        "soc_final": float(max(soc_last, trace.soc_min)),
         "depleted": bool(depleted),
-        "time_depleted_seconds": float(trace.time_seconds[empty[0]] - trace.time_seconds[0]) if depleted else None,
+        "time_depleted_seconds": float(trace.time_seconds[index_empty] - trace.time_seconds[0]) if depleted else None,
     }
-    soc = np.maximum(soc, trace.soc_min)
-    summary.update(th.summary)
+    summary.update(thermal_summary)
     summary["thermal_set"] = {**tset.describe(), "warning": warning}
     summary["scenario"] = scenario.resolved()
-    columns = {
+    return summary
+
+
+def _columns(trace: DriveTrace, ts: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The time-series columns of a run: the trace's, then the thermal layer's (SOC within its window)."""
+    return {
         "time_seconds": trace.time_seconds,
         "speed_meters_per_second": trace.speed_meters_per_second,
         "distance_meters": trace.distance_meters,
@@ -286,9 +306,55 @@ def simulate(scenario: Scenario, *, thermal: Any = None) -> SimulationResult:
         "pwr_motor_out_watts": trace.pwr_motor_out_watts,
         "pwr_motor_heat_watts": trace.pwr_motor_heat_watts,
         **{k: v for k, v in ts.items() if k != "soc"},
-        "soc": soc,
+        "soc": np.maximum(ts["soc"], trace.soc_min),
     }
-    return SimulationResult(scenario=scenario, summary=summary, columns=columns)
+
+
+def simulate_many(scenarios: Sequence[Scenario], thermal: Any = None, timeseries: bool = False, *,
+                  threads: int | None = None) -> list[SimulationResult]:
+    """Run many scenarios in compiled batches, parallel across the cores.
+
+    The same results as ``[simulate(s, thermal=thermal) for s in scenarios]`` (the summaries to round-off,
+    1e-12 relative): the drive traces and the loop's arguments are prepared in Python, then every group
+    of scenarios that share constants (thermal set and overrides, shell absorptivity, window
+    transmittance, battery policy, humid air) runs the time loop, the column integrals and the summary's
+    reductions in compiled code that releases the interpreter lock, one call per thread, the runs dealt
+    out among the threads (:func:`evtms.model.cosim.run_many`).
+
+    Parameters
+    ----------
+    scenarios : sequence of Scenario
+        What to simulate.
+    thermal : ThermalConfig, mapping or str, optional
+        As for :func:`simulate`, the same for every scenario.
+    timeseries : bool
+        Also return the time series (``columns``); without them the results carry summaries only
+        (``columns`` empty) and the batch's buffer is freed on return.
+    threads : int, optional
+        Threads running the compiled calls (default: the cores this process may use; 1 runs in the
+        calling thread).
+
+    Returns
+    -------
+    list of SimulationResult
+        In the order of ``scenarios``.
+    """
+    scenarios = list(scenarios)
+    for s in scenarios:
+        if not isinstance(s, Scenario):
+            raise ParameterError("simulate_many: expected a sequence of evtms.Scenario")
+    setups = [_setup(s, thermal) for s in scenarios]
+    batch = cosim.run_many([(trace, s, config) for s, (config, _, _, trace) in zip(scenarios, setups)],
+                           timeseries=timeseries, threads=threads)
+    results = []
+    for s, (_, tset, warning, trace), b in zip(scenarios, setups, batch):
+        t = b.totals
+        summary = _summary(s, trace, tset, warning, b.summary, t["energy_traction_joules"], t["energy_tms_joules"],
+                           t["energy_battery_chemical_joules"], t["energy_battery_chemical_no_tms_joules"],
+                           t["soc_last"], int(t["index_empty"]), int(t["index_empty_no_tms"]))
+        results.append(SimulationResult(scenario=s, summary=summary,
+                                        columns=_columns(trace, b.timeseries) if timeseries else {}))
+    return results
 
 
 def flat_summary(summary: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
