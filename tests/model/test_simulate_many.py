@@ -1,0 +1,109 @@
+"""evtms.simulate_many: the same summaries (and time series) as a loop of evtms.simulate, batch by batch."""
+import math
+
+import numpy as np
+import pytest
+
+import evtms
+from evtms import Scenario
+from evtms.model import cosim
+
+RTOL = 1e-9
+
+#: A mixed batch: seasons, WHR strategies, edge ambients, occupants, sun, humid air, thermal management off,
+#: another vehicle with its own thermal set (its own constants: a group of its own), a short parked run.
+BATCH = [
+    Scenario(season="winter", whr="S0", repeats=1),
+    Scenario(season="winter", whr="S1", temp_whr_on_celsius=40.0, temp_whr_off_celsius=10.0, repeats=1),
+    Scenario(season="winter", whr="S2", q_whr_watts=400.0, repeats=1),
+    Scenario(season="winter", temp_amb_celsius=-40.0, repeats=1),
+    Scenario(season="summer", temp_amb_celsius=50.0, repeats=1),
+    Scenario(season="summer", solar_direct_watts_per_square_meter=0.0, solar_diffuse_watts_per_square_meter=0.0, occupants=1, repeats=1),
+    Scenario(season="off", repeats=1),
+    Scenario(season="winter", temp_amb_celsius=2.0, relative_humidity_percent=90.0, repeats=1),
+    Scenario(season="winter", thermal_management="off", battery_policy="cold-only", repeats=1),
+    Scenario(season="winter", vehicle="2020 Chevrolet Bolt EV thrml.yaml", repeats=1),
+]
+
+
+def _compare(path, ref, got):
+    if isinstance(ref, dict):
+        assert set(ref) == set(got), path
+        for k in ref:
+            _compare(f"{path}.{k}", ref[k], got[k])
+    elif isinstance(ref, float):
+        assert isinstance(got, float), path
+        assert got == pytest.approx(ref, rel=RTOL, abs=1e-12, nan_ok=True), path
+    else:
+        assert got == ref, path
+
+
+@pytest.fixture(scope="module")
+def singles():
+    return [evtms.simulate(s) for s in BATCH]
+
+
+@pytest.fixture(scope="module")
+def batch():
+    return evtms.simulate_many(BATCH, timeseries=True, threads=2)
+
+
+def test_summaries_equal_simulate(singles, batch):
+    assert len(batch) == len(BATCH)
+    for s, one, many in zip(BATCH, singles, batch):
+        assert many.scenario is s  # in input order
+        _compare(repr(s), one.summary, many.summary)
+
+
+def test_timeseries_equal_simulate(singles, batch):
+    for one, many in zip(singles, batch):
+        assert list(one.columns) == list(many.columns)
+        for name, col in one.columns.items():
+            np.testing.assert_array_equal(many.columns[name], col, err_msg=name)
+
+
+def test_energy_closes_in_the_batch(batch):
+    """The batch's own integrals: TMS energy = sum of its components' energies (Eqs. 13-14), and the
+    chemical energy exceeds the terminal energy by the (non-negative) battery losses."""
+    for r in batch:
+        s = r.summary
+        pwr = s["pwr_tms_avg_watts"]
+        assert pwr["total"] == pytest.approx(sum(pwr[c] for c in cosim.TMS_POWER_COMPONENTS), rel=1e-12)
+        assert s["energy_tms_joules"] == pytest.approx(pwr["total"] * s["duration_seconds"], rel=1e-9)
+        assert s["energy_battery_loss_joules"] >= 0.0
+        assert sum(s["cabin_mode_seconds"].values()) == pytest.approx(s["duration_seconds"], rel=1e-12)
+
+
+def test_thread_count_does_not_change_results(batch):
+    one_thread = evtms.simulate_many(BATCH[:4], threads=1)
+    for a, b in zip(one_thread, batch[:4]):
+        _compare("threads", b.summary, a.summary)
+        assert a.columns == {}  # summaries only
+
+
+def test_overrides_apply_to_every_scenario():
+    """A thermal override reaches every run of the batch: a backup heater of 0 W leaves none of its energy."""
+    runs = evtms.simulate_many(BATCH[3:4] + BATCH[0:1], thermal={"control": {"pwr_backup_heater_rated_watts": 0.0}})
+    for s, r in zip(BATCH[3:4] + BATCH[0:1], runs):
+        assert r.summary["energy_backup_heater_joules"] == 0.0
+        _compare("override", evtms.simulate(s, thermal={"control": {"pwr_backup_heater_rated_watts": 0.0}}).summary,
+                 r.summary)
+
+
+def test_depleted_drive_matches_simulate():
+    """A drive that empties the pack: the first step below the window's bottom, with and without the TMS."""
+    s = Scenario(season="winter", temp_amb_celsius=-20.0, cycle="wltc3b", repeats=17)
+    one = evtms.simulate(s).summary
+    many = evtms.simulate_many([s])[0].summary
+    _compare("depleted", one, many)
+    assert many["depleted"] and many["time_depleted_seconds"] is not None
+    assert math.isfinite(many["range_miles"])
+
+
+def test_rejects_non_scenarios():
+    with pytest.raises(evtms.ParameterError):
+        evtms.simulate_many([{"season": "winter"}])
+
+
+def test_empty_batch():
+    assert evtms.simulate_many([]) == []
