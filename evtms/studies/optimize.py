@@ -36,8 +36,9 @@ feasible, and the reported optimum is the best simulated point.
 The search is DEAP's ``eaSimple`` (tournament selection, elitism, a hall of
 fame, fuzzy recombination, see :func:`fuzzy_crossover`, and bounded Gaussian
 mutation), with every random draw taken from the GA's own generator seeded
-with ``GAConfig.seed``. The toolbox ``map`` sends the simulations of each
-generation to one :class:`evtms.model.parallel.Executor` that lives for the whole
+with ``GAConfig.seed``. The toolbox ``map`` simulates the new genes of each
+generation in one batch (:func:`evtms.model.simulation.simulate_many`, compiled, on every core), or one
+batch per worker of the :class:`evtms.model.parallel.Executor` that lives for the whole
 optimisation; identical genes (on a grid of ``GAConfig.resolution_kelvin`` /
 ``resolution_watts``) are simulated once.
 """
@@ -56,7 +57,7 @@ from evtms.core.parameters import ParameterError, ParameterSet, check_range, par
 from evtms.model.cosim import TMS_POWER_COMPONENTS
 from evtms.model.parallel import BACKENDS, Executor, map_parallel, summary_of
 from evtms.model.scenario import Scenario
-from evtms.model.simulation import flat_summary
+from evtms.model.simulation import flat_summary, simulate_many
 from evtms.model.whr import (GENE_NAMES, RESOLUTION_KELVIN, RESOLUTION_WATTS, STRATEGIES, check_strategy,
                              constraint_violations, gene_bounds, project, snap_to_grid)
 
@@ -70,6 +71,8 @@ __all__ = [
     "winter_scenario",
     "fuzzy_crossover",
     "optimize_whr",
+    "summaries_of_batch",
+    "batch_summaries",
     "s2_sweep",
     "optimize_over_ambients",
 ]
@@ -343,6 +346,31 @@ class WHRResult:
         return out
 
 
+def summaries_of_batch(scenarios: Sequence[Scenario], threads: int | None = None) -> list[dict]:
+    """``[summary_of(s) for s in scenarios]`` in compiled batches (:func:`evtms.model.simulation.simulate_many`;
+    a picklable top-level function for workers)."""
+    return [r.summary for r in simulate_many(scenarios, threads=threads)]
+
+
+def batch_summaries(scenarios: Sequence[Scenario], executor: Executor) -> list[dict]:
+    """The summaries of many scenarios, in order: one :func:`summaries_of_batch` call in this process (its
+    threads on every core) on the serial backend or a single worker, else one batch per worker of
+    ``executor`` (one thread each), the scenarios dealt out round-robin."""
+    scenarios = list(scenarios)
+    n = executor.config.worker_count
+    if executor.config.backend == "serial" or n == 1 or len(scenarios) <= 1:
+        return summaries_of_batch(scenarios)
+    chunks = [scenarios[k::n] for k in range(n) if scenarios[k::n]]
+    out: list[dict] = [{}] * len(scenarios)
+    for k, summaries in enumerate(executor.map(_summaries_one_thread, chunks)):
+        out[k::n] = summaries
+    return out
+
+
+def _summaries_one_thread(scenarios: Sequence[Scenario]) -> list[dict]:
+    return summaries_of_batch(scenarios, threads=1)
+
+
 # DEAP plumbing ----------------------------------------------------------------
 def _deap_types():
     """DEAP's fitness and individual classes (module-level by DEAP's design; created once)."""
@@ -378,7 +406,11 @@ class _Evaluator:
         new = list(dict.fromkeys(k for k in keys if k not in self.cache))
         if new:
             scenarios = [winter_scenario(self.strategy, k, self.temp_amb, self.cycle, self.repeats) for k in new]
-            for key, summary in zip(new, self.executor.map(self.evaluate, scenarios)):
+            if self.evaluate is summary_of:  # the model itself: the whole generation in compiled batches
+                summaries = batch_summaries(scenarios, self.executor)
+            else:
+                summaries = self.executor.map(self.evaluate, scenarios)
+            for key, summary in zip(new, summaries):
                 self.cache[key] = summary
         return len(new)
 
