@@ -30,7 +30,10 @@ Usage: ``make bench`` or ``.venv/bin/python benchmarks/bench_simulate.py [--runs
 6. **Process start-up** (warm caches): ``evtms simulate --season winter --json`` and ``evtms --version``
    processes (run as ``python -m evtms``, what the console script calls) against a bare
    ``python -c "import numpy"`` process, medians of several.
-7. Optional (``--only exact``): the tabulated refrigerant path against the exact CoolProp path.
+7. **Batches** (``--only many``): ``evtms.simulate_many`` of a GA-like batch (winter S1 and S2 genes) on one
+   thread and on every core, against a loop of ``evtms.simulate`` over the same scenarios (interleaved
+   rounds; wall time, the figure a campaign sees, with the CPU time beside it).
+8. Optional (``--only exact``): the tabulated refrigerant path against the exact CoolProp path.
 
 Times in 1-3 and 5 are CPU time of the benchmark process (``time.process_time``; every run is
 single-threaded), which other processes on a shared machine inflate far less than wall time (they
@@ -296,6 +299,34 @@ def startup(runs: int) -> dict:
     return out
 
 
+# 7 ---------------------------------------------------------------------------------------------
+def batches(size: int, rounds: int = 3) -> dict:
+    """simulate_many of a GA-like batch on 1 and all threads against a loop of simulate calls."""
+    half = size // 2
+    scenarios = ([evtms.Scenario(season="winter", whr="S1", temp_whr_on_celsius=30.0 + 0.8 * i,
+                                 temp_whr_off_celsius=5.0 + 0.2 * i) for i in range(half)]
+                 + [evtms.Scenario(season="winter", whr="S2", q_whr_watts=100.0 + 550.0 * i / max(1, size - half))
+                    for i in range(size - half)])
+    threads = _measure.machine()["nproc"]
+    evtms.simulate(scenarios[0])
+    evtms.simulate_many(scenarios[:2])  # compiled code and traces loaded
+    runs = {"loop of simulate": lambda: [evtms.simulate(x) for x in scenarios],
+            "simulate_many, 1 thread": lambda: evtms.simulate_many(scenarios, threads=1),
+            f"simulate_many, {threads} threads": lambda: evtms.simulate_many(scenarios, threads=threads)}
+    times: dict = {k: [] for k in runs}
+    for _ in range(rounds):
+        for k, fn in runs.items():
+            times[k].append(_time(fn))
+    out: dict = {"batch": size, "rounds": rounds, "runs": {}}
+    base = statistics.median(w for _, w in times["loop of simulate"])
+    for k, t in times.items():
+        wall = statistics.median(w for _, w in t)
+        cpu = statistics.median(c for c, _ in t)
+        out["runs"][k] = {"wall_seconds": wall, "cpu_seconds": cpu, "simulations_per_wall_second": size / wall,
+                          "simulations_per_cpu_second": size / cpu, "throughput_over_loop": base / wall}
+    return out
+
+
 # optional --------------------------------------------------------------------------------------
 def exact_path() -> dict:
     """The tabulated refrigerant path against the exact CoolProp path (same compiled solver)."""
@@ -375,15 +406,22 @@ def report(res: dict) -> str:
         lines += ["", "6. process start-up, warm caches (median of several processes)"]
         lines += _table([(k, f"{v['median_seconds']:.2f}", f"{v['min_seconds']:.2f}", f"{v['ratio_to_numpy_import']:.1f}")
                          for k, v in res["startup"].items()], ("process", "median s", "min s", "x numpy import"))
+    if "many" in res:
+        b = res["many"]
+        lines += ["", f"7. batches: {b['batch']} GA-like winter scenarios (S1, S2), median of {b['rounds']} interleaved rounds"]
+        lines += _table([(k, f"{v['wall_seconds']:.2f}", f"{v['cpu_seconds']:.2f}",
+                          f"{v['simulations_per_wall_second']:.1f}", f"{v['simulations_per_cpu_second']:.1f}",
+                          f"{v['throughput_over_loop']:.2f}") for k, v in b["runs"].items()],
+                        ("run", "wall s", "CPU s", "sim/s (wall)", "sim/s per CPU s", "x loop (wall)"))
     if "exact" in res:
-        lines += ["", "7. tabulated against exact CoolProp path (TMS energy)"]
+        lines += ["", "8. tabulated against exact CoolProp path (TMS energy)"]
         lines += [f"   {k:10s} difference {v['difference_percent']:+.4f} %, exact run {v['exact_run_cpu_seconds']:.2f} s CPU"
                   for k, v in res["exact"].items()]
-    lines += ["", "not measured (no such entry point yet): a batched evtms.simulate_many, a year simulation"]
+    lines += ["", "not measured (no such entry point yet): a year simulation"]
     return "\n".join(lines)
 
 
-SECTIONS = ("warm", "fastsim", "per_step", "memory", "campaigns", "startup")
+SECTIONS = ("warm", "fastsim", "per_step", "memory", "campaigns", "startup", "many")
 OPTIONAL = ("exact",)  # run only when named in --only
 
 
@@ -396,6 +434,7 @@ def main() -> None:
                     help="GA budget of the throughput figures (default 10 3)")
     ap.add_argument("--gsa-points", type=int, default=8, help="Monte Carlo points (default 8: 32 simulations)")
     ap.add_argument("--map-cells", type=int, default=2, help="WHR map cells, 1 to 3 (default 2)")
+    ap.add_argument("--batch", type=int, default=32, help="scenarios of the simulate_many batch (default 32)")
     ap.add_argument("--workers", type=int, default=1, help="also run the GA on a pool of this many processes")
     ap.add_argument("--only", nargs="+", choices=SECTIONS + OPTIONAL, default=SECTIONS,
                     help="sections to run (default all but 'exact', the tabulated against the exact CoolProp path)")
@@ -411,6 +450,7 @@ def main() -> None:
         "memory": memory,
         "campaigns": lambda: campaigns(args.ga[0], args.ga[1], args.gsa_points, args.map_cells, args.workers),
         "startup": lambda: startup(args.processes),
+        "many": lambda: batches(args.batch),
         "exact": exact_path,
     }
     for name in SECTIONS + OPTIONAL:
