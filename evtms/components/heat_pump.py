@@ -56,8 +56,9 @@ from evtms.core.jit import compiled_overload, njit
 from evtms.components.control import MODE_COOLING, MODE_HEATING
 from evtms.components.fluids import FluidParameters, affinity_power_watts, effectiveness
 from evtms.core.parameters import ParameterError, ParameterSet, cached_constants, check_range, param
-from evtms.components.refrigerant import (CycleTable, TableArrays, default_table, discharge_temperature,
-                                          raw_properties, saturation_temperature)
+from evtms.components.refrigerant import (CycleTable, ExactProperties, TableArrays, TableProperties, default_table,
+                                          discharge_temperature, property_path, raw_properties,
+                                          saturation_temperature)
 
 __all__ = [
     "CompressorParameters",
@@ -545,7 +546,7 @@ class HeatPumpCircuit(NamedTuple):
     heat_pump: HeatPumpConstants
     compressor: CompressorConstants
     table: TableArrays  # refrigerant property table (evtms.components.refrigerant.CycleTable.arrays)
-    exact: bool  # evaluate refrigerant properties with CoolProp instead of the table
+    exact: TableProperties | ExactProperties  # refrigerant properties from the table, or CoolProp (property_path)
 
 
 class HeatingRequest(NamedTuple):
@@ -1420,7 +1421,7 @@ def _table_arrays(table: CycleTable | None, hp: HeatPumpParameters):
 def _circuit(hp: HeatPumpParameters, comp: CompressorParameters, table: CycleTable | None, exact: bool,
              fluids: FluidParameters | None) -> HeatPumpCircuit:
     return HeatPumpCircuit(heat_pump=cached_constants(hp, fluids), compressor=cached_constants(comp),
-                           table=_table_arrays(table, hp), exact=bool(exact))
+                           table=_table_arrays(table, hp), exact=property_path(bool(exact)))
 
 
 def _guess(guess) -> HeatPumpState:

@@ -12,9 +12,10 @@ This module provides
   :mod:`evtms.components.heat_pump`;
 * :func:`default_table` - the default table, built from CoolProp once and
   cached on disk, so that a tabulated run never imports CoolProp;
-* :func:`raw_properties`, :func:`saturation_temperature` - the two property
-  evaluations of the heat-pump solver, from the table or (``exact``) from
-  CoolProp at every call; the solver is the same compiled code either way.
+* :func:`raw_properties`, :func:`saturation_temperature`, :func:`discharge_temperature` - the
+  property evaluations of the heat-pump solver, from the table or (``exact``) from CoolProp at
+  every call; the solver is the same source either way, compiled for the path
+  (:func:`property_path`) it is given.
 
 Temperatures passed in are saturation temperatures in degrees Celsius; all
 returned quantities are SI (Pa, J/kg, kg/m3).  The cycle follows Eqs. (22),
@@ -44,7 +45,7 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-from evtms.core.jit import cache_dir, njit
+from evtms.core.jit import cache_dir, compiled_overload, njit
 from evtms.components.fluids import KELVIN
 from evtms.core.parameters import ParameterError, check_range
 
@@ -59,6 +60,9 @@ __all__ = [
     "CycleTable",
     "TableArrays",
     "default_table",
+    "TableProperties",
+    "ExactProperties",
+    "property_path",
     "raw_properties",
     "saturation_temperature",
     "table_raw",
@@ -330,34 +334,106 @@ def table_discharge_temperature(tab, t_evap_c, t_cond_c, eta_is):
     return t_is + (t_half - t_is) * (1.0 / eta_is - 1.0)
 
 
-@njit
-def discharge_temperature(tab, exact, superheat_k, subcool_k, t_evap_c, t_cond_c, eta_is):
-    """Solver discharge temperature (degC): :func:`table_discharge_temperature`, or CoolProp when ``exact``."""
-    if exact:
-        with numba.objmode(t="float64"):
-            t = _t_discharge_exact(t_evap_c, t_cond_c, superheat_k, eta_is)
-        return t
+class TableProperties(NamedTuple):
+    """The solver's refrigerant properties come from the table (:func:`property_path`)."""
+
+    exact: bool
+
+
+class ExactProperties(NamedTuple):
+    """The solver's refrigerant properties come from CoolProp at every call (:func:`property_path`)."""
+
+    exact: bool
+
+
+def property_path(exact: bool) -> TableProperties | ExactProperties:
+    """The ``path`` argument of the solver's property evaluations: the table, or CoolProp when ``exact``.
+
+    The two are of different types, so compiled code picks the evaluation when it is compiled: the
+    tabulated solver carries no branch to CoolProp and its lookups inline."""
+    return ExactProperties(True) if exact else TableProperties(False)
+
+
+def discharge_temperature(tab, path, superheat_k, subcool_k, t_evap_c, t_cond_c, eta_is):
+    """Solver discharge temperature (degC): :func:`table_discharge_temperature`, or CoolProp on the exact
+    ``path`` (:func:`property_path`)."""
+    if path.exact:
+        return _t_discharge_exact(t_evap_c, t_cond_c, superheat_k, eta_is)
     return table_discharge_temperature(tab, t_evap_c, t_cond_c, eta_is)
 
 
-@njit
-def raw_properties(tab, exact, superheat_k, subcool_k, t_evap_c, t_cond_c):
-    """Solver property evaluation: :func:`table_raw`, or CoolProp when ``exact``."""
-    if exact:
-        with numba.objmode(pe="float64", pc="float64", hs="float64", hl="float64", rho="float64", dh="float64"):
-            pe, pc, hs, hl, rho, dh = _raw_exact(t_evap_c, t_cond_c, superheat_k, subcool_k)
-        return pe, pc, hs, hl, rho, dh
+def raw_properties(tab, path, superheat_k, subcool_k, t_evap_c, t_cond_c):
+    """Solver property evaluation: :func:`table_raw`, or CoolProp on the exact ``path`` (:func:`property_path`)."""
+    if path.exact:
+        return _raw_exact(t_evap_c, t_cond_c, superheat_k, subcool_k)
     return table_raw(tab, t_evap_c, t_cond_c)
 
 
-@njit
-def saturation_temperature(tab, exact, p_pa):
-    """Solver saturation temperature (degC): :func:`table_t_sat`, or CoolProp when ``exact``."""
-    if exact:
-        with numba.objmode(t="float64"):
-            t = _t_sat_exact(p_pa)
-        return t
+def saturation_temperature(tab, path, p_pa):
+    """Solver saturation temperature (degC): :func:`table_t_sat`, or CoolProp on the exact ``path``
+    (:func:`property_path`)."""
+    if path.exact:
+        return _t_sat_exact(p_pa)
     return table_t_sat(tab, p_pa)
+
+
+def _is_exact(path) -> bool | None:
+    cls = getattr(path, "instance_class", None)
+    return True if cls is ExactProperties else False if cls is TableProperties else None
+
+
+@compiled_overload(discharge_temperature)
+def _discharge_temperature_compiled(tab, path, superheat_k, subcool_k, t_evap_c, t_cond_c, eta_is):
+    exact = _is_exact(path)
+    if exact is None:
+        return None
+    if exact:
+        return lambda tab, path, superheat_k, subcool_k, t_evap_c, t_cond_c, eta_is: _discharge_objmode(
+            t_evap_c, t_cond_c, superheat_k, eta_is)
+    return lambda tab, path, superheat_k, subcool_k, t_evap_c, t_cond_c, eta_is: table_discharge_temperature(
+        tab, t_evap_c, t_cond_c, eta_is)
+
+
+@compiled_overload(raw_properties)
+def _raw_properties_compiled(tab, path, superheat_k, subcool_k, t_evap_c, t_cond_c):
+    exact = _is_exact(path)
+    if exact is None:
+        return None
+    if exact:
+        return lambda tab, path, superheat_k, subcool_k, t_evap_c, t_cond_c: _raw_objmode(
+            t_evap_c, t_cond_c, superheat_k, subcool_k)
+    return lambda tab, path, superheat_k, subcool_k, t_evap_c, t_cond_c: table_raw(tab, t_evap_c, t_cond_c)
+
+
+@compiled_overload(saturation_temperature)
+def _saturation_temperature_compiled(tab, path, p_pa):
+    exact = _is_exact(path)
+    if exact is None:
+        return None
+    if exact:
+        return lambda tab, path, p_pa: _t_sat_objmode(p_pa)
+    return lambda tab, path, p_pa: table_t_sat(tab, p_pa)
+
+
+@njit
+def _discharge_objmode(t_evap_c, t_cond_c, superheat_k, eta_is):
+    with numba.objmode(t="float64"):
+        t = _t_discharge_exact(t_evap_c, t_cond_c, superheat_k, eta_is)
+    return t
+
+
+@njit
+def _raw_objmode(t_evap_c, t_cond_c, superheat_k, subcool_k):
+    with numba.objmode(pe="float64", pc="float64", hs="float64", hl="float64", rho="float64", dh="float64"):
+        pe, pc, hs, hl, rho, dh = _raw_exact(t_evap_c, t_cond_c, superheat_k, subcool_k)
+    return pe, pc, hs, hl, rho, dh
+
+
+@njit
+def _t_sat_objmode(p_pa):
+    with numba.objmode(t="float64"):
+        t = _t_sat_exact(p_pa)
+    return t
 
 
 #: Version of the on-disk table format; part of the cache key.

@@ -63,7 +63,7 @@ from evtms.components.heat_pump import (SOURCE_AIR, SOURCE_DUAL, SOURCE_MOTOR, C
 from evtms.components.motor import (MotorConstants, MotorParameters, motor_cooling_command, motor_step,
                                     waste_heat_command)
 from evtms.core.parameters import ParameterError, cached_constants
-from evtms.components.refrigerant import default_table
+from evtms.components.refrigerant import default_table, property_path
 from evtms.components.humid_air import (HumidAirConstants, HumidAirParameters, anti_fog_fresh_air_fraction,
                                         cabin_moisture_balance_step, evaporator_dehumidification,
                                         frost_conductance_factor, humidity_ratio_kilograms_per_kilogram,
@@ -153,7 +153,7 @@ class ThermalConfig:
         fl = self.fluids
         circuit = HeatPumpCircuit(heat_pump=hp.constants(fl), compressor=self.compressor.constants(),
                                   table=default_table(hp.superheat_kelvin, hp.subcool_kelvin).arrays,
-                                  exact=self.exact)
+                                  exact=property_path(self.exact))
         humid_air = self.humid_air.constants(fl)
         cabin_constants = cabin.constants(fl)
         if humid:
