@@ -376,8 +376,11 @@ class _ContentCache(numba.core.caching.FunctionCache):
 
 
 # --------------------------------------------------------------------------------------------- decorators
-#: The compilation setting of every compiled function (caching is evtms's own, :class:`_ContentCache`).
-_OPTIONS: dict = {}
+#: The compilation setting of every compiled function (caching is evtms's own, :class:`_ContentCache`):
+#: NumPy's error model, a float division by zero gives inf or NaN (IEEE 754) instead of raising, so divisions
+#: carry no zero check and no exception path (the model divides only by quantities it keeps non-zero, and
+#: its results are the same either way: tests/model/test_regression.py).
+_OPTIONS: dict = {"error_model": "numpy"}
 
 
 def njit(fn=None, **kw):
