@@ -1031,7 +1031,7 @@ RUN_TOTALS = ("energy_traction_joules", "energy_battery_chemical_no_tms_joules",
 
 
 @njit(nogil=True)
-def _loop_many(runs, starts, time_s, speed, p_trac, q_mot, amb, sun_dir, sun_dif, w_amb, initial, flags, values, soc_min,
+def _loop_many(runs, offsets, starts, time_s, speed, p_trac, q_mot, amb, sun_dir, sun_dif, w_amb, initial, flags, values, soc_min,
                setpoint_celsius, band_kelvin, grace_seconds, window_min_celsius, window_max_celsius, consts, out,
                integrals, red, totals):
     """:func:`_loop` over the runs ``runs`` of a batch sharing ``consts``, without the interpreter lock (so
@@ -1041,7 +1041,8 @@ def _loop_many(runs, starts, time_s, speed, p_trac, q_mot, amb, sun_dir, sun_dif
     :class:`RunConditions` are ``initial[j]`` (:class:`InitialState`), ``flags[j]`` (humid, occupants,
     thermal management, WHR strategy) and ``values[j]`` (pressure, WHR on/off temperatures, S2 set point,
     pack energy, initial state of charge).  Its time series go to ``out[starts[j] * C : starts[j + 1] * C]``
-    (C-ordered ``(len(COLUMNS), steps)``), its column integrals to ``integrals[j]``, its :data:`REDUCTIONS`
+    (C-ordered ``(len(COLUMNS), steps)``) from sample ``offsets[j]`` of ``out`` (the run's own place in a buffer
+    of the whole batch, or 0 in a thread's scratch buffer when the time series are not kept), its column integrals to ``integrals[j]``, its :data:`REDUCTIONS`
     to ``red[j]`` and its :data:`RUN_TOTALS` to ``totals[j]``.
     """
     for j in runs:
@@ -1054,7 +1055,7 @@ def _loop_many(runs, starts, time_s, speed, p_trac, q_mot, amb, sun_dir, sun_dif
             InitialState(ini[0], ini[1], ini[2], ini[3], ini[4], ini[5], ini[6], ini[7]), flags[j, 0] != 0,
             values[j, 0], flags[j, 1], flags[j, 2] != 0, flags[j, 3], values[j, 1], values[j, 2], values[j, 3],
             values[j, 4], values[j, 5])
-        o = out[a * _N_COLUMNS:b * _N_COLUMNS].reshape((_N_COLUMNS, n))
+        o = out[offsets[j] * _N_COLUMNS:(offsets[j] + n) * _N_COLUMNS].reshape((_N_COLUMNS, n))
         _loop(drive, conditions, consts, o)
         integrals[j, :] = time_integrals(o, drive.time_seconds)
         _reductions(o, drive.time_seconds, setpoint_celsius, band_kelvin, grace_seconds, window_min_celsius,
@@ -1102,7 +1103,8 @@ def run_many(runs, *, timeseries: bool = False, threads: int | None = None) -> l
         Runs that share constants (configuration, shell absorptivity, window transmittance, battery policy,
         humid air) go through one compiled call.
     timeseries : bool
-        Also return each run's time series (views of the batch's buffer).
+        Also return each run's time series (views of the batch's buffer); without them every thread reuses
+        one scratch buffer of the longest run.
     threads : int, optional
         Threads that run a batch's compiled calls (default: the cores this process may use).
 
@@ -1131,23 +1133,28 @@ def run_many(runs, *, timeseries: bool = False, threads: int | None = None) -> l
         values = np.array([(c.pressure_pascals, c.temp_whr_on_kelvin, c.temp_whr_off_kelvin, c.q_whr_set_watts,
                             c.energy_capacity_joules, c.soc_initial) for c in conds], dtype=float)
         soc_min = np.array([float(trace.soc_min) for trace, _, _ in (runs[k] for k in members)], dtype=float)
-        out = np.empty(_N_COLUMNS * int(starts[-1]))
         integrals = np.empty((len(items), _N_COLUMNS))
         red = np.empty((len(items), _N_REDUCTIONS))
         totals = np.empty((len(items), len(RUN_TOTALS)))
-        args = (starts, *cat, initial, flags, values, soc_min, float(ctl.temp_cabin_setpoint_celsius),
+        head = (*cat, initial, flags, values, soc_min, float(ctl.temp_cabin_setpoint_celsius),
                 float(ctl.temp_cabin_comfort_band_kelvin), float(ctl.time_comfort_grace_seconds),
-                float(ctl.temp_battery_window_min_celsius), float(ctl.temp_battery_window_max_celsius), consts,
-                out, integrals, red, totals)
+                float(ctl.temp_battery_window_min_celsius), float(ctl.temp_battery_window_max_celsius), consts)
         # the longest runs first, dealt round-robin: every thread gets about the same number of steps
         order = np.argsort(-lengths, kind="stable")
         n_threads = max(1, min(int(threads or _default_threads()), len(items)))
         shares = [np.ascontiguousarray(order[t::n_threads], dtype=np.int64) for t in range(n_threads)]
+        if timeseries:  # one buffer of the whole batch, each run in its place
+            out = np.empty(_N_COLUMNS * int(starts[-1]))
+            buffers, offsets = [out] * n_threads, np.ascontiguousarray(starts[:-1])
+        else:  # a scratch buffer per thread, reused run after run
+            buffers = [np.empty(_N_COLUMNS * int(lengths.max())) for _ in range(n_threads)]
+            offsets = np.zeros(len(items), dtype=np.int64)
         if n_threads == 1:
-            _loop_many(shares[0], *args)
+            _loop_many(shares[0], offsets, starts, *head, buffers[0], integrals, red, totals)
         else:
             with ThreadPoolExecutor(max_workers=n_threads) as pool:
-                for f in [pool.submit(_loop_many, share, *args) for share in shares]:
+                for f in [pool.submit(_loop_many, share, offsets, starts, *head, buf, integrals, red, totals)
+                          for share, buf in zip(shares, buffers)]:
                     f.result()
         for row, k in enumerate(members):
             (_, drive, cond), scenario, _ = prepared[k]
