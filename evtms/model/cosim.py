@@ -42,6 +42,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import threading
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any, Callable, NamedTuple
 
@@ -1101,12 +1102,14 @@ def run_many(runs, *, timeseries: bool = False, threads: int | None = None) -> l
     runs : sequence of (trace, scenario, ThermalConfig)
         As :func:`run` takes them (the scenario's weather, a cold-soaked start, the top of the trace's window).
         Runs that share constants (configuration, shell absorptivity, window transmittance, battery policy,
-        humid air) go through one compiled call.
+        humid air) form one group; each group is dealt out to the threads in shares, one compiled call
+        (:func:`_loop_many`) per share, and the threads take the shares of every group, longest first.
     timeseries : bool
-        Also return each run's time series (views of the batch's buffer); without them every thread reuses
+        Also return each run's time series (views of its group's buffer); without them every thread reuses
         one scratch buffer of the longest run.
     threads : int, optional
-        Threads that run a batch's compiled calls (default: the cores this process may use).
+        Threads running the compiled calls (default: the cores this process may use; 1 runs them in the
+        calling thread).
 
     Returns
     -------
@@ -1114,17 +1117,58 @@ def run_many(runs, *, timeseries: bool = False, threads: int | None = None) -> l
         In the order of ``runs``; the summaries equal :func:`run`'s (sums in step order, so to round-off).
     """
     prepared = [(prepare(trace, scenario, cfg), scenario, cfg) for trace, scenario, cfg in runs]
-    groups: dict[int, list[int]] = {}
-    for k, ((consts, _, _), _, cfg) in enumerate(prepared):
-        groups.setdefault(id(consts), []).append(k)  # one constants record per equal key (cached_constants)
+    if not prepared:
+        return []
+    members_of: dict[int, list[int]] = {}
+    for k, ((consts, _, _), _, _) in enumerate(prepared):
+        members_of.setdefault(id(consts), []).append(k)  # one constants record per equal key (cached_constants)
+    n_threads = max(1, min(int(threads or _default_threads()), len(prepared)))
+    longest = max(p[0][1].time_seconds.shape[0] for p in prepared)
+    groups = [_BatchGroup(members, [prepared[k] for k in members], [runs[k][0].soc_min for k in members],
+                          timeseries) for members in members_of.values()]
+    tasks = []  # (steps, group, share of the group's runs)
+    for g in groups:
+        order = np.argsort(-g.lengths, kind="stable")  # longest first, dealt round-robin
+        for t in range(min(n_threads, len(order))):
+            share = np.ascontiguousarray(order[t::n_threads], dtype=np.int64)
+            tasks.append((int(g.lengths[share].sum()), g, share))
+    tasks.sort(key=lambda task: -task[0])
+    local = threading.local()
+
+    def work(group: _BatchGroup, share: np.ndarray) -> None:
+        if timeseries:
+            group.run(share, group.out)
+            return
+        scratch = getattr(local, "scratch", None)
+        if scratch is None:
+            scratch = local.scratch = np.empty(_N_COLUMNS * longest)
+        group.run(share, scratch)
+
+    if n_threads == 1:
+        for _, g, share in tasks:
+            work(g, share)
+    else:
+        with ThreadPoolExecutor(max_workers=n_threads) as pool:
+            for f in [pool.submit(work, g, share) for _, g, share in tasks]:
+                f.result()
     results: list[BatchRun | None] = [None] * len(prepared)
-    for members in groups.values():
-        items = [prepared[k] for k in members]
+    for g in groups:
+        for row, k in enumerate(g.members):
+            results[k] = g.result(row)
+    return results  # type: ignore[return-value]
+
+
+class _BatchGroup:
+    """The runs of a batch that share constants, packed as :func:`_loop_many` reads them."""
+
+    def __init__(self, members, items, soc_min, timeseries: bool):
+        self.members = members
+        self.items = items
         consts = items[0][0][0]
         ctl = items[0][2].control
-        lengths = np.array([p[0][1].time_seconds.shape[0] for p in items], dtype=np.int64)
-        starts = np.zeros(len(items) + 1, dtype=np.int64)
-        np.cumsum(lengths, out=starts[1:])
+        self.lengths = np.array([p[0][1].time_seconds.shape[0] for p in items], dtype=np.int64)
+        self.starts = np.zeros(len(items) + 1, dtype=np.int64)
+        np.cumsum(self.lengths, out=self.starts[1:])
         cat = [np.concatenate([p[0][1][f] for p in items]) for f in range(len(DriveInputs._fields))]
         conds = [p[0][2] for p in items]
         initial = np.array([tuple(c.initial) for c in conds], dtype=float)
@@ -1132,41 +1176,33 @@ def run_many(runs, *, timeseries: bool = False, threads: int | None = None) -> l
                           for c in conds], dtype=np.int64)
         values = np.array([(c.pressure_pascals, c.temp_whr_on_kelvin, c.temp_whr_off_kelvin, c.q_whr_set_watts,
                             c.energy_capacity_joules, c.soc_initial) for c in conds], dtype=float)
-        soc_min = np.array([float(trace.soc_min) for trace, _, _ in (runs[k] for k in members)], dtype=float)
-        integrals = np.empty((len(items), _N_COLUMNS))
-        red = np.empty((len(items), _N_REDUCTIONS))
-        totals = np.empty((len(items), len(RUN_TOTALS)))
-        head = (*cat, initial, flags, values, soc_min, float(ctl.temp_cabin_setpoint_celsius),
-                float(ctl.temp_cabin_comfort_band_kelvin), float(ctl.time_comfort_grace_seconds),
-                float(ctl.temp_battery_window_min_celsius), float(ctl.temp_battery_window_max_celsius), consts)
-        # the longest runs first, dealt round-robin: every thread gets about the same number of steps
-        order = np.argsort(-lengths, kind="stable")
-        n_threads = max(1, min(int(threads or _default_threads()), len(items)))
-        shares = [np.ascontiguousarray(order[t::n_threads], dtype=np.int64) for t in range(n_threads)]
-        if timeseries:  # one buffer of the whole batch, each run in its place
-            out = np.empty(_N_COLUMNS * int(starts[-1]))
-            buffers, offsets = [out] * n_threads, np.ascontiguousarray(starts[:-1])
-        else:  # a scratch buffer per thread, reused run after run
-            buffers = [np.empty(_N_COLUMNS * int(lengths.max())) for _ in range(n_threads)]
-            offsets = np.zeros(len(items), dtype=np.int64)
-        if n_threads == 1:
-            _loop_many(shares[0], offsets, starts, *head, buffers[0], integrals, red, totals)
-        else:
-            with ThreadPoolExecutor(max_workers=n_threads) as pool:
-                for f in [pool.submit(_loop_many, share, offsets, starts, *head, buf, integrals, red, totals)
-                          for share, buf in zip(shares, buffers)]:
-                    f.result()
-        for row, k in enumerate(members):
-            (_, drive, cond), scenario, _ = prepared[k]
-            integral = dict(zip(COLUMNS, integrals[row].tolist()))
-            summary = summary_from_reductions(dict(zip(REDUCTIONS, red[row].tolist())), integral,
-                                              drive.time_seconds, scenario.thermal_management_on, cond.humid_air)
-            ts = None
-            if timeseries:
-                a, b = int(starts[row]), int(starts[row + 1])
-                ts = dict(zip(COLUMNS, out[a * _N_COLUMNS:b * _N_COLUMNS].reshape((_N_COLUMNS, b - a))))
-            run_totals = dict(zip(RUN_TOTALS, totals[row].tolist()))
-            run_totals["energy_tms_joules"] = integral["pwr_tms_watts"]
-            run_totals["energy_battery_chemical_joules"] = integral["pwr_battery_chemical_watts"]
-            results[k] = BatchRun(summary=summary, totals=run_totals, timeseries=ts)
-    return results  # type: ignore[return-value]
+        self.head = (*cat, initial, flags, values, np.array(soc_min, dtype=float),
+                     float(ctl.temp_cabin_setpoint_celsius), float(ctl.temp_cabin_comfort_band_kelvin),
+                     float(ctl.time_comfort_grace_seconds), float(ctl.temp_battery_window_min_celsius),
+                     float(ctl.temp_battery_window_max_celsius), consts)
+        self.integrals = np.empty((len(items), _N_COLUMNS))
+        self.red = np.empty((len(items), _N_REDUCTIONS))
+        self.totals = np.empty((len(items), len(RUN_TOTALS)))
+        if timeseries:  # one buffer of the group, each run in its place
+            self.out = np.empty(_N_COLUMNS * int(self.starts[-1]))
+            self.offsets = np.ascontiguousarray(self.starts[:-1])
+        else:  # each run at the start of its thread's scratch buffer
+            self.out = None
+            self.offsets = np.zeros(len(items), dtype=np.int64)
+
+    def run(self, share: np.ndarray, out: np.ndarray) -> None:
+        _loop_many(share, self.offsets, self.starts, *self.head, out, self.integrals, self.red, self.totals)
+
+    def result(self, row: int) -> BatchRun:
+        (_, drive, cond), scenario, _ = self.items[row]
+        integral = dict(zip(COLUMNS, self.integrals[row].tolist()))
+        summary = summary_from_reductions(dict(zip(REDUCTIONS, self.red[row].tolist())), integral,
+                                          drive.time_seconds, scenario.thermal_management_on, cond.humid_air)
+        ts = None
+        if self.out is not None:
+            a, b = int(self.starts[row]), int(self.starts[row + 1])
+            ts = dict(zip(COLUMNS, self.out[a * _N_COLUMNS:b * _N_COLUMNS].reshape((_N_COLUMNS, b - a))))
+        totals = dict(zip(RUN_TOTALS, self.totals[row].tolist()))
+        totals["energy_tms_joules"] = integral["pwr_tms_watts"]
+        totals["energy_battery_chemical_joules"] = integral["pwr_battery_chemical_watts"]
+        return BatchRun(summary=summary, totals=totals, timeseries=ts)

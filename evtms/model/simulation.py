@@ -318,15 +318,16 @@ def simulate_many(scenarios: Sequence[Scenario], thermal: Any = None, timeseries
     1e-12 relative): the drive traces and the loop's arguments are prepared in Python, then every group
     of scenarios that share constants (thermal set and overrides, shell absorptivity, window
     transmittance, battery policy, humid air) runs the time loop, the column integrals and the summary's
-    reductions in compiled code that releases the interpreter lock, one call per thread, the runs dealt
-    out among the threads (:func:`evtms.model.cosim.run_many`).
+    reductions in compiled code that releases the interpreter lock; the groups' runs are dealt out to the
+    threads in shares, one compiled call per share (:func:`evtms.model.cosim.run_many`).
 
     Parameters
     ----------
     scenarios : sequence of Scenario
         What to simulate.
-    thermal : ThermalConfig, mapping or str, optional
-        As for :func:`simulate`, the same for every scenario.
+    thermal : ThermalConfig, mapping or str, or a list of them, optional
+        As for :func:`simulate`: one for every scenario, or a list with one per scenario (an uncertainty
+        campaign's parameter samples).
     timeseries : bool
         Also return the time series (``columns``); without them the results carry summaries only
         (``columns`` empty) and the batch's buffer is freed on return.
@@ -343,7 +344,14 @@ def simulate_many(scenarios: Sequence[Scenario], thermal: Any = None, timeseries
     for s in scenarios:
         if not isinstance(s, Scenario):
             raise ParameterError("simulate_many: expected a sequence of evtms.Scenario")
-    setups = [_setup(s, thermal) for s in scenarios]
+    if isinstance(thermal, (list, tuple)):
+        if len(thermal) != len(scenarios):
+            raise ParameterError(f"simulate_many: {len(thermal)} thermal configurations for {len(scenarios)} "
+                                 "scenarios")
+        thermals = list(thermal)
+    else:
+        thermals = [thermal] * len(scenarios)
+    setups = [_setup(s, t) for s, t in zip(scenarios, thermals)]
     batch = cosim.run_many([(trace, s, config) for s, (config, _, _, trace) in zip(scenarios, setups)],
                            timeseries=timeseries, threads=threads)
     results = []

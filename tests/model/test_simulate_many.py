@@ -90,6 +90,21 @@ def test_overrides_apply_to_every_scenario():
                  r.summary)
 
 
+def test_one_thermal_configuration_per_scenario():
+    """A list of overrides, one per scenario (the parameter samples of an uncertainty campaign): each run
+    gets its own, groups of equal constants or not."""
+    thermals = [{"control": {"temp_cabin_setpoint_celsius": 26.0}}, None,
+                {"control": {"temp_cabin_setpoint_celsius": 20.0}}, None]
+    scenarios = [BATCH[5], BATCH[0], BATCH[5], BATCH[4]]
+    runs = evtms.simulate_many(scenarios, thermal=thermals, threads=2)
+    for s, t, r in zip(scenarios, thermals, runs):
+        _compare("per-scenario", evtms.simulate(s, thermal=t).summary, r.summary)
+    # a cooler set point in summer: more compressor power, and the comfort figures follow the set point
+    assert runs[2].summary["pwr_tms_avg_watts"]["compressor"] > runs[0].summary["pwr_tms_avg_watts"]["compressor"]
+    with pytest.raises(evtms.ParameterError):
+        evtms.simulate_many(scenarios, thermal=thermals[:2])
+
+
 def test_depleted_drive_matches_simulate():
     """A drive that empties the pack: the first step below the window's bottom, with and without the TMS."""
     s = Scenario(season="winter", temp_amb_celsius=-20.0, cycle="wltc3b", repeats=17)
