@@ -1695,8 +1695,9 @@ def plot_year_variants(annual, title: str = "What pays where: a year per climate
         ax.set_xticks(range(len(climates)), climates)
         ax.set_ylabel(ylabel)
         ax.set_title(panel)
+        ax.set_ylim(0.0, 1.3 * float(np.nanmax(annual[column].to_numpy(float))))  # room for the grid labels
         panel_letter(ax, letter)
-    axes[1].legend(fontsize="small")
+    axes[1].legend(fontsize="small", ncol=2)
     fig.suptitle(title, y=1.0)
     fig.tight_layout()
     return fig, axes
