@@ -28,7 +28,8 @@ from evtms.model.parameter_sets import PARAMETER_SETS
 from evtms.model.whr import STRATEGIES
 from evtms.studies.optimize import OBJECTIVES, GAConfig
 from evtms.model.parallel import ParallelConfig
-from evtms.core.parameters import ParameterError, ParameterSet, describe_allowed, field_kind, format_number, parse_text
+from evtms.core.parameters import (ParameterError, ParameterSet, command_line_message, describe_allowed, field_kind,
+                                   format_number, parse_text)
 from evtms.model.scenario import AUTO, WHR_AUTO_FIELDS, Scenario
 from evtms.studies.whr_map import MAP_OBJECTIVE
 from evtms.app.reproduce import reproduce
@@ -359,17 +360,74 @@ def _folder(given: str | None, default: Path, flag: str) -> Path:
     return out
 
 
+#: Unit of a summary value, from the end of its name: (suffix, unit, scale, format); first match wins.
+_UNITS = (
+    ("_kilograms_per_cubic_meter", "kg/m³", 1.0, ".3f"),
+    ("_joules_per_kelvin", "kJ/K", 1e-3, ".0f"),
+    ("_kilowatt_hours", "kWh", 1.0, ".1f"),
+    ("_kelvin_hours", "K h", 1.0, ".2f"),
+    ("_joules", "kWh", 1 / 3.6e6, ".3f"),
+    ("_watts", "W", 1.0, ".0f"),
+    ("_seconds", "s", 1.0, ".0f"),
+    ("_miles", "mi", 1.0, ".1f"),
+    ("_percent", "%", 1.0, ".1f"),
+    ("_celsius", "°C", 1.0, ".1f"),
+    ("_meters", "km", 1e-3, ".2f"),
+    ("_kilograms", "kg", 1.0, ".3f"),
+)
+#: What ``None`` means for the summary values that may be ``None``.
+_NONE_MEANS = {
+    "range_miles": "unlimited (no net energy drawn)",
+    "range_no_tms_miles": "unlimited (no net energy drawn)",
+    "range_reduction_percent": "undefined (range without TMS unlimited)",
+    "time_depleted_seconds": "not reached (battery not empty)",
+    "time_to_setpoint_seconds": "not reached (or thermal management off)",
+    "time_cabin_outside_band_seconds": "not applicable (thermal management off)",
+    "unmet_cabin_kelvin_hours": "not applicable (thermal management off)",
+    "warning": "none",
+}
+
+
+def _human(key: str, value) -> str:
+    """``value`` of summary entry ``key`` as a reader wants it: unit from the name, a few digits, no ``None``."""
+    if value is None:
+        return _NONE_MEANS.get(key, "none")
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, str):
+        return value
+    if key.startswith("soc"):
+        return f"{100.0 * value:.1f} %"
+    if isinstance(value, float) and not math.isfinite(value):
+        return format_number(value)
+    for suffix, unit, scale, fmt in _UNITS:
+        if key.endswith(suffix):
+            text = f"{value * scale:{fmt}} {unit}"
+            if suffix == "_joules":
+                text += f" ({value / 1e6:.1f} MJ)"
+            elif suffix == "_seconds" and abs(value) >= 600:
+                text += f" ({value / 60:.0f} min)"
+            return text
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    return str(value)
+
+
 def _print_summary(summary: dict) -> None:
-    for key, value in summary.items():
-        if key == "scenario":
-            continue
-        if isinstance(value, dict):
-            inner = ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in value.items())
-            print(f"{key:32s} {inner}")
-        elif isinstance(value, float):
-            print(f"{key:32s} {value:.6g}")
+    """The summary of ``evtms simulate`` as aligned lines: numbers with units and sensible precision."""
+    shown = {k: v for k, v in summary.items() if k != "scenario"}
+    width = max(len(k) for k in shown) + 2
+    for key, value in shown.items():
+        if isinstance(value, dict) and key == "thermal_set":
+            print(f"{key:{width}s}{value.get('thermal_set')}: {value.get('title')}")
+            for inner, v in value.items():
+                if inner not in ("thermal_set", "title"):
+                    print(f"{'  ' + inner:{width}s}{_human(inner, v)}")
+        elif isinstance(value, dict):
+            # a breakdown: the unit is the parent's (pwr_tms_avg_watts: compressor=781 W, ...)
+            print(f"{key:{width}s}" + ", ".join(f"{k} {_human(key, v)}" for k, v in value.items()))
         else:
-            print(f"{key:32s} {value}")
+            print(f"{key:{width}s}{_human(key, value)}")
 
 
 def _fields(args, cls: type[ParameterSet]) -> dict:
@@ -388,7 +446,7 @@ def _cmd_simulate(args) -> int:
         print(f"evtms simulate: warning: {message}", file=sys.stderr)
     note = result.summary["scenario"].get("whr_rule_note")
     if note:
-        print(f"evtms simulate: note: {note}", file=sys.stderr)
+        print(f"evtms simulate: note: {command_line_message(note)}", file=sys.stderr)
     if args.timeseries:
         outputs.write_output(args.timeseries, lambda f: result.timeseries.to_csv(f, index=False))
     if args.json:
@@ -396,7 +454,7 @@ def _cmd_simulate(args) -> int:
     else:
         _print_summary(result.summary)
         for name in result.summary["scenario"].get("whr_parameters_from_rule", ()):
-            print(f"{name:32s} {result.summary['scenario'][name]:.6g} (from the WHR map's rule)")
+            print(f"{name:32s} {_human(name, result.summary['scenario'][name])} (from the WHR map's rule)")
     return 0
 
 
@@ -430,12 +488,11 @@ def _cmd_sweep(args) -> int:
         print(f"evtms sweep: warning: {warning}", file=sys.stderr)
     df = sweep(field, values, base, backend=run.backend, workers=run.workers, progress=sys.stderr.isatty(),
                thermal=None if args.parameters == "estimates" else args.parameters)
-    short = df[(df["time_cabin_outside_band_seconds"].fillna(0.0) > COMFORT_WARNING_SECONDS) | df["depleted"]
-               | (df["time_discharge_limited_seconds"] > 0.0)]
-    if len(short):
-        print(f"evtms sweep: warning: conditioning or the pack's power fell short or the battery ran empty at "
-              f"{args.parameter} = {', '.join(format_number(v) for v in short[field])} (see "
-              f"time_cabin_outside_band_seconds, unmet_cabin_kelvin_hours, time_discharge_limited_seconds, depleted)",
+    checks = _sweep_shortfalls(df)
+    where = "the JSON records" if args.json else "the CSV" if args.csv else "the table below"
+    for what, column, mask in checks:
+        print(f"evtms sweep: warning: {what} at {args.parameter} = "
+              f"{', '.join(format_number(v) for v in df.loc[mask, field])} (column {column} of {where})",
               file=sys.stderr)
     if args.csv:
         outputs.write_output(args.csv, lambda f: df.to_csv(f, index=False))
@@ -443,9 +500,22 @@ def _cmd_sweep(args) -> int:
         print(df.to_json(orient="records", indent=2))
     elif not args.csv:
         cols = [field, "range_miles", "range_reduction_percent", "pwr_tms_avg_watts.total",
-                "load_cabin_avg_watts.total"]
+                "load_cabin_avg_watts.total", *(column for _, column, _ in checks)]
         print(df[[c for c in cols if c in df]].to_string(index=False))
     return 0
+
+
+def _sweep_shortfalls(df) -> list:
+    """``(what went wrong, the column that shows it, rows)`` for each kind of shortfall in a sweep (one warning each)."""
+    checks = [
+        (f"the cabin stayed outside its comfort band for more than {COMFORT_WARNING_SECONDS:g} s",
+         "time_cabin_outside_band_seconds",
+         df["time_cabin_outside_band_seconds"].fillna(0.0) > COMFORT_WARNING_SECONDS),
+        ("the pack could not deliver the drive's power at its cut-off voltage",
+         "time_discharge_limited_seconds", df["time_discharge_limited_seconds"] > 0.0),
+        ("the battery ran empty before the end of the drive", "depleted", df["depleted"].astype(bool)),
+    ]
+    return [(what, column, mask) for what, column, mask in checks if mask.any()]
 
 
 def _cmd_optimize(args) -> int:
@@ -704,7 +774,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return _COMMANDS[args.command](args)
     except ParameterError as exc:
-        print(f"evtms {args.command}: error: {str(exc).splitlines()[0]}", file=sys.stderr)
+        # the message names fields as the Python API does (Scenario.temp_whr_off_celsius): show the flags
+        print(f"evtms {args.command}: error: {command_line_message(str(exc).splitlines()[0])}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # e.g. `evtms simulate --json | head`
         sys.stderr.close()

@@ -6,6 +6,8 @@ a 300 dpi PNG and a vector PDF of each, both byte-for-byte reproducible.
 """
 from __future__ import annotations
 
+import os
+import tempfile
 import textwrap
 from pathlib import Path
 
@@ -22,7 +24,7 @@ from evtms.studies import validation
 from evtms.studies.range_loss import CAUSES as RANGE_LOSS_CAUSES
 from evtms.studies.all_weather import FASTSIM_COLUMNS, FASTSIM_VARIANTS, SUN_LABELS
 
-__all__ = ["save", "apply_style", "panel_letter", "number", "plot_powertrain", "plot_range_bars", "PAPER_COLORS",
+__all__ = ["save", "scratch_figures_dir", "apply_style", "panel_letter", "number", "plot_powertrain", "plot_range_bars", "PAPER_COLORS",
            "plot_morris", "plot_sobol", "plot_intervals", "plot_calibration_residuals", "short_input_name",
            "input_label",
            "plot_tespy_parity", "plot_range_loss_split", "plot_vehicle_comparison"]
@@ -77,11 +79,32 @@ def panel_letter(ax, letter: str, x: float = -0.02, y: float = 1.02) -> None:
     ax.text(x, y, letter, transform=ax.transAxes, fontsize="x-large", fontweight="bold", ha="right", va="bottom")
 
 
+_scratch_figures: Path | None = None
+
+
+def scratch_figures_dir() -> Path:
+    """Where figures go when a notebook's ``figures_dir`` is ``None``: a folder of this run only.
+
+    Made once per process in the system's temporary directory (:func:`tempfile.mkdtemp`, readable by
+    this user only), so two users or two runs never write into each other's figures; its path is
+    printed when it is made.
+    """
+    global _scratch_figures
+    if _scratch_figures is None or not _scratch_figures.is_dir():
+        _scratch_figures = Path(tempfile.mkdtemp(prefix="evtms-figures-"))
+        print(f"figures of this run: {_scratch_figures}")
+    return _scratch_figures
+
+
 def save(fig, figures_dir: str | Path | None, name: str) -> None:
     """Save ``fig`` as ``name.png`` (300 dpi) and ``name.pdf`` in :func:`evtms.core.paths.figures_dir` of ``figures_dir``.
 
-    Returns nothing, so a notebook cell that ends with ``save(...)`` shows no output.
+    ``None`` (a notebook run by hand) means :func:`scratch_figures_dir`, a private folder of this run
+    (``evtms reproduce`` stages its figures elsewhere). Returns nothing, so a notebook cell that ends
+    with ``save(...)`` shows no output.
     """
+    if (figures_dir is None or str(figures_dir) == "") and not os.environ.get(paths.STAGING_ENV):
+        figures_dir = scratch_figures_dir()
     folder = paths.figures_dir(figures_dir)
     fig.savefig(folder / f"{name}.png", dpi=DPI, bbox_inches="tight", metadata={"Software": None})
     fig.savefig(folder / f"{name}.pdf", bbox_inches="tight", metadata=_PDF_METADATA)

@@ -10,8 +10,8 @@ that re-running an unchanged checkout reproduces the committed files byte for by
   notebook-level start/end time, duration and input/output paths are removed;
 * cell durations go to ``<out>/papermill_runs/<name>.timing.txt`` (ignored by git) instead.
 
-Long cells send their progress bars to the terminal of ``evtms reproduce``, not into the
-executed notebook (:func:`progress_to_terminal`).
+Long cells send their progress bars to the terminal of ``evtms reproduce``, never into the
+executed notebook, and draw none when that is not a terminal (:func:`progress_to_terminal`).
 """
 from __future__ import annotations
 
@@ -58,15 +58,33 @@ def numbered_notebooks() -> dict[str, Path]:
 
 @contextlib.contextmanager
 def progress_to_terminal():
-    """Inside ``evtms reproduce``, send stderr (tqdm progress bars) to the terminal, not the notebook.
+    """Send progress bars to a terminal only; yields whether to draw them (``with progress_to_terminal() as bar:``).
 
-    In an interactive session this does nothing, so the bars show in the notebook as usual.
+    Inside ``evtms reproduce``, stderr (tqdm progress bars) goes to the stderr of ``evtms reproduce``,
+    not into the notebook, and the value is ``True`` when that is a terminal (``False`` in a log file,
+    a test or continuous integration).  Elsewhere stderr is left alone and the value is ``True`` when
+    it is a terminal: in Jupyter or under plain papermill no bar is drawn, so none lands in a notebook.
     """
     if os.environ.get(_PROGRESS_ENV) and sys.__stderr__ is not None:
-        with contextlib.redirect_stderr(sys.__stderr__):
-            yield
+        import tqdm.auto
+        import tqdm.std
+
+        # text bars: tqdm.auto would draw a widget into the notebook, not on the terminal
+        widget, tqdm.auto.tqdm = tqdm.auto.tqdm, tqdm.std.tqdm
+        try:
+            with contextlib.redirect_stderr(sys.__stderr__):
+                yield _is_terminal(sys.__stderr__)
+        finally:
+            tqdm.auto.tqdm = widget
     else:
-        yield
+        yield _is_terminal(sys.stderr)
+
+
+def _is_terminal(stream) -> bool:
+    try:
+        return bool(stream is not None and stream.isatty())
+    except (AttributeError, ValueError):  # a closed or file-less stream
+        return False
 
 
 def normalize_executed(nb) -> list[tuple[int, float, str]]:

@@ -17,17 +17,22 @@ import functools
 import math
 import numbers
 import os
+import re
 from typing import Any, Mapping, Sequence
 
 __all__ = ["ParameterError", "ParameterSet", "param", "check_range", "check_value", "format_number",
-           "inclusive_grid", "cached_constants"]
+           "inclusive_grid", "cached_constants", "command_line_names", "command_line_message"]
 
 
 class ParameterError(ValueError):
     """A parameter is unknown or outside its allowed range.
 
     The message is always a single line that names the parameter and the
-    allowed range, so the command line can print it as it is.
+    allowed range.  It names a declared field as the Python API spells it,
+    ``Scenario.temp_whr_off_celsius`` (:meth:`ParameterSet.label`), and a
+    setting as ``Scenario.whr='S1'`` (:meth:`ParameterSet.setting`); the
+    command line prints the same message with each of these replaced by the
+    field's flag, ``--t-off`` and ``--whr S1`` (:func:`command_line_message`).
     """
 
 
@@ -266,9 +271,14 @@ class ParameterSet:
 
     @classmethod
     def label(cls, name: str) -> str:
-        """How errors name field ``name``: ``ClassName.name``, after its flag if it has one."""
-        flag = cls.field(name).metadata.get("flag")
-        return f"{flag} ({cls.__name__}.{name})" if flag else f"{cls.__name__}.{name}"
+        """How errors name field ``name``: ``ClassName.name`` (the command line shows its flag instead)."""
+        cls.field(name)  # an unknown name is a programming error: fail here, not in a message
+        return f"{cls.__name__}.{name}"
+
+    @classmethod
+    def setting(cls, name: str, value: Any) -> str:
+        """How errors name field ``name`` set to ``value``: ``Scenario.whr='S1'`` (the command line: ``--whr S1``)."""
+        return f"{cls.label(name)}={_show(value)}"
 
     @classmethod
     def field(cls, name: str) -> dataclasses.Field:
@@ -331,6 +341,41 @@ class ParameterSet:
                 }
             )
         return rows
+
+
+def command_line_names() -> dict[str, str]:
+    """``"ClassName.field"`` → command-line flag, for every field with a flag of every loaded :class:`ParameterSet`."""
+    names: dict[str, str] = {}
+    todo = list(ParameterSet.__subclasses__())
+    while todo:
+        cls = todo.pop()
+        todo.extend(cls.__subclasses__())
+        names.update({f"{cls.__name__}.{name}": flag for name, flag in cls.flags().items()})
+    return names
+
+
+def command_line_message(message: str, names: Mapping[str, str] | None = None) -> str:
+    """``message`` as the command line says it: each field name replaced by its flag.
+
+    ``Scenario.whr='S1'`` becomes ``--whr S1`` and ``Scenario.temp_whr_off_celsius`` becomes ``--t-off``
+    (``names``: ``"ClassName.field"`` → flag, by default :func:`command_line_names`); fields without
+    a flag keep their name.
+    """
+    names = command_line_names() if names is None else names
+    if not names:
+        return message
+    alternatives = "|".join(re.escape(n) for n in sorted(names, key=len, reverse=True))
+    pattern = re.compile(rf"(?<![\w.])({alternatives})(?![\w])(?:=('[^']*'|\"[^\"]*\"|[^\s,;:)]+))?")
+
+    def flag(m: re.Match) -> str:
+        value = m.group(2)
+        if value is None:
+            return names[m.group(1)]
+        if value[:1] in "'\"":
+            value = value[1:-1]
+        return f"{names[m.group(1)]} {value}"
+
+    return pattern.sub(flag, message)
 
 
 def inclusive_grid(low: float, high: float, step: float) -> tuple[float, ...]:

@@ -132,7 +132,8 @@ class Scenario(ParameterSet):
     ------
     evtms.ParameterError
         Any field of the wrong type or outside its range, or an inconsistent
-        combination (one line naming the flag, the field and what is allowed).
+        combination (one line naming the field, e.g. ``Scenario.temp_whr_off_celsius``, and what is
+        allowed; the command line shows the flag, ``--t-off``, instead).
     """
 
     season: str = param("neutral", unit="", choices=SEASONS, flag="--season",
@@ -223,7 +224,7 @@ class Scenario(ParameterSet):
             object.__setattr__(self, name, None)
         super().__post_init__()
         if self.duration_seconds is not None and self.cycle != "parked":
-            raise ParameterError("--duration applies to --cycle parked only")
+            raise ParameterError(f"{self.label('duration_seconds')} applies to {self.setting('cycle', 'parked')} only")
         self._check_architecture()
         if auto:
             self._resolve_auto(auto)
@@ -233,18 +234,17 @@ class Scenario(ParameterSet):
         """Replace the ``"auto"`` WHR parameters by the rule's values for this scenario."""
         needed = GENE_NAMES.get(self.whr, ())
         if any(n not in needed for n in auto):
-            raise ParameterError("--q-whr applies to --whr S2 only" if "q_whr_watts" in auto
-                                 else "--t-on/--t-off apply to --whr S1 only")
+            raise ParameterError(self._only_for("S2", "q_whr_watts") if "q_whr_watts" in auto
+                                 else self._only_for("S1", "temp_whr_on_celsius", "temp_whr_off_celsius"))
         if not self.thermal_management_on:
-            raise ParameterError(f"--whr {self.whr}: waste heat recovery needs thermal management on")
+            raise ParameterError(self._needs_thermal_management())
         missing = [n for n in needed if n not in auto and getattr(self, n) is None]
         if missing:
-            raise ParameterError(f"--whr {self.whr} needs both --t-on and --t-off (°C, or auto for both); "
-                                 f"{self.label(missing[0])} is missing")
+            raise ParameterError(self._needs_both_thresholds(missing[0], "°C, or auto for both"))
         # the S0 fallback only when every gene is the rule's (a given threshold is the user's decision)
         choice = rule_choice(self.whr, self.temp_amb, self.cycle, self.repeats, fallback=len(auto) == len(needed))
         if choice.note:
-            object.__setattr__(self, "_whr_rule_note", f"--whr {self.whr} auto: {choice.note}")
+            object.__setattr__(self, "_whr_rule_note", f"{self.setting('whr', self.whr)} auto: {choice.note}")
         if choice.strategy == "S0":
             object.__setattr__(self, "whr", "S0")
             object.__setattr__(self, "_whr_from_rule", ())
@@ -273,21 +273,23 @@ class Scenario(ParameterSet):
         if hp.motor_heat_recovery != "available":
             why = ("has no heat pump (resistive cabin heat)" if hp.cabin_heating_source == "resistive"
                    else "has no motor-coolant evaporator")
-            raise ParameterError(f"--whr {self.whr}: vehicle {self.vehicle!r} (thermal set {ts.name!r}) {why}, so "
-                                 "there is no motor waste heat to recover; use --whr S0")
+            raise ParameterError(f"{self.setting('whr', self.whr)}: {self.setting('vehicle', self.vehicle)} "
+                                 f"(thermal set {ts.name!r}) {why}, so there is no motor waste heat to recover; "
+                                 f"use {self.setting('whr', 'S0')}")
 
     def _check_whr(self) -> None:
         has_s1 = self.temp_whr_on_celsius is not None or self.temp_whr_off_celsius is not None
         if self.whr != "S0" and not self.thermal_management_on:
-            raise ParameterError(f"--whr {self.whr}: waste heat recovery needs thermal management on")
+            raise ParameterError(self._needs_thermal_management())
         if has_s1 and self.whr != "S1":
-            raise ParameterError("--t-on/--t-off apply to --whr S1 only")
+            raise ParameterError(self._only_for("S1", "temp_whr_on_celsius", "temp_whr_off_celsius"))
         if self.q_whr_watts is not None and self.whr != "S2":
-            raise ParameterError("--q-whr applies to --whr S2 only")
+            raise ParameterError(self._only_for("S2", "q_whr_watts"))
         t_amb = self.temp_amb
         if self.whr == "S1":
             if self.temp_whr_on_celsius is None or self.temp_whr_off_celsius is None:
-                raise ParameterError("--whr S1 needs both --t-on and --t-off (°C)")
+                missing = "temp_whr_on_celsius" if self.temp_whr_on_celsius is None else "temp_whr_off_celsius"
+                raise ParameterError(self._needs_both_thresholds(missing, "°C"))
             (on_lo, on_hi), _ = s1_bounds(t_amb)
             t_on = check_range(self.label("temp_whr_on_celsius"), self.temp_whr_on_celsius, on_lo, on_hi, "°C")
             _, (off_lo, off_hi) = s1_bounds(t_amb, t_on)
@@ -296,7 +298,20 @@ class Scenario(ParameterSet):
             object.__setattr__(self, "temp_whr_off_celsius", t_off)
         if self.whr == "S2" and self.q_whr_watts is None:
             lo, hi = Q_WHR_BOUNDS_WATTS
-            raise ParameterError(f"--whr S2 needs --q-whr in [{lo:g}, {hi:g}] W")
+            raise ParameterError(f"{self.setting('whr', 'S2')} needs {self.label('q_whr_watts')} in [{lo:g}, {hi:g}] W")
+
+    # Messages (field names; the command line shows the flags) --------------
+    def _only_for(self, strategy: str, *names: str) -> str:
+        fields = "/".join(self.label(n) for n in names)
+        return f"{fields} appl{'ies' if len(names) == 1 else 'y'} to {self.setting('whr', strategy)} only"
+
+    def _needs_thermal_management(self) -> str:
+        return (f"{self.setting('whr', self.whr)}: waste heat recovery needs thermal management on "
+                f"({self.setting('thermal_management', 'on')}, or a season other than off)")
+
+    def _needs_both_thresholds(self, missing: str, allowed: str) -> str:
+        return (f"{self.setting('whr', 'S1')} needs both {self.label('temp_whr_on_celsius')} and "
+                f"{self.label('temp_whr_off_celsius')} ({allowed}); {self.label(missing)} is missing")
 
     # Resolved values -------------------------------------------------------
     @property

@@ -252,7 +252,7 @@ def _evtms_frame(pairs: Sequence[tuple[str, Scenario]], records: Sequence[Mappin
 def run_evtms(ambients: Iterable[float] = AMBIENTS_CELSIUS, *, policies: Sequence[str] = BATTERY_POLICIES,
               suns: Sequence[str] = tuple(SUN_CASES), base: Scenario | None = None,
               backend: str = "processes", workers: int | None = None,
-              executor: Executor | None = None) -> pd.DataFrame:
+              executor: Executor | None = None, progress: bool = False) -> pd.DataFrame:
     """evtms over the ambients, for each battery policy and sun case.
 
     Parameters
@@ -269,6 +269,8 @@ def run_evtms(ambients: Iterable[float] = AMBIENTS_CELSIUS, *, policies: Sequenc
         See :func:`evtms.model.parallel.map_parallel`.
     executor : Executor, optional
         A pool to reuse (then ``backend`` and ``workers`` are ignored).
+    progress : bool
+        Show a progress bar (stderr).
 
     Returns
     -------
@@ -280,13 +282,15 @@ def run_evtms(ambients: Iterable[float] = AMBIENTS_CELSIUS, *, policies: Sequenc
         pumps excluded).
     """
     pairs = all_weather_scenarios(ambients, policies, suns, base)
-    records = map_parallel(_evtms_record, [sc for _, sc in pairs], backend=backend, workers=workers, executor=executor)
+    records = map_parallel(_evtms_record, [sc for _, sc in pairs], backend=backend, workers=workers, executor=executor,
+                           progress=progress, description="all-weather, evtms")
     return _evtms_frame(pairs, records)
 
 
 def run_reference_cases(*, policies: Sequence[str] = BATTERY_POLICIES, backend: str = "processes",
-                        workers: int | None = None, executor: Executor | None = None) -> pd.DataFrame:
-    """The paper's summer and winter reference cases (evtms presets) for each battery policy.
+                        workers: int | None = None, executor: Executor | None = None,
+                        progress: bool = False) -> pd.DataFrame:
+    """The paper's summer and winter reference cases (evtms presets) for each battery policy (``progress``: a bar).
 
     Returns
     -------
@@ -296,7 +300,8 @@ def run_reference_cases(*, policies: Sequence[str] = BATTERY_POLICIES, backend: 
     """
     cases = [(season, Scenario(season=season, battery_policy=pol)) for season in ("summer", "winter")
              for pol in policies]
-    records = map_parallel(_evtms_record, [sc for _, sc in cases], backend=backend, workers=workers, executor=executor)
+    records = map_parallel(_evtms_record, [sc for _, sc in cases], backend=backend, workers=workers, executor=executor,
+                           progress=progress, description="all-weather, presets")
     df = _evtms_frame([("preset", sc) for _, sc in cases], records)
     df.insert(0, "case", [c for c, _ in cases])
     return df
@@ -320,7 +325,7 @@ def _fastsim_task(task: tuple) -> dict[str, Any]:
 def run_fastsim(ambients: Iterable[float] = AMBIENTS_CELSIUS, *,
                 variants: Mapping[str, float | None] = FASTSIM_VARIANTS,
                 suns: Sequence[str] = tuple(SUN_CASES), backend: str = "processes", workers: int | None = None,
-                executor: Executor | None = None) -> pd.DataFrame:
+                executor: Executor | None = None, progress: bool = False) -> pd.DataFrame:
     """FASTSim 3's own thermal Model 3 over the ambients, per set-point variant and sun case.
 
     The sun case passes :func:`solar_load_equivalent_watts` of the sun in
@@ -338,7 +343,7 @@ def run_fastsim(ambients: Iterable[float] = AMBIENTS_CELSIUS, *,
         :data:`FASTSIM_VARIANTS`).
     suns : sequence of str
         Keys of :data:`SUN_CASES`.
-    backend, workers, executor
+    backend, workers, executor, progress
         As for :func:`run_evtms`.
 
     Returns
@@ -354,7 +359,8 @@ def run_fastsim(ambients: Iterable[float] = AMBIENTS_CELSIUS, *,
     tasks = [(t, variants[name], loads[s]) for t, name, s in cases]
     # the run without sun is the check of every sun run: make sure it is there
     extra = sorted({(t, variants[name], 0.0) for t, name, s in cases if loads[s] != 0.0} - set(tasks), key=str)
-    records = map_parallel(_fastsim_task, tasks + extra, backend=backend, workers=workers, executor=executor)
+    records = map_parallel(_fastsim_task, tasks + extra, backend=backend, workers=workers, executor=executor,
+                           progress=progress, description="all-weather, FASTSim")
     by_task = dict(zip(tasks + extra, records))
     rows = []
     for (t, name, s), task in zip(cases, tasks):
@@ -384,7 +390,7 @@ def _same(a: Any, b: Any) -> bool:
 
 
 def run_all_weather(quick: bool = False, *, ambients: Iterable[float] | None = None,
-                    backend: str = "processes", workers: int | None = None) -> AllWeather:
+                    backend: str = "processes", workers: int | None = None, progress: bool = False) -> AllWeather:
     """evtms (both policies, with and without sun), the paper's presets and FASTSim, on one pool.
 
     Parameters
@@ -395,6 +401,8 @@ def run_all_weather(quick: bool = False, *, ambients: Iterable[float] | None = N
         Overrides both grids.
     backend, workers
         See :func:`evtms.model.parallel.map_parallel`.
+    progress : bool
+        One progress bar per stage (evtms, the paper's presets, FASTSim) on stderr.
 
     Returns
     -------
@@ -402,9 +410,9 @@ def run_all_weather(quick: bool = False, *, ambients: Iterable[float] | None = N
     """
     grid = list(ambients) if ambients is not None else list(QUICK_AMBIENTS_CELSIUS if quick else AMBIENTS_CELSIUS)
     with Executor(backend, workers) as ex:
-        evt = run_evtms(grid, executor=ex)
-        ref = run_reference_cases(executor=ex)
-        fs = run_fastsim(grid, executor=ex)
+        evt = run_evtms(grid, executor=ex, progress=progress)
+        ref = run_reference_cases(executor=ex, progress=progress)
+        fs = run_fastsim(grid, executor=ex, progress=progress)
     return AllWeather(evtms=evt, reference=ref, fastsim=fs)
 
 

@@ -12,18 +12,18 @@ from evtms.core.parameters import ParameterError, cached_constants, format_numbe
 
 
 @pytest.mark.parametrize("kwargs,needle", [
-    (dict(repeats=None), "--repeats (Scenario.repeats): expected a whole number in [1, 100] laps, got None"),
-    (dict(occupants=None), "--occupants (Scenario.occupants): expected a whole number in [0, 5] persons, got None"),
-    (dict(occupants=10**400), "--occupants (Scenario.occupants) = 1e+400 is outside the allowed range [0, 5]"),
+    (dict(repeats=None), "Scenario.repeats: expected a whole number in [1, 100] laps, got None"),
+    (dict(occupants=None), "Scenario.occupants: expected a whole number in [0, 5] persons, got None"),
+    (dict(occupants=10**400), "Scenario.occupants = 1e+400 is outside the allowed range [0, 5]"),
     (dict(occupants=True), "expected a whole number"),
     (dict(occupants=1.5), "expected a whole number"),
-    (dict(temp_amb_celsius="35"), "--t-amb (Scenario.temp_amb_celsius): expected a number in [-40, 55] °C"),
+    (dict(temp_amb_celsius="35"), "Scenario.temp_amb_celsius: expected a number in [-40, 55] °C"),
     (dict(temp_amb_celsius=float("nan")), "outside the allowed range [-40, 55]"),
-    (dict(absorptivity=None), "--absorptivity"),
-    (dict(season=None), "--season (Scenario.season): expected one of neutral, summer, winter, off, got None"),
+    (dict(absorptivity=None), "Scenario.absorptivity"),
+    (dict(season=None), "Scenario.season: expected one of neutral, summer, winter, off, got None"),
     (dict(cycle="nedc"), "allowed: wltc3b, udds, hwfet, parked"),
-    (dict(vehicle=""), "--vehicle"),
-    (dict(vehicle=3), "--vehicle"),
+    (dict(vehicle=""), "Scenario.vehicle"),
+    (dict(vehicle=3), "Scenario.vehicle"),
 ])
 def test_scenario_rejects_bad_fields_in_one_line(kwargs, needle):
     with pytest.raises(ParameterError) as err:
@@ -57,7 +57,7 @@ def test_integer_annotation_implies_whole_numbers():
 
 
 def test_parallel_config():
-    with pytest.raises(ParameterError, match=r"--workers \(ParallelConfig.workers\) = 300 .* \[1, 256\]"):
+    with pytest.raises(ParameterError, match=r"ParallelConfig.workers = 300 .* \[1, 256\]"):
         ParallelConfig(workers=300)
     with pytest.raises(ParameterError, match="allowed: serial, processes, dask"):
         ParallelConfig(backend="threads")

@@ -184,7 +184,7 @@ def test_battery_policies():
     assert cold["cold-only"]["range_miles"] > cold["paper"]["range_miles"]
     assert cold["paper"]["temp_final_celsius"]["battery"] >= CTL.temp_ptc_restart_celsius - 0.5
     assert cold["cold-only"]["temp_final_celsius"]["battery"] >= CTL.temp_ptc_cold_restart_celsius - 0.5
-    with pytest.raises(evtms.ParameterError, match="--battery-policy"):
+    with pytest.raises(evtms.ParameterError, match="Scenario.battery_policy"):
         evtms.Scenario(battery_policy="always")
 
 

@@ -13,6 +13,7 @@ import pytest
 
 import evtms
 from evtms.core import paper
+from evtms.core.parameters import command_line_message
 from evtms.components.battery import BatteryParameters
 from evtms.components.cabin import CabinParameters
 from evtms.components.control import MODE_COOLING, MODE_HEATING, ControlParameters
@@ -349,9 +350,13 @@ def test_whr_s0_never_active(runs):
     (dict(season="winter", whr="S1", q_whr_watts=400.0, **S1_OPT), "--q-whr"),
 ])
 def test_whr_constraints_rejected(kwargs, flag):
-    """Paper, "Constraints": T_on ∈ [T_amb+3, 75], T_off ∈ [T_amb, T_on-3], Q_whr ∈ [100, 700]; WHR needs thermal management."""
-    with pytest.raises(evtms.ParameterError, match=flag.replace("-", r"\-")):
+    """Paper, "Constraints": T_on ∈ [T_amb+3, 75], T_off ∈ [T_amb, T_on-3], Q_whr ∈ [100, 700]; WHR needs thermal management.
+
+    The message names the field (``Scenario.temp_whr_on_celsius``); the command line shows its flag."""
+    with pytest.raises(evtms.ParameterError) as err:
         evtms.Scenario(**kwargs)
+    assert "Scenario." in str(err.value) and " --" not in f" {err.value}"
+    assert flag in command_line_message(str(err.value))
 
 
 @pytest.mark.parametrize("kwargs", [

@@ -24,5 +24,5 @@ def test_backends_agree(scenarios):
 def test_bad_backend_and_workers(scenarios):
     with pytest.raises(evtms.ParameterError, match="--backend"):
         map_parallel(summary_of, scenarios, backend="threads")
-    with pytest.raises(evtms.ParameterError, match="--workers"):
+    with pytest.raises(evtms.ParameterError, match="ParallelConfig.workers"):
         map_parallel(summary_of, scenarios, workers=0)

@@ -170,7 +170,7 @@ def test_the_paper_calibration_belongs_to_the_model3(resistive_passive_set):
 def test_whr_needs_a_heat_pump_that_reaches_the_motor(resistive_passive_set):
     for whr in (dict(whr="S2", q_whr_watts=300.0), dict(whr="S1", temp_whr_on_celsius=40.0, temp_whr_off_celsius=10.0),
                 dict(whr="S1", temp_whr_on_celsius="auto", temp_whr_off_celsius="auto")):
-        with pytest.raises(ParameterError, match=r"--whr S\d: .* has no heat pump \(resistive cabin heat\)"):
+        with pytest.raises(ParameterError, match=r"Scenario.whr='S\d': .* has no heat pump \(resistive cabin heat\)"):
             evtms.Scenario(season="winter", thermal_set=resistive_passive_set, **whr)
 
 

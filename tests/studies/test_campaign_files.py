@@ -428,8 +428,8 @@ def _one_line(capsys, argv, fragment):
     (["calibrate", "--out", "/nonexistent/x.json"], "--out: folder '/nonexistent' of '/nonexistent/x.json' does not"),
     (["map", "--part", "campaign", "--ambients", "-5,-5.0", "--out-dir", "{here}"], "--ambients: -5 is given twice"),
     (["map", "--ambients", "-10,0", "--out-dir", "{here}"], "needs -5 (its reference)"),
-    (["simulate", "--season", "winter", "--whr", "S1", "--t-on", "auto"], "--t-off (Scenario.temp_whr_off_celsius) is missing"),
-    (["simulate", "--season", "winter", "--whr", "S1", "--t-off", "auto"], "--t-on (Scenario.temp_whr_on_celsius) is missing"),
+    (["simulate", "--season", "winter", "--whr", "S1", "--t-on", "auto"], "--t-off is missing"),
+    (["simulate", "--season", "winter", "--whr", "S1", "--t-off", "auto"], "--t-on is missing"),
 ])
 def test_campaign_commands_fail_in_one_line(tmp_path, capsys, argv, fragment):
     here = tmp_path / "out"
@@ -454,9 +454,9 @@ def test_rule_part_without_the_reference_ambient_writes_nothing(tmp_path, capsys
 
 
 def test_scenario_auto_needs_both_s1_thresholds():
-    with pytest.raises(ParameterError, match="needs both --t-on and --t-off"):
+    with pytest.raises(ParameterError, match="needs both Scenario.temp_whr_on_celsius and Scenario.temp_whr_off_celsius.*; Scenario.temp_whr_off_celsius is missing"):
         evtms.Scenario(season="winter", whr="S1", temp_whr_on_celsius="auto")
-    with pytest.raises(ParameterError, match="needs both --t-on and --t-off"):
+    with pytest.raises(ParameterError, match="needs both Scenario.temp_whr_on_celsius and Scenario.temp_whr_off_celsius.*; Scenario.temp_whr_on_celsius is missing"):
         evtms.Scenario(season="winter", whr="S1", temp_whr_off_celsius="auto")
     both = evtms.Scenario(season="winter", whr="S1", temp_whr_on_celsius="auto", temp_whr_off_celsius="auto")
     assert both.whr == "S0" or both.temp_whr_on_celsius - both.temp_whr_off_celsius >= whr.HYSTERESIS_MIN_KELVIN

@@ -164,7 +164,7 @@ def test_default_config_is_the_paper_budget():
 
 
 def test_seed_message_names_the_full_range():
-    with pytest.raises(evtms.ParameterError, match=r"GAConfig.seed\) = -1 is outside the allowed range \[0, 4294967295\]"):
+    with pytest.raises(evtms.ParameterError, match=r"GAConfig.seed = -1 is outside the allowed range \[0, 4294967295\]"):
         GAConfig(seed=-1)
 
 

@@ -124,7 +124,7 @@ def test_processes_equal_serial():
 
 @pytest.mark.parametrize("parameter, values, expected", [
     ("colour", [0.5], "allowed: temp_amb_celsius"),
-    ("transmittance", [0.5, 1.5], "--transmittance (Scenario.transmittance) = 1.5 is outside the allowed range [0, 1]"),
+    ("transmittance", [0.5, 1.5], "Scenario.transmittance = 1.5 is outside the allowed range [0, 1]"),
     ("temp_amb_celsius", [-60.0], "outside the allowed range [-40, 55]"),
     ("occupants", [2.5], "expected a whole number in [0, 5] persons, got 2.5"),
     ("occupants", [None], "expected a whole number"),
