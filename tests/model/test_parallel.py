@@ -22,7 +22,7 @@ def test_backends_agree(scenarios):
 
 
 def test_bad_backend_and_workers(scenarios):
-    with pytest.raises(evtms.ParameterError, match="--backend"):
+    with pytest.raises(evtms.ParameterError, match="ParallelConfig.backend"):
         map_parallel(summary_of, scenarios, backend="threads")
     with pytest.raises(evtms.ParameterError, match="ParallelConfig.workers"):
         map_parallel(summary_of, scenarios, workers=0)
