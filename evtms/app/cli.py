@@ -366,7 +366,6 @@ _UNITS = (
     ("_joules_per_kelvin", "kJ/K", 1e-3, ".0f"),
     ("_kilowatt_hours", "kWh", 1.0, ".1f"),
     ("_kelvin_hours", "K h", 1.0, ".2f"),
-    ("_joules", "kWh", 1 / 3.6e6, ".3f"),
     ("_watts", "W", 1.0, ".0f"),
     ("_seconds", "s", 1.0, ".0f"),
     ("_miles", "mi", 1.0, ".1f"),
@@ -400,12 +399,12 @@ def _human(key: str, value) -> str:
         return f"{100.0 * value:.1f} %"
     if isinstance(value, float) and not math.isfinite(value):
         return format_number(value)
+    if key.endswith("_joules"):  # energies as a driver reads them: kWh, small ones in Wh
+        return f"{value / 3.6e6:.2f} kWh" if abs(value) >= 3.6e6 else f"{value / 3.6e3:.0f} Wh"
     for suffix, unit, scale, fmt in _UNITS:
         if key.endswith(suffix):
             text = f"{value * scale:{fmt}} {unit}"
-            if suffix == "_joules":
-                text += f" ({value / 1e6:.1f} MJ)"
-            elif suffix == "_seconds" and abs(value) >= 600:
+            if suffix == "_seconds" and abs(value) >= 600:
                 text += f" ({value / 60:.0f} min)"
             return text
     if isinstance(value, float):
@@ -428,6 +427,8 @@ def _print_summary(summary: dict) -> None:
             print(f"{key:{width}s}" + ", ".join(f"{k} {_human(key, v)}" for k, v in value.items()))
         else:
             print(f"{key:{width}s}{_human(key, value)}")
+    for name in summary.get("scenario", {}).get("whr_parameters_from_rule", ()):
+        print(f"{name:{width}s}{_human(name, summary['scenario'][name])} (from the WHR map's rule)")
 
 
 def _fields(args, cls: type[ParameterSet]) -> dict:
@@ -453,8 +454,6 @@ def _cmd_simulate(args) -> int:
         print(json.dumps(result.summary, indent=2))
     else:
         _print_summary(result.summary)
-        for name in result.summary["scenario"].get("whr_parameters_from_rule", ()):
-            print(f"{name:32s} {_human(name, result.summary['scenario'][name])} (from the WHR map's rule)")
     return 0
 
 

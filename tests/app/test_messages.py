@@ -83,7 +83,8 @@ def test_cli_summary_has_units_and_no_bare_none(capsys, winter_run):
     out = capsys.readouterr().out
     lines = {line.split()[0]: line for line in out.splitlines() if line and not line.startswith(" ")}
     assert "None" not in out and "e+" not in out and not re.search(r"\bnan\b", out.lower())
-    assert lines["energy_traction_joules"].split()[1:] == ["5.078", "kWh", "(18.3", "MJ)"]
+    assert lines["energy_traction_joules"].split()[1:] == ["5.08", "kWh"]
+    assert lines["energy_backup_heater_joules"].endswith(f"{summary['energy_backup_heater_joules'] / 3.6e3:.0f} Wh")
     assert "not reached" in lines["time_depleted_seconds"]
     assert "not reached" in lines["time_to_setpoint_seconds"]
     assert lines["range_miles"].endswith(f"{summary['range_miles']:.1f} mi")
