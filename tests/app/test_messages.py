@@ -143,3 +143,18 @@ def test_progress_only_on_a_terminal(monkeypatch):
         assert bar == sys.__stderr__.isatty()
         assert tqdm.auto.tqdm is tqdm.std.tqdm  # text bars, never a widget in the notebook
     assert tqdm.auto.tqdm is widget
+
+
+def test_every_notebook_reads_quick_and_draws_bars_on_a_terminal_only():
+    """``quick`` changes a budget in every numbered notebook (beyond its parameters cell); long steps take their
+    progress flag from :func:`progress_to_terminal`, never a bare ``progress=True``."""
+    import json
+
+    from evtms.app.reproduce import numbered_notebooks
+
+    for path in numbered_notebooks().values():
+        cells = [c for c in json.loads(path.read_text())["cells"] if c["cell_type"] == "code"
+                 and "parameters" not in c.get("metadata", {}).get("tags", [])]
+        code = "\n".join("".join(c["source"]) for c in cells)
+        assert re.search(r"\bquick\b", code), f"{path.name}: quick changes nothing"
+        assert "progress=True" not in code and "progress=not quick" not in code, path.name
