@@ -60,10 +60,12 @@ def numbered_notebooks() -> dict[str, Path]:
 def progress_to_terminal():
     """Send progress bars to a terminal only; yields whether to draw them (``with progress_to_terminal() as bar:``).
 
-    Inside ``evtms reproduce``, stderr (tqdm progress bars) goes to the stderr of ``evtms reproduce``,
-    not into the notebook, and the value is ``True`` when that is a terminal (``False`` in a log file,
-    a test or continuous integration).  Elsewhere stderr is left alone and the value is ``True`` when
-    it is a terminal: in Jupyter or under plain papermill no bar is drawn, so none lands in a notebook.
+    The value is ``True`` only when the stream the bars would go to is a terminal: a script or a
+    Python prompt in a terminal draws them; Jupyter, papermill and ``evtms reproduce`` do not (ipykernel
+    captures the kernel's own stderr, so it is never a terminal there, and ``evtms reproduce`` shows
+    papermill's bar over the cells instead), nor do log files, tests and continuous integration.
+    Inside ``evtms reproduce`` stderr goes to the kernel's own stderr, not into the notebook, and
+    ``tqdm.auto`` draws text bars, not widgets.
     """
     if os.environ.get(_PROGRESS_ENV) and sys.__stderr__ is not None:
         import tqdm.auto
