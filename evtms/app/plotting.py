@@ -6,6 +6,8 @@ a 300 dpi PNG and a vector PDF of each, both byte-for-byte reproducible.
 """
 from __future__ import annotations
 
+import os
+import tempfile
 import textwrap
 from pathlib import Path
 
@@ -22,7 +24,7 @@ from evtms.studies import validation
 from evtms.studies.range_loss import CAUSES as RANGE_LOSS_CAUSES
 from evtms.studies.all_weather import FASTSIM_COLUMNS, FASTSIM_VARIANTS, SUN_LABELS
 
-__all__ = ["save", "apply_style", "panel_letter", "number", "plot_powertrain", "plot_range_bars", "PAPER_COLORS",
+__all__ = ["save", "scratch_figures_dir", "apply_style", "panel_letter", "number", "plot_powertrain", "plot_range_bars", "PAPER_COLORS",
            "plot_morris", "plot_sobol", "plot_intervals", "plot_calibration_residuals", "short_input_name",
            "input_label",
            "plot_tespy_parity", "plot_range_loss_split", "plot_vehicle_comparison"]
@@ -36,11 +38,12 @@ PAPER_COLORS = {
     "pumps": "#2ca02c",
     "ptc": "#d62728",
     "backup_heater": "#9467bd",
+    "defrost": "#17becf",
 }
 
 #: Legend/axis names of the TMS components.
 COMPONENT_LABELS = {"compressor": "compressor", "fans": "fans", "pumps": "pumps", "ptc": "battery PTC heater",
-                    "backup_heater": "cabin backup heater"}
+                    "backup_heater": "cabin backup heater", "defrost": "outdoor-coil defrost"}
 
 #: Raster resolution of the PNG copies.
 DPI = 300
@@ -77,11 +80,32 @@ def panel_letter(ax, letter: str, x: float = -0.02, y: float = 1.02) -> None:
     ax.text(x, y, letter, transform=ax.transAxes, fontsize="x-large", fontweight="bold", ha="right", va="bottom")
 
 
+_scratch_figures: Path | None = None
+
+
+def scratch_figures_dir() -> Path:
+    """Where figures go when a notebook's ``figures_dir`` is ``None``: a folder of this run only.
+
+    Made once per process in the system's temporary directory (:func:`tempfile.mkdtemp`, readable by
+    this user only), so two users or two runs never write into each other's figures; its path is
+    printed when it is made.
+    """
+    global _scratch_figures
+    if _scratch_figures is None or not _scratch_figures.is_dir():
+        _scratch_figures = Path(tempfile.mkdtemp(prefix="evtms-figures-"))
+        print(f"figures of this run: {_scratch_figures}")
+    return _scratch_figures
+
+
 def save(fig, figures_dir: str | Path | None, name: str) -> None:
     """Save ``fig`` as ``name.png`` (300 dpi) and ``name.pdf`` in :func:`evtms.core.paths.figures_dir` of ``figures_dir``.
 
-    Returns nothing, so a notebook cell that ends with ``save(...)`` shows no output.
+    ``None`` (a notebook run by hand) means :func:`scratch_figures_dir`, a private folder of this run
+    (``evtms reproduce`` stages its figures elsewhere). Returns nothing, so a notebook cell that ends
+    with ``save(...)`` shows no output.
     """
+    if (figures_dir is None or str(figures_dir) == "") and not os.environ.get(paths.STAGING_ENV):
+        figures_dir = scratch_figures_dir()
     folder = paths.figures_dir(figures_dir)
     fig.savefig(folder / f"{name}.png", dpi=DPI, bbox_inches="tight", metadata={"Software": None})
     fig.savefig(folder / f"{name}.pdf", bbox_inches="tight", metadata=_PDF_METADATA)
@@ -209,7 +233,16 @@ def plot_temperatures(timeseries, title: str = "", ax=None, letter: str = "",
 
 
 CABIN_LOAD_LABELS = {"shell": "cabin shell", "interior_mass": "interior mass", "occupants": "occupants",
-                     "ventilation": "ventilation", "electronics": "electronics"}
+                     "ventilation": "ventilation", "electronics": "electronics", "fresh_air": "anti-fog fresh air"}
+
+#: Terms that are zero in dry air (the paper's): left out of a figure where they are zero throughout.
+_HUMID_ONLY_TERMS = ("fresh_air", "defrost")
+
+
+def _terms_shown(terms, *values_by_term: dict) -> list:
+    """``terms`` without the humid-air-only ones that are exactly zero in every given mapping."""
+    return [k for k in terms if k not in _HUMID_ONLY_TERMS
+            or any(np.any(np.asarray(v.get(k, 0.0), dtype=float) != 0.0) for v in values_by_term)]
 
 
 def cabin_load_shares(loads: dict, sign: float = 1.0) -> dict:
@@ -231,13 +264,14 @@ def plot_cabin_loads(loads_summer: dict, loads_winter: dict):
     are negative and the bars sum to 100 %.
     """
     fig, axes = _subplots(2, 2, figsize=(11, 7.5), gridspec_kw={"width_ratios": [1.15, 1]})
-    colors = dict(zip(CABIN_LOAD_TERMS, sns_palette(len(CABIN_LOAD_TERMS))))
-    names = [CABIN_LOAD_LABELS[k] for k in CABIN_LOAD_TERMS]
+    terms = _terms_shown(CABIN_LOAD_TERMS, loads_summer, loads_winter)
+    colors = dict(zip(terms, sns_palette(len(terms))))
+    names = [CABIN_LOAD_LABELS[k] for k in terms]
     for row, (name, loads, sign, kind) in enumerate((("summer", loads_summer, 1.0, "cooling"),
                                                       ("winter", loads_winter, -1.0, "heating"))):
-        vals = np.array([sign * loads[k] for k in CABIN_LOAD_TERMS])
+        vals = np.array([sign * loads[k] for k in terms])
         ax = axes[row, 0]
-        bars = ax.bar(names, vals, color=[colors[k] for k in CABIN_LOAD_TERMS])
+        bars = ax.bar(names, vals, color=[colors[k] for k in terms])
         span = vals.max() - min(vals.min(), 0.0)
         for b, v in zip(bars, vals):
             ax.annotate(f"{number(v, '.0f')} W", (b.get_x() + b.get_width() / 2, v), ha="center",
@@ -250,9 +284,9 @@ def plot_cabin_loads(loads_summer: dict, loads_winter: dict):
         panel_letter(ax, "AC"[row])
         ax = axes[row, 1]
         shares = cabin_load_shares(loads, sign)
-        y = np.arange(len(CABIN_LOAD_TERMS))[::-1]
-        sv = np.array([shares[k] for k in CABIN_LOAD_TERMS])
-        ax.barh(y, sv, color=[colors[k] for k in CABIN_LOAD_TERMS], height=0.6)
+        y = np.arange(len(terms))[::-1]
+        sv = np.array([shares[k] for k in terms])
+        ax.barh(y, sv, color=[colors[k] for k in terms], height=0.6)
         for yi, v in zip(y, sv):
             ax.annotate(f"{number(v, '.1f')} %", (v, yi), va="center", ha="left" if v >= 0 else "right",
                         xytext=(3 if v >= 0 else -3, 0), textcoords="offset points")
@@ -286,6 +320,8 @@ def _stacked_bars(ax, x, values_by_component: dict, width: float, label_prefix: 
                   1.0)
     for comp, vals in values_by_component.items():
         vals = np.asarray(vals, dtype=float)
+        if comp in _HUMID_ONLY_TERMS and not np.any(vals != 0.0):
+            continue
         if not skip_empty or np.any(vals > 0.01 * largest):
             label = f"{label_prefix}{COMPONENT_LABELS[comp]}"
             if name_thin and np.max(vals) < 0.04 * largest:
