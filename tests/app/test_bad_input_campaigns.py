@@ -96,9 +96,9 @@ def gsa_folder(tmp_path_factory):
     (["simulate", "--season", "winter", "--whr", "S1", "--t-on", "auto"], "needs both --t-on and --t-off"),
     (["simulate", "--season", "winter", "--whr", "S1", "--t-off", "auto"], "needs both --t-on and --t-off"),
     (["sweep", "t-amb", "--values", "-10,10", "--season", "winter", "--whr", "S1", "--t-on", "50", "--t-off", "-8"],
-     "--values: at t-amb 10: --t-off (Scenario.temp_whr_off_celsius) = -8 is outside the allowed range [10, 47]"),
+     "--values: at t-amb 10: --t-off = -8 is outside the allowed range [10, 47]"),
     (["sweep", "t-amb", "--values", "10", "--season", "winter", "--whr", "S1", "--t-on", "50", "--t-off", "-8"],
-     "--t-off (Scenario.temp_whr_off_celsius) = -8 is outside the allowed range [10, 47]"),
+     "--t-off = -8 is outside the allowed range [10, 47]"),
 ])
 def test_campaign_flags_fail_in_one_line_and_create_nothing(tmp_path, capsys, argv, fragment):
     here = tmp_path / "out"
@@ -127,7 +127,7 @@ def test_sweep_checks_each_swept_ambient_as_simulate_does(tmp_path, monkeypatch,
     capsys.readouterr()
     # the season's default ambient (-5 °C) would refuse -8; the swept ones decide
     _one_line(capsys, ["simulate", "--season", "winter", "--whr", "S1", "--t-on", "50", "--t-off", "-8"],
-              "--t-off (Scenario.temp_whr_off_celsius) = -8 is outside the allowed range [-5, 47]")
+              "--t-off = -8 is outside the allowed range [-5, 47]")
 
 
 # --------------------------------------------------------------------------- the WHR map campaign file
