@@ -12,6 +12,7 @@ import subprocess
 import sys
 import tempfile
 import textwrap
+from unittest import mock
 from pathlib import Path
 
 import pytest
@@ -94,10 +95,13 @@ def test_the_key_is_the_content_and_an_edited_source_is_a_new_key(tmp_path):
 
 def _saved_entry(folder: Path):
     """A fresh cache object of :data:`FUNCTION` with its compiled overload saved below ``folder``."""
-    sig = FUNCTION.signatures[0] if FUNCTION.signatures else None
-    if sig is None:
+    if not FUNCTION.signatures:
         FUNCTION(20.0)
-        sig = FUNCTION.signatures[0]
+    sig = FUNCTION.signatures[0]
+    if FUNCTION.overloads[sig].library._compiled_object is None:
+        # loaded from the cache (an earlier process compiled it): compile it afresh to have its object code
+        with mock.patch.object(FUNCTION._cache, "load_overload", return_value=None):
+            FUNCTION.recompile()
     cache = jit._ContentCache(FUNCTION.py_func)
     cache.save_overload(sig, FUNCTION.overloads[sig])
     return cache, sig
@@ -215,7 +219,11 @@ def test_xdg_cache_home_a_file_never_caches_next_to_the_sources(tmp_path):
 def _run_as_nobody():
     if os.getuid() != 0 or shutil.which("setpriv") is None:
         return None
-    return ["setpriv", "--reuid=65534", "--regid=65534", "--clear-groups"]
+    user = ["setpriv", "--reuid=65534", "--regid=65534", "--clear-groups"]
+    probe = subprocess.run([*user, sys.executable, "-c", "import llvmlite, numba"], capture_output=True, timeout=120)
+    if probe.returncode != 0:
+        pytest.skip(f"the environment {sys.prefix} is not readable by uid 65534 (a checkout below a private folder)")
+    return user
 
 
 def test_a_read_only_checkout_with_a_read_only_cache_runs_on_a_temporary_cache():

@@ -186,7 +186,10 @@ def test_invalid_values_raise_parameter_error(case):
     with pytest.raises(evtms.ParameterError) as info:
         evtms.Scenario(**fields)
     message = str(info.value)
-    assert "\n" not in message and flag in message
+    # the API names the field (Scenario.<name>), the command line rewrites it to its flag
+    fields_of_flag = [name for name, fl in FLAGS.items() if fl == flag]
+    assert "\n" not in message
+    assert flag in message or any(f"Scenario.{name}" in message for name in fields_of_flag), message
 
 
 def _cli_value(x) -> str:
