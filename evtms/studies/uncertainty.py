@@ -22,7 +22,18 @@ from evtms.core.parameters import ParameterError
 from evtms.core.parameters import ParameterSet
 from evtms.model.cosim import ThermalConfig
 
-__all__ = ["UncertainInput", "uncertain_inputs", "uncertain_inputs_table", "thermal_mapping", "held_fixed"]
+__all__ = ["UncertainInput", "uncertain_inputs", "uncertain_inputs_table", "thermal_mapping", "held_fixed",
+           "NOT_IN_SINGLE_DRIVES"]
+
+#: Estimated parameters that a single drive in dry air (what the uncertainty campaigns simulate, the paper's
+#: presets) does not use, so they are not inputs of the campaigns: the humid-air section (latent loads, anti-fog,
+#: coil frost: ``relative_humidity_percent`` is None there) and the drive unit's cooling while parked (between
+#: the trips of a year).  ``section.`` matches a whole section.
+NOT_IN_SINGLE_DRIVES = ("humid_air.", "motor.conductance_parked_watts_per_kelvin")
+
+
+def _in_single_drives(key: str) -> bool:
+    return not any(key == k or (k.endswith(".") and key.startswith(k)) for k in NOT_IN_SINGLE_DRIVES)
 
 
 class UncertainInput(NamedTuple):
@@ -53,7 +64,8 @@ def _sections():
 
 
 def uncertain_inputs() -> tuple[UncertainInput, ...]:
-    """Every thermal parameter that declares a plausible range, in declaration order.
+    """Every thermal parameter that declares a plausible range and acts in a single dry drive
+    (:data:`NOT_IN_SINGLE_DRIVES` are left out), in declaration order.
 
     Returns
     -------
@@ -65,7 +77,7 @@ def uncertain_inputs() -> tuple[UncertainInput, ...]:
     for section, cls in _sections():
         for f in dataclasses.fields(cls):
             rng = f.metadata.get("plausible")
-            if rng is not None:
+            if rng is not None and _in_single_drives(f"{section}.{f.name}"):
                 out.append(UncertainInput(section, f.name, float(f.default), rng[0], rng[1], f.metadata["unit"],
                                           f.metadata["source"]))
     return tuple(out)
