@@ -28,7 +28,7 @@ $(STAMP): $(PY) requirements.lock pyproject.toml
 install: $(STAMP)
 
 test: $(STAMP)
-	@echo "[test] pytest, including every notebook in quick mode (about 4 minutes on two cores)"
+	@echo "[test] pytest, including every notebook in quick mode (about 15 minutes on two quiet cores, 25-35 under load)"
 	$(PY) -m pytest -q
 
 test-fast: $(STAMP)

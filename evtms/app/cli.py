@@ -27,7 +27,7 @@ from evtms.core.version import __version__
 from evtms.model.parameter_sets import PARAMETER_SETS
 from evtms.model.whr import STRATEGIES
 from evtms.studies.optimize import OBJECTIVES, GAConfig
-from evtms.model.parallel import ParallelConfig
+from evtms.model.parallel import ParallelConfig, check_scheduler_address
 from evtms.core.parameters import (ParameterError, ParameterSet, command_line_message, describe_allowed, field_kind,
                                    format_number, parse_text)
 from evtms.model.scenario import AUTO, WHR_AUTO_FIELDS, Scenario
@@ -344,8 +344,15 @@ def _add_campaign(sub, name: str, cls: type[ParameterSet], summary: str, descrip
     return parser
 
 
+def _scheduler_address(text: str) -> str:
+    try:
+        return check_scheduler_address(text)
+    except ParameterError as exc:
+        raise argparse.ArgumentTypeError(str(exc).removeprefix(f"--scheduler {text!r}: ")) from None
+
+
 def _add_scheduler(parser: argparse.ArgumentParser, default: str) -> None:
-    parser.add_argument("--scheduler", metavar="ADDRESS", type=_nonempty("--scheduler", "a scheduler address"),
+    parser.add_argument("--scheduler", metavar="ADDRESS", type=_scheduler_address,
                         help=f"dask.distributed scheduler of an existing cluster {default}")
 
 

@@ -10,13 +10,35 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import re
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any, Callable, Iterable, Sequence
 
 from evtms.core.parameters import ParameterError, ParameterSet, param
 from evtms.model.simulation import simulate
 
-__all__ = ["BACKENDS", "ParallelConfig", "Executor", "map_parallel", "summary_of"]
+__all__ = ["BACKENDS", "ParallelConfig", "Executor", "map_parallel", "summary_of", "check_scheduler_address",
+           "SCHEDULER_CONNECT_TIMEOUT_SECONDS", "WORKERS_LOST_TIMEOUT_SECONDS"]
+
+#: How long connecting to a Dask scheduler may take before ``--scheduler`` is reported unreachable, s.
+SCHEDULER_CONNECT_TIMEOUT_SECONDS = 15.0
+#: How long a running map waits while the cluster has no worker at all before it stops with an error, s.
+WORKERS_LOST_TIMEOUT_SECONDS = 120.0
+#: How often a running Dask map checks that the cluster still has workers, s.
+_WATCH_SECONDS = 5.0
+
+_ADDRESS = re.compile(r"^(?:(tcp|tls|ws|wss|ucx)://)?(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9._-]+)(?::(\d{1,5}))?/?$")
+
+
+def check_scheduler_address(address: str) -> str:
+    """A Dask scheduler address (``tcp://HOST:PORT``, ``tls://…``, ``HOST:PORT``), stripped; else one-line error."""
+    if isinstance(address, str) and re.match(r"^inproc://\S+$", address.strip()):
+        return address.strip()  # a scheduler in this process (tests, notebooks)
+    m = _ADDRESS.match(address.strip()) if isinstance(address, str) else None
+    if m is None or m.group(3) is None or not 0 < int(m.group(3)) < 65536:
+        raise ParameterError(f"--scheduler {address!r}: expected the address of a Dask scheduler, "
+                             "tcp://HOST:PORT (e.g. tcp://10.0.0.5:8786)")
+    return address.strip()
 
 BACKENDS = ("serial", "processes", "dask")
 
@@ -110,12 +132,47 @@ class Executor:
             except ImportError:  # pragma: no cover - dask is in the pinned environment
                 raise ParameterError("--backend dask needs the 'dask[distributed]' package") from None
             if self.dask_address:
-                self._client = Client(self.dask_address)
+                address = check_scheduler_address(self.dask_address)
+                try:
+                    self._client = Client(address, timeout=SCHEDULER_CONNECT_TIMEOUT_SECONDS)
+                except Exception as exc:  # refused, timed out, not a Dask scheduler (a web server's reply), ...
+                    raise ParameterError(
+                        f"--scheduler {address}: no Dask scheduler answered within "
+                        f"{SCHEDULER_CONNECT_TIMEOUT_SECONDS:g} s ({type(exc).__name__}); is it running there?") from None
             else:
                 self._cluster = LocalCluster(n_workers=self.config.worker_count, threads_per_worker=1,
                                              processes=True, dashboard_address=":0")
                 self._client = Client(self._cluster)
         return self._client
+
+    def completed(self, futures):
+        """Yield Dask futures as they finish; stop with one line if the cluster has had no worker for
+        :data:`WORKERS_LOST_TIMEOUT_SECONDS` (a lost cluster would otherwise wait for ever)."""
+        from distributed import wait
+
+        client = self._dask_client()
+        pending = set(futures)
+        total = len(pending)
+        without = 0.0
+        while pending:
+            try:
+                done, pending = wait(pending, timeout=_WATCH_SECONDS, return_when="FIRST_COMPLETED")
+            except TimeoutError:
+                done = set()
+            for f in done:
+                yield f
+            if done or not pending:
+                without = 0.0
+                continue
+            if client.scheduler_info().get("workers"):
+                without = 0.0
+                continue
+            without += _WATCH_SECONDS
+            if without >= WORKERS_LOST_TIMEOUT_SECONDS:
+                client.cancel(list(pending))
+                where = self.dask_address or "the local cluster"
+                raise ParameterError(f"Dask: {where} has had no worker for {WORKERS_LOST_TIMEOUT_SECONDS:g} s; "
+                                     f"{total - len(pending)} of {total} tasks finished (finished rows are kept)")
 
     def map(self, fn: Callable[[Any], Any], items: Sequence[Any] | Iterable[Any], *, progress: bool = False,
             description: str = "") -> list:
@@ -146,10 +203,11 @@ class Executor:
                         bar.update(1)
                 return out
             client = self._dask_client()
-            out = client.gather(client.map(fn, items, pure=False))
-            if bar is not None:
-                bar.update(len(items))
-            return list(out)
+            futures = client.map(fn, items, pure=False)
+            for _ in self.completed(futures):
+                if bar is not None:
+                    bar.update(1)
+            return list(client.gather(futures))
         finally:
             if bar is not None:
                 bar.close()

@@ -536,8 +536,6 @@ def read_campaign(path: str | os.PathLike, *, finished: bool = False) -> pd.Data
 
 def _run_cells(log, todo: list, n_cells: int, config: GAConfig, objective: str,
                scheduler_address: str | None, workers: int | None, progress: bool) -> None:
-    from distributed import as_completed
-
     ex = Executor("dask", workers, scheduler_address)
 
     bar = None
@@ -548,7 +546,7 @@ def _run_cells(log, todo: list, n_cells: int, config: GAConfig, objective: str,
     try:
         client = ex._dask_client()
         futures = [client.submit(campaign_cell, c, config, objective, pure=False) for c in todo]
-        for fut in as_completed(futures):
+        for fut in ex.completed(futures):
             row = fut.result()
             log.append(row)
             if bar is not None:
