@@ -156,8 +156,9 @@ def check_output_dir(path: str | os.PathLike | None, flag: str) -> str | None:
     return path
 
 
-def write_output(path: str | os.PathLike, write: Callable[[TextIO], None]) -> None:
-    """Write an output file with ``write(text_file)``, never leaving a half-written file.
+def write_output(path: str | os.PathLike, write: Callable[[TextIO], None], binary: bool = False) -> None:
+    """Write an output file with ``write(text_file)`` (a binary file with ``binary``), never leaving a
+    half-written file.
 
     ``-`` writes to standard output; special files are written directly;
     regular files go through a temporary file and an atomic rename (through
@@ -173,7 +174,7 @@ def write_output(path: str | os.PathLike, write: Callable[[TextIO], None]) -> No
     st = _stat(path, "output")
     if _is_special(path, st):
         try:
-            with open(path, "w", newline="") as f:
+            with (open(path, "wb") if binary else open(path, "w", newline="")) as f:
                 write(f)
         except OSError as exc:  # /dev/full, a closed pipe's device, an I/O error
             raise ParameterError(f"{path}: cannot write the output ({exc.strerror or exc})") from None
@@ -189,7 +190,7 @@ def write_output(path: str | os.PathLike, write: Callable[[TextIO], None]) -> No
             fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{name[:_TMP_PREFIX_CHARS]}.", suffix=".tmp")
         finally:
             restore_signals(blocked)
-        with os.fdopen(fd, "w", newline="") as f:
+        with (os.fdopen(fd, "wb") if binary else os.fdopen(fd, "w", newline="")) as f:
             if st is None:
                 os.fchmod(f.fileno(), 0o666 & ~current_umask())
             else:

@@ -25,6 +25,7 @@ from pathlib import Path
 
 from evtms.core.parameters import ParameterError
 from evtms.core.paths import IN_CHECKOUT, NOTEBOOK_DIR, PACKAGE_DIR, REPO_ROOT, STAGING_ENV
+from evtms.app.outputs import write_output
 
 __all__ = ["REPO_ROOT", "NOTEBOOK_DIR", "NotebookError", "numbered_notebooks", "normalize_executed",
            "run_notebook", "reproduce", "progress_to_terminal"]
@@ -141,11 +142,14 @@ def _environment(**values):
 
 
 def _install(src: Path, dst: Path) -> None:
-    """Copy ``src`` next to ``dst`` and rename it into place (``dst`` is never half-written)."""
+    """Copy ``src`` to ``dst`` as every output is written (:func:`evtms.app.outputs.write_output`): through a
+    temporary file renamed into place, a symbolic link kept (its target replaced), the replaced file's mode kept."""
     dst.parent.mkdir(parents=True, exist_ok=True)
-    tmp = dst.with_name(f".{dst.name}.tmp")
-    shutil.copyfile(src, tmp)
-    os.replace(tmp, dst)
+
+    def copy(f):
+        with open(src, "rb") as s:
+            shutil.copyfileobj(s, f)
+    write_output(dst, copy, binary=True)
 
 
 def _figures_parameter(figs: Path) -> str:
