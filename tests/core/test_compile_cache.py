@@ -20,7 +20,7 @@ import pytest
 from evtms.app import cli
 from evtms.components import humid_air
 from evtms.core import jit
-from evtms.core.paths import PACKAGE_DIR, REPO_ROOT as REPO
+from evtms.core.paths import PACKAGE_DIR
 
 FUNCTION = humid_air.pressure_saturation_water_pascals
 
