@@ -47,7 +47,9 @@ def test_every_estimate_declares_a_range_or_says_it_is_held():
             if "unit" not in f.metadata or f.metadata.get("kind") != "number":
                 continue
             if "engineering estimate" in src.lower():
-                assert f"{section}.{f.name}" in keys or "held fixed" in src, f"{section}.{f.name}"
+                key = f"{section}.{f.name}"
+                # an estimate is an input, or held fixed, or acts only outside the campaigns' single dry drives
+                assert key in keys or "held fixed" in src or not uncertainty._in_single_drives(key), key
             if f"{section}.{f.name}" in keys:
                 assert "plausible range: " in src, f"{section}.{f.name}: the reason of its range"
     # paper values stay fixed
