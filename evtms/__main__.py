@@ -9,6 +9,7 @@ import argparse
 import importlib
 import sys
 
+from evtms.core.limits import LIBRARIES_ADDRESS_SPACE_BYTES, ensure_address_space
 from evtms.core.version import __version__
 
 __all__ = ["main", "COMMANDS", "top_level_parser"]
@@ -49,7 +50,13 @@ def main(argv=None) -> int:
     if argv in ([], ["-h"], ["--help"], ["--version"]):
         top_level_parser().parse_args(argv or ["--help"])  # prints; exits 0
         return 0
-    return importlib.import_module("evtms.app.cli").main(argv)
+    try:  # the command's own errors are the command line's (evtms.app.cli.main)
+        ensure_address_space(LIBRARIES_ADDRESS_SPACE_BYTES, "loading the model's libraries (NumPy, numba, FASTSim)")
+        cli = importlib.import_module("evtms.app.cli")
+    except MemoryError as exc:
+        print(f"evtms: error: {str(exc) or 'out of memory while loading the libraries (ulimit -v)'}", file=sys.stderr)
+        return 2
+    return cli.main(argv)
 
 
 if __name__ == "__main__":

@@ -27,7 +27,7 @@ from evtms.core.version import __version__
 from evtms.model.parameter_sets import PARAMETER_SETS
 from evtms.model.whr import STRATEGIES
 from evtms.studies.optimize import OBJECTIVES, GAConfig
-from evtms.model.parallel import ParallelConfig, check_scheduler_address
+from evtms.model.parallel import ParallelConfig, check_limits, check_scheduler_address
 from evtms.core.parameters import (ParameterError, ParameterSet, command_line_message, describe_allowed, field_kind,
                                    format_number, parse_text)
 from evtms.model.scenario import AUTO, WHR_AUTO_FIELDS, Scenario
@@ -222,6 +222,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="cold: 2 x WLTC from a cold soak (the paper's case); periodic: the periodic state of a "
                         "6 h drive, scored over whole hysteresis cycles (evtms.studies.steady_state)")
     _add_declared(o, GAConfig)
+    _add_parameters(o)
     _add_declared(o, ParallelConfig)
     o.add_argument("--history", metavar="PATH", type=_nonempty("--history"),
                    help="write the per-generation statistics as CSV")
@@ -286,6 +287,7 @@ def build_parser() -> argparse.ArgumentParser:
     y.add_argument("--precondition", choices=("on", "off"), default="off",
                    help=f"thermal management on the grid for {year_study.PRECONDITION_SECONDS / 60:g} min before "
                         "the first trip of each day")
+    _add_parameters(y)
     y.add_argument("--occupants", type=int, default=1, metavar="N", help="persons on board (0-5, default 1)")
     y.add_argument("--days", type=int, default=365, metavar="N", help="days to drive (1-365, default 365)")
     y.add_argument("--first-day", type=int, default=1, metavar="N",
@@ -333,6 +335,13 @@ def _add_parameters(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--parameters", choices=PARAMETER_SETS, default="estimates",
                         help="thermal parameter set: the estimates (default) or the fit to the paper's numbers "
                              f"({CALIBRATED_FILE_NAME} of the package data; Model 3 SR only)")
+
+
+def _thermal(args, scenario: Scenario):
+    """``thermal`` of ``--parameters`` for runs of ``scenario``'s car (``None``: its own set), checked before work."""
+    thermal = None if args.parameters == "estimates" else args.parameters
+    thermal_config_for(scenario, thermal)
+    return thermal
 
 
 def _add_campaign(sub, name: str, cls: type[ParameterSet], summary: str, description: str) -> argparse.ArgumentParser:
@@ -500,6 +509,7 @@ def _cmd_sweep(args) -> int:
         raise ParameterError(message)
     base = Scenario(**{**fields, field: values[0]})
     run = ParallelConfig(**_fields(args, ParallelConfig))
+    check_limits(run.backend, run.workers)
     outputs.check_output_path(args.csv, "--csv")
     check_repeats(base.vehicle, base.cycle, base.repeats)
     warning = thermal_config_for(base, args.parameters)[2]
@@ -540,9 +550,11 @@ def _sweep_shortfalls(df) -> list:
 def _cmd_optimize(args) -> int:
     config = GAConfig(**_fields(args, GAConfig))
     run = ParallelConfig(**_fields(args, ParallelConfig))
+    check_limits(run.backend, run.workers)
     outputs.check_output_path(args.history, "--history")
-    start = {} if args.start == "cold" else {"evaluate": steady_state.PeriodicSummary(),
-                                             "repeats": steady_state.periodic_laps("wltc3b")}
+    thermal = _thermal(args, Scenario(whr="S0"))
+    start = {"thermal": thermal} if args.start == "cold" else {
+        "evaluate": steady_state.PeriodicSummary(thermal=thermal), "repeats": steady_state.periodic_laps("wltc3b")}
     result = optimize_whr(args.whr, args.temp_amb_celsius, config, objective=args.objective,
                           backend=run.backend, workers=run.workers, progress=sys.stderr.isatty(), **start)
     if args.history:
@@ -588,6 +600,8 @@ def _cmd_map(args) -> int:
             raise ParameterError(f"--ambients: --part all fits the rule, which needs {t_ref:g} (its reference); "
                                  f"add it or run --part campaign")
     config = GAConfig(**_fields(args, GAConfig))
+    check_limits("dask" if args.part in ("all", "campaign", "long") else "processes", args.workers,
+                     args.scheduler, serial_possible=False)
     outputs.check_output_path(args.rule_out, "--rule-out")
     if args.part == "rule":  # reads the campaign there: nothing to create
         out = Path(args.out_dir) if args.out_dir else user_data_dir()
@@ -626,8 +640,10 @@ def _cmd_map(args) -> int:
 def _backend(args) -> dict:
     """``backend``, ``workers`` and ``dask_address`` of the campaign flags (``--scheduler`` implies Dask)."""
     run = ParallelConfig(**_fields(args, ParallelConfig))
-    return {"backend": "dask" if args.scheduler else run.backend, "workers": run.workers,
-            "dask_address": args.scheduler}
+    out = {"backend": "dask" if args.scheduler else run.backend, "workers": run.workers,
+           "dask_address": args.scheduler}
+    check_limits(**out)
+    return out
 
 
 def _cmd_gsa(args) -> int:
@@ -664,7 +680,7 @@ def _cmd_year(args) -> int:
         raise ParameterError(f"--days {args.days} is outside the allowed range [1, 365] days")
     if not 1 <= args.first_day <= 365:
         raise ParameterError(f"--first-day {args.first_day} is outside the allowed range [1, 365]")
-    Scenario(vehicle=args.vehicle, whr="S0")  # the vehicle exists
+    thermal = _thermal(args, Scenario(vehicle=args.vehicle, whr="S0"))  # the vehicle exists, the set fits it
     try:
         read_typical_year(args.weather)
     except ParameterError as exc:
@@ -685,6 +701,7 @@ def _cmd_year(args) -> int:
         warnings.simplefilter("always", VehicleWarning)
         result = year_study.simulate_year(args.weather, vehicle=args.vehicle, schedule=schedule, whr=args.whr,
                                           precondition=args.precondition == "on", occupants=args.occupants,
+                                          thermal=thermal,
                                           days=args.days, first_day=args.first_day, progress=progress)
     if bar is not None:
         bar.close()
@@ -805,9 +822,17 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # e.g. `evtms simulate --json | head`
         sys.stderr.close()
         return 0
-    except MemoryError:
-        print(f"evtms {args.command}: error: out of memory (raise the limit, e.g. ulimit -v, or use fewer --workers)",
+    except MemoryError as exc:
+        said = str(exc).splitlines()[0] if str(exc).startswith("out of memory") else ""
+        print(f"evtms {args.command}: error: "
+              f"{command_line_message(said) or 'out of memory (raise the limit, e.g. ulimit -v, or use fewer --workers)'}",
               file=sys.stderr)
+        return 2
+    except RuntimeError as exc:
+        if "can't start new thread" not in str(exc):
+            raise
+        print(f"evtms {args.command}: error: cannot start a thread: out of address space or processes (raise "
+              f"ulimit -v or ulimit -u, or use fewer --workers)", file=sys.stderr)
         return 2
     except OSError as exc:
         if exc.errno not in _RESOURCE_ERRORS:

@@ -63,6 +63,7 @@ import numba.core.caching
 import numba.extending
 import numpy
 
+from evtms.core.limits import GIBIBYTE, ensure_address_space
 from evtms.core.paths import PACKAGE_DIR, xdg_dir
 
 __all__ = ["njit", "compiled_overload", "cache_dir", "configured_cache_dir", "SOURCE_HASH", "COMPILE_KEY",
@@ -218,6 +219,10 @@ def numba_cache_dir() -> pathlib.Path:
 
 
 # --------------------------------------------------------------------------------------------- numba cache
+#: Address space (``ulimit -v``) compiling the model needs: a cold ``evtms simulate --season winter`` peaked at
+#: 1.14 GiB (``VmPeak``) and LLVM aborted it ("Allocation failed") at a limit of 0.95 GiB; a warm one peaks at 0.5 GiB.
+COMPILE_ADDRESS_SPACE_BYTES = int(1.2 * GIBIBYTE)
+
 _MAGIC = b"evtms-numba-cache-1\n"
 
 
@@ -343,6 +348,21 @@ class _ContentCache(numba.core.caching.FunctionCache):
             return False
 
     def load_overload(self, sig, target_context):
+        # numba compiles after a miss, and LLVM aborts the process when it runs out of address space (so does
+        # OpenBLAS, with SIGINT, when the first dispatch imports SciPy): check before either, once the index
+        # shows a miss is certain, else after the lookup
+        if not os.path.exists(self._cache_file._index_path):
+            self._check_address_space()
+        overload = self._load_checked(sig, target_context)
+        if overload is None:
+            self._check_address_space()
+        return overload
+
+    def _check_address_space(self) -> None:
+        ensure_address_space(COMPILE_ADDRESS_SPACE_BYTES, f"compiling {self._py_func.__qualname__}",
+                             " (once compiled, later runs load the code from the cache and need less)")
+
+    def _load_checked(self, sig, target_context):
         target_context.refresh()
         if not self._enabled or not os.path.isdir(self._cache_path):
             return None

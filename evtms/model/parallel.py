@@ -14,11 +14,13 @@ import re
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any, Callable, Iterable, Sequence
 
+from evtms.core.limits import ensure_address_space, ensure_open_files
 from evtms.core.parameters import ParameterError, ParameterSet, param
 from evtms.model.simulation import simulate
 
 __all__ = ["BACKENDS", "ParallelConfig", "Executor", "map_parallel", "summary_of", "check_scheduler_address",
-           "SCHEDULER_CONNECT_TIMEOUT_SECONDS", "WORKERS_LOST_TIMEOUT_SECONDS"]
+           "SCHEDULER_CONNECT_TIMEOUT_SECONDS", "WORKERS_LOST_TIMEOUT_SECONDS", "open_files_needed",
+           "check_limits", "DASK_ADDRESS_SPACE_BYTES"]
 
 #: How long connecting to a Dask scheduler may take before ``--scheduler`` is reported unreachable, s.
 SCHEDULER_CONNECT_TIMEOUT_SECONDS = 15.0
@@ -41,6 +43,45 @@ def check_scheduler_address(address: str) -> str:
     return address.strip()
 
 BACKENDS = ("serial", "processes", "dask")
+
+
+def open_files_needed(backend: str, workers: int, *, local: bool = True) -> int:
+    """File descriptors this process needs open at once to run ``workers`` workers on ``backend``.
+
+    Measured with ``ulimit -n`` on ``evtms optimize --backend dask``: a local Dask cluster of 2 workers
+    failed at 40 descriptors and ran at 48, of 4 workers failed at 48 and ran at 64, of 8 failed at 96
+    (its nanny and worker sockets, pipes and the scheduler's listener); a process pool of 2 ran at 20.
+    The figures returned keep a margin of about 1.5 over those (a client of a remote scheduler
+    holds a few connections only).
+    """
+    if backend == "dask":
+        return 64 + 16 * workers if local else 64
+    if backend == "processes":
+        return 32 + 4 * workers
+    return 0
+
+
+#: Address space (``ulimit -v``) a local Dask cluster's processes need each: ``evtms optimize --backend dask``
+#: ran at ``ulimit -v 1300000`` (1.24 GiB) and failed at 1000000 (0.95 GiB): "Nanny failed to start", a worker
+#: could not start its threads.
+DASK_ADDRESS_SPACE_BYTES = 1_300_000 * 1024
+
+
+def check_limits(backend: str, workers: int | None = None, dask_address: str | None = None, *,
+                 serial_possible: bool = True) -> None:
+    """The open files (:func:`open_files_needed`) and, for a local Dask cluster, the address space
+    (:data:`DASK_ADDRESS_SPACE_BYTES`) of ``workers`` workers on ``backend``, raised when the hard limits
+    allow, else one line (:mod:`evtms.core.limits`); commands call it before any work, :class:`Executor`
+    before it starts a pool."""
+    n = ParallelConfig(backend=backend, workers=workers).worker_count
+    what = {"processes": f"a process pool of {n} workers",
+            "dask": f"a Dask client of {dask_address}" if dask_address else f"a local Dask cluster of {n} workers"}
+    remedy = (f", use fewer {ParallelConfig.label('workers')} or {ParallelConfig.setting('backend', 'serial')}"
+              if serial_possible else f" or use fewer {ParallelConfig.label('workers')}")
+    ensure_open_files(open_files_needed(backend, n, local=not dask_address), what.get(backend, ""), remedy)
+    if backend == "dask" and not dask_address:
+        ensure_address_space(DASK_ADDRESS_SPACE_BYTES, what["dask"],
+                             f" or {ParallelConfig.setting('backend', 'serial')}" if serial_possible else "")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -131,6 +172,7 @@ class Executor:
                 from distributed import Client, LocalCluster
             except ImportError:  # pragma: no cover - dask is in the pinned environment
                 raise ParameterError("--backend dask needs the 'dask[distributed]' package") from None
+            check_limits("dask", self.config.worker_count, self.dask_address)
             if self.dask_address:
                 address = check_scheduler_address(self.dask_address)
                 try:
@@ -194,6 +236,7 @@ class Executor:
             if self.config.backend == "processes":
                 n = self.config.worker_count
                 if self._pool is None:
+                    check_limits("processes", n)
                     self._pool = ProcessPoolExecutor(max_workers=n)
                 out = []
                 chunk = max(1, len(items) // (4 * n))

@@ -22,6 +22,7 @@ instead; each of these is stated in the scenario's ``whr_rule_note``.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 import math
 import os
@@ -38,7 +39,7 @@ from evtms.core.paths import data_file
 __all__ = [
     "STRATEGIES", "GENE_NAMES", "TEMP_MOTOR_REF_CELSIUS", "HYSTERESIS_MIN_KELVIN", "Q_WHR_BOUNDS_WATTS",
     "RESOLUTION_KELVIN", "RESOLUTION_WATTS", "check_strategy", "check_genes", "s1_bounds", "gene_bounds",
-    "constraint_violations", "snap_to_grid", "project", "RULE_FEATURES", "RULE_FORMS", "RULE_FILE_NAME", "RULE_FILE", "rule_design",
+    "constraint_violations", "check_rule_evaluation", "snap_to_grid", "project", "RULE_FEATURES", "RULE_FORMS", "RULE_FILE_NAME", "RULE_FILE", "rule_design",
     "predict", "load_rule", "check_rule", "rule_parameters", "REACHABLE_MARGIN_KELVIN", "temp_whr_on_reachable_celsius",
     "RuleChoice", "rule_domain", "fallback_cell", "rule_choice",
 ]
@@ -271,7 +272,8 @@ def check_rule(rule: Any, path: str | os.PathLike = "rule") -> dict[str, Any]:
     A JSON object with ``form`` (optional, one of :data:`RULE_FORMS`), ``coefficients`` (gene → one
     finite number per design column, the genes of at least one strategy), ``cycles`` (cycle →
     ``lap_duration_seconds`` > 0 and ``speed_mean_meters_per_second`` ≥ 0), ``temp_amb_range_celsius``
-    (low ≤ high) and, optionally, ``trip_duration_range_seconds``, ``grid`` and ``fallback``.
+    (low ≤ high) and, optionally, ``trip_duration_range_seconds``, ``grid``, ``fallback`` and
+    ``evaluation_sha256`` (:func:`check_rule_evaluation`).
     """
     def bad(what: str) -> ParameterError:
         return ParameterError(f"{path}: {what}; refit it with 'evtms map --part rule'")
@@ -312,6 +314,9 @@ def check_rule(rule: Any, path: str | os.PathLike = "rule") -> dict[str, Any]:
             or not isinstance(grid.get("trip_duration_seconds", {}), dict) \
             or not all(_finite_numbers(v) for v in grid.get("trip_duration_seconds", {}).values()):
         raise bad("'grid': expected temp_amb_celsius [numbers] and trip_duration_seconds cycle -> [numbers]")
+    digest = rule.get("evaluation_sha256", "0" * 64)
+    if not (isinstance(digest, str) and len(digest) == 64 and all(c in "0123456789abcdef" for c in digest)):
+        raise bad("'evaluation_sha256': expected the SHA-256 of the rule's evaluation as 64 hexadecimal digits")
     fallback = rule.get("fallback", {})
     keys = ("temp_amb_celsius", "trip_duration_seconds", "savings_heat_pump_percent")
     if not isinstance(fallback, dict) or not all(
@@ -321,6 +326,20 @@ def check_rule(rule: Any, path: str | os.PathLike = "rule") -> dict[str, Any]:
         raise bad("'fallback': expected strategy -> [cells with cycle, temp_amb_celsius, trip_duration_seconds, "
                   "savings_heat_pump_percent]")
     return rule
+
+
+def check_rule_evaluation(rule: dict[str, Any], evaluation: bytes, rule_path: str | os.PathLike = "the rule",
+                          evaluation_path: str | os.PathLike = "the evaluation") -> None:
+    """Check that ``evaluation`` (the bytes of a rule-evaluation table) is the one ``rule`` was fitted with.
+
+    A fit stores the SHA-256 of its evaluation table in the rule (``evaluation_sha256``) and renames the
+    table into place before the rule, so an interruption between the two renames leaves a pair that this
+    check refuses in one line.  A rule without the digest (written before it was stored) is not checked.
+    """
+    digest = rule.get("evaluation_sha256")
+    if digest is not None and hashlib.sha256(evaluation).hexdigest() != digest:
+        raise ParameterError(f"{evaluation_path} is not the evaluation of the WHR rule {rule_path} (a fit "
+                             "interrupted between the two files?); refit it with 'evtms map --part rule'")
 
 
 @dataclasses.dataclass(frozen=True)

@@ -346,29 +346,30 @@ class WHRResult:
         return out
 
 
-def summaries_of_batch(scenarios: Sequence[Scenario], threads: int | None = None) -> list[dict]:
-    """``[summary_of(s) for s in scenarios]`` in compiled batches (:func:`evtms.model.simulation.simulate_many`;
-    a picklable top-level function for workers)."""
-    return [r.summary for r in simulate_many(scenarios, threads=threads)]
+def summaries_of_batch(scenarios: Sequence[Scenario], threads: int | None = None, thermal: Any = None) -> list[dict]:
+    """``[summary_of(s, thermal) for s in scenarios]`` in compiled batches
+    (:func:`evtms.model.simulation.simulate_many`; a picklable top-level function for workers)."""
+    return [r.summary for r in simulate_many(scenarios, thermal=thermal, threads=threads)]
 
 
-def batch_summaries(scenarios: Sequence[Scenario], executor: Executor) -> list[dict]:
+def batch_summaries(scenarios: Sequence[Scenario], executor: Executor, thermal: Any = None) -> list[dict]:
     """The summaries of many scenarios, in order: one :func:`summaries_of_batch` call in this process (its
     threads on every core) on the serial backend or a single worker, else one batch per worker of
     ``executor`` (one thread each), the scenarios dealt out round-robin."""
     scenarios = list(scenarios)
     n = executor.config.worker_count
     if executor.config.backend == "serial" or n == 1 or len(scenarios) <= 1:
-        return summaries_of_batch(scenarios)
-    chunks = [scenarios[k::n] for k in range(n) if scenarios[k::n]]
+        return summaries_of_batch(scenarios, thermal=thermal)
+    chunks = [(scenarios[k::n], thermal) for k in range(n) if scenarios[k::n]]
     out: list[dict] = [{}] * len(scenarios)
     for k, summaries in enumerate(executor.map(_summaries_one_thread, chunks)):
         out[k::n] = summaries
     return out
 
 
-def _summaries_one_thread(scenarios: Sequence[Scenario]) -> list[dict]:
-    return summaries_of_batch(scenarios, threads=1)
+def _summaries_one_thread(chunk: tuple[Sequence[Scenario], Any]) -> list[dict]:
+    scenarios, thermal = chunk
+    return summaries_of_batch(scenarios, threads=1, thermal=thermal)
 
 
 # DEAP plumbing ----------------------------------------------------------------
@@ -387,9 +388,10 @@ class _Evaluator:
     """Memoised, penalised fitness of one optimisation run (parent-side state only)."""
 
     def __init__(self, strategy, temp_amb_celsius, config, objective, executor, cycle, repeats, bar,
-                 evaluate=summary_of):
+                 evaluate=summary_of, thermal=None):
         self.strategy = strategy
         self.evaluate = evaluate
+        self.thermal = thermal
         self.temp_amb = float(temp_amb_celsius)
         self.config = config
         self.objective = OBJECTIVES[objective]
@@ -407,7 +409,7 @@ class _Evaluator:
         if new:
             scenarios = [winter_scenario(self.strategy, k, self.temp_amb, self.cycle, self.repeats) for k in new]
             if self.evaluate is summary_of:  # the model itself: the whole generation in compiled batches
-                summaries = batch_summaries(scenarios, self.executor)
+                summaries = batch_summaries(scenarios, self.executor, self.thermal)
             else:
                 summaries = self.executor.map(self.evaluate, scenarios)
             for key, summary in zip(new, summaries):
@@ -522,6 +524,7 @@ def optimize_whr(
     repeats: int = 2,
     executor: Executor | None = None,
     evaluate: Callable[[Scenario], dict] = summary_of,
+    thermal: Any = None,
 ) -> WHRResult:
     """Optimise the parameters of a WHR strategy with a genetic algorithm.
 
@@ -557,6 +560,10 @@ def optimize_whr(
         ``repeats=evtms.studies.steady_state.periodic_laps(cycle)``), which neither
         credits recovery with heat the motor banked before the window nor cuts a
         hysteresis cycle.
+    thermal : optional
+        The thermal parameters of every drive of the default evaluation (as :func:`evtms.simulate`'s
+        ``thermal``: ``"paper-calibrated"``, overrides or a configuration; ``None``: the car's set).
+        A custom ``evaluate`` carries its own (e.g. ``PeriodicSummary(thermal=...)``).
 
     Returns
     -------
@@ -594,7 +601,11 @@ def optimize_whr(
     steps = [config.resolution_watts if strategy == "S2" else config.resolution_kelvin] * len(bounds)
     # baseline in this process first: it builds the cached drive trace and refrigerant table,
     # which forked workers then inherit
-    baseline = evaluate(winter_scenario("S0", (), temp_amb, cycle, repeats))
+    if thermal is not None and evaluate is not summary_of:
+        raise ParameterError("optimize_whr: thermal applies to the default evaluation; give it to the evaluate "
+                             "function instead (e.g. PeriodicSummary(thermal=...))")
+    s0 = winter_scenario("S0", (), temp_amb, cycle, repeats)
+    baseline = summary_of(s0, thermal) if evaluate is summary_of else evaluate(s0)
     individual_type = _deap_types()
 
     bar = None
@@ -602,7 +613,7 @@ def optimize_whr(
         from tqdm.auto import tqdm
 
         bar = tqdm(total=config.generations + 1, desc=f"GA {strategy} at {temp_amb:g} °C", unit="gen")
-    evaluator = _Evaluator(strategy, temp_amb, config, objective, executor, cycle, repeats, bar, evaluate)
+    evaluator = _Evaluator(strategy, temp_amb, config, objective, executor, cycle, repeats, bar, evaluate, thermal)
     rng = random.Random(config.seed)
 
     def repair(ind):

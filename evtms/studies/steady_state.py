@@ -195,9 +195,11 @@ class PeriodicSummary:
     cycles: int = PERIODIC_CYCLES
     lap_window_seconds: float = LAP_WINDOW_SECONDS
     extend: bool = True
+    #: The thermal parameters of the drives (as :func:`evtms.simulate`'s ``thermal``; ``None``: the car's set).
+    thermal: Any = None
 
     def __call__(self, scenario: Scenario) -> dict[str, Any]:
-        r = simulate(scenario)
+        r = simulate(scenario, thermal=self.thermal)
         c = r.columns
         t = np.asarray(c["time_seconds"], dtype=float)
         lap = (t[-1] - t[0]) / scenario.repeats
@@ -209,7 +211,7 @@ class PeriodicSummary:
                                   factor_rolling_resistance=factor_rr)
             if longest > scenario.repeats:
                 scenario = dataclasses.replace(scenario, repeats=longest)
-                r = simulate(scenario)
+                r = simulate(scenario, thermal=self.thermal)
                 c = r.columns
                 t = np.asarray(c["time_seconds"], dtype=float)
                 win = periodic_window(c, lap, self.cycles, self.lap_window_seconds)

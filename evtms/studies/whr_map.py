@@ -46,6 +46,7 @@ from __future__ import annotations
 
 import dataclasses
 import gzip
+import hashlib
 import io
 import json
 import math
@@ -65,8 +66,8 @@ from evtms.core.paths import DATA_DIR, user_data_dir
 from evtms.model.parallel import Executor, map_parallel, summary_of
 from evtms.model.scenario import Scenario
 from evtms.model.simulation import simulate, trace_for
-from evtms.model.whr import (GENE_NAMES, HYSTERESIS_MIN_KELVIN, RULE_FILE_NAME, RULE_FORMS, STRATEGIES, gene_bounds,
-                             load_rule, predict, project, rule_design)
+from evtms.model.whr import (GENE_NAMES, HYSTERESIS_MIN_KELVIN, RULE_FILE, RULE_FILE_NAME, RULE_FORMS, STRATEGIES,
+                             check_rule_evaluation, gene_bounds, load_rule, predict, project, rule_design)
 from evtms.studies.optimize import OBJECTIVES, GAConfig, optimize_whr, winter_scenario
 from evtms.studies.steady_state import PERIODIC_DRIVE_SECONDS, PeriodicSummary
 from evtms.components.control import ControlParameters
@@ -841,7 +842,9 @@ def write_rule(map_df: pd.DataFrame, form: str = RULE_FORM, *, backend: str = "p
     ``data_dir/whr_rule.json``; in a checkout, ``evtms/data/whr_rule.json`` is the rule the package reads).
     The map is checked first (:func:`check_rule_inputs`); both files are written only once the
     evaluation has finished, and renamed into place together (:func:`evtms.core.campaign.replace_files`),
-    so an interrupted or failed run leaves the old rule beside its own evaluation.
+    so an interrupted or failed run leaves the old rule beside its own evaluation.  The rule stores the
+    SHA-256 of its evaluation table, which is renamed first: a process killed between the two renames
+    leaves a pair that :func:`load_stored` refuses (:func:`evtms.model.whr.check_rule_evaluation`).
     """
     check_rule_inputs(map_df)
     rule = fit_rule(map_df, form)
@@ -852,7 +855,9 @@ def write_rule(map_df: pd.DataFrame, form: str = RULE_FORM, *, backend: str = "p
     ev = evaluate_rules(map_df, form, backend=backend, workers=workers, progress=progress)
     rule["fallback"] = fallback_cells(ev, {c: v["lap_duration_seconds"] for c, v in rule["cycles"].items()})
     rule["fallback_rules"] = list(FALLBACK_RULES)
-    replace_files({data_dir / RULE_EVALUATION_FILE.name: ev.to_csv(index=False, float_format="%.6g"),
+    table = ev.to_csv(index=False, float_format="%.6g").encode("utf-8")
+    rule["evaluation_sha256"] = hashlib.sha256(table).hexdigest()  # the pair is versioned: the table first
+    replace_files({data_dir / RULE_EVALUATION_FILE.name: table,
                    rule_file: json.dumps(rule, indent=2, sort_keys=True) + "\n"})
     return rule, ev
 
@@ -894,8 +899,17 @@ class StoredResults:
 
 
 def load_stored(data_dir: Path = DATA_DIR) -> StoredResults:
-    """Read every stored result of the WHR map from ``data_dir`` (what ``evtms map`` writes)."""
+    """Read every stored result of the WHR map from ``data_dir`` (what ``evtms map`` writes).
+
+    The rule is ``data_dir``'s own ``whr_rule.json`` when there is one, else the package's; it must be the
+    rule of the evaluation table beside it (:func:`evtms.model.whr.check_rule_evaluation`).
+    """
     data_dir = Path(data_dir)
+    rule_path = data_dir / RULE_FILE_NAME if (data_dir / RULE_FILE_NAME).is_file() else RULE_FILE
+    rule = load_rule(rule_path)
+    evaluation_path = data_dir / RULE_EVALUATION_FILE.name
+    table = evaluation_path.read_bytes()
+    check_rule_evaluation(rule, table, rule_path, evaluation_path)
     return StoredResults(
         grids={s: load_grid(s, data_dir) for s in STRATEGIES},
         seeds=pd.read_csv(data_dir / GA_SEEDS_FILE.name),
@@ -903,8 +917,8 @@ def load_stored(data_dir: Path = DATA_DIR) -> StoredResults:
         campaign=pd.read_csv(data_dir / MAP_FILE.name),
         heat_pump_objective=pd.read_csv(data_dir / HEAT_PUMP_OBJECTIVE_FILE.name),
         long_drives=pd.read_csv(data_dir / LONG_DRIVES_FILE.name),
-        rule=load_rule(),
-        evaluation=pd.read_csv(data_dir / RULE_EVALUATION_FILE.name))
+        rule=rule,
+        evaluation=pd.read_csv(io.BytesIO(table)))
 
 
 def _budget(df: pd.DataFrame) -> tuple[int, int]:

@@ -447,3 +447,75 @@ def test_the_rule_is_never_fitted_on_a_campaign_still_running(tmp_path, capsys, 
     with campaign.CampaignLock(path):  # the campaign is still writing
         _one_line(capsys, ["map", "--part", "rule", "--out-dir", str(tmp_path)], "another campaign")
     assert _snapshot(tmp_path) == before
+
+
+def _open_file_limit(soft: int, hard: int):
+    import resource
+
+    return lambda: resource.setrlimit(resource.RLIMIT_NOFILE, (soft, hard))
+
+
+@pytest.mark.parametrize("argv", [
+    ["optimize", "--whr", "S1", "--population", "2", "--generations", "0", "--backend", "dask"],
+    ["optimize", "--whr", "S1", "--population", "2", "--generations", "0", "--backend", "processes", "--workers", "2"],
+    ["map", "--part", "campaign", "--ambients", "5", "--population", "2", "--generations", "0"],
+    ["gsa", "morris", "--backend", "dask"],
+    ["sweep", "t-amb", "--values", "0,5", "--season", "winter", "--workers", "2"],
+])
+def test_too_few_open_files_is_one_line_before_any_work(tmp_path, argv):
+    """Below the open-file limit a Dask cluster logs "Too many open files" without end: refused up front."""
+    out = tmp_path / "out"
+    if argv[0] in ("map", "gsa"):
+        argv = [*argv, "--out-dir", str(out)]
+    proc = subprocess.run([sys.executable, "-m", "evtms", *argv], capture_output=True, text=True, timeout=120,
+                          preexec_fn=_open_file_limit(16, 16), cwd=tmp_path)
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    assert proc.stderr.count("\n") == 1 and "open files" in proc.stderr and "ulimit -n" in proc.stderr, proc.stderr
+    assert ("--backend serial" in proc.stderr) == (argv[0] != "map")  # map has no serial backend
+    assert not out.exists() and proc.stdout == ""
+
+
+def test_a_low_soft_open_file_limit_is_raised_to_what_the_pool_needs(tmp_path):
+    code = ("import resource; from evtms.model import parallel as p; "
+            "need = p.open_files_needed('dask', 2); p.check_limits('dask', 2); "
+            "soft, hard = resource.getrlimit(resource.RLIMIT_NOFILE); print(need, soft, hard)")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60,
+                          preexec_fn=_open_file_limit(16, 4096), cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    need, soft, hard = map(int, proc.stdout.split())
+    assert soft == need > 16 and hard == 4096
+
+
+def _address_space_limit(limit_bytes: int):
+    import resource
+
+    return lambda: resource.setrlimit(resource.RLIMIT_AS, (limit_bytes, limit_bytes))
+
+
+@pytest.mark.parametrize("kibibytes, argv, fragment", [
+    (1_000_000, ["optimize", "--whr", "S1", "--population", "2", "--generations", "0", "--backend", "dask"],
+     "a local Dask cluster of 2 workers needs about"),
+    (1_000_000, ["simulate", "--season", "winter"], "compiling"),
+    (500_000, ["simulate", "--season", "winter"], "loading the model's libraries"),
+    (300_000, ["sweep", "t-amb", "--values", "0,5"], "loading the model's libraries"),
+])
+def test_too_little_address_space_is_one_line_not_an_abort(tmp_path, kibibytes, argv, fragment):
+    """``ulimit -v`` below what the libraries, a Dask cluster or LLVM's compile need: one line, exit 2
+    (before: a MemoryError traceback, OpenBLAS's SIGINT, a thread that cannot start, or LLVM's SIGABRT).
+    An empty cache folder makes the compile happen."""
+    env = {**os.environ, "EVTMS_CACHE_DIR": str(tmp_path / "cache")}
+    proc = subprocess.run([sys.executable, "-m", "evtms", *argv], capture_output=True, text=True, timeout=300,
+                          preexec_fn=_address_space_limit(kibibytes * 1024), cwd=tmp_path, env=env)
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    lines = [ln for ln in proc.stderr.splitlines() if "cache folder" not in ln]
+    assert len(lines) == 1 and "out of memory" in lines[0] and "ulimit -v" in lines[0] and fragment in lines[0], \
+        proc.stderr
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["year", "--weather", "greensboro", "--vehicle", "2020 Chevrolet Bolt EV thrml.yaml", "--parameters",
+      "paper-calibrated"], "--parameters paper-calibrated: a fit of the model3-sr thermal set"),
+    (["optimize", "--whr", "S1", "--parameters", "fitted"], "--parameters: invalid choice: 'fitted'"),
+])
+def test_parameters_on_every_simulating_command_is_checked_before_work(capsys, argv, fragment):
+    _one_line(capsys, argv, fragment)

@@ -6,6 +6,7 @@ by a fake row, so nothing here simulates); the rule written only after its evalu
 flags and data files of the campaign commands, each one line with exit status 2.
 """
 import errno
+import hashlib
 import json
 import multiprocessing
 import os
@@ -401,6 +402,24 @@ def test_the_rule_is_written_only_after_its_evaluation_and_with_it(tmp_path, mon
     rule, _ = whr_map.write_rule(campaign_df, data_dir=tmp_path)
     assert whr.load_rule(rule_file) == rule and len(pd.read_csv(ev_file)) == len(_stored_evaluation())
     assert _tmp_files(tmp_path) == []
+
+
+def test_a_rule_beside_an_evaluation_not_its_own_is_refused(tmp_path, monkeypatch):
+    """The rule stores its evaluation's SHA-256 and the evaluation is renamed first: a fit killed between the
+    two renames (new evaluation, old rule) leaves a pair that is refused in one line, not read as one."""
+    for name in (whr_map.GRID_S1_FILE, whr_map.GRID_S2_FILE, whr_map.GA_SEEDS_FILE, whr_map.GA_PATH_FILE,
+                 whr_map.MAP_FILE, whr_map.HEAT_PUMP_OBJECTIVE_FILE, whr_map.LONG_DRIVES_FILE):
+        shutil.copy(name, tmp_path / name.name)
+    monkeypatch.setattr(whr_map, "evaluate_rules", _stored_evaluation)
+    rule, _ = whr_map.write_rule(pd.read_csv(whr_map.MAP_FILE), data_dir=tmp_path)
+    ev_file = tmp_path / whr_map.RULE_EVALUATION_FILE.name
+    assert rule["evaluation_sha256"] == hashlib.sha256(ev_file.read_bytes()).hexdigest()
+    assert whr_map.load_stored(tmp_path).rule == rule
+    ev_file.write_text(ev_file.read_text().replace("S1", "S2", 1))  # a later fit's table beside this rule
+    with pytest.raises(ParameterError, match="is not the evaluation of the WHR rule"):
+        whr_map.load_stored(tmp_path)
+    # the shipped pair belongs together
+    assert whr.load_rule()["evaluation_sha256"] == hashlib.sha256(whr_map.RULE_EVALUATION_FILE.read_bytes()).hexdigest()
 
 
 # --------------------------------------------------------------------------- one line, exit 2

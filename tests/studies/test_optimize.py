@@ -211,3 +211,23 @@ def test_one_pool_per_optimisation(monkeypatch):
                      progress=False)
     assert (r.generations["simulations"] > 1).sum() >= 2  # several generations used the pool
     assert started == [1]
+
+
+def test_thermal_parameters_reach_every_simulation_of_the_ga():
+    """``thermal`` (``--parameters``) applies to the baseline and to every generation's batch."""
+    tiny = GAConfig(population=3, generations=1, seed=2)
+    runs = {t: optimize_whr("S2", -5.0, tiny, backend="serial", progress=False, thermal=t)
+            for t in (None, "paper-calibrated")}
+    cal = runs["paper-calibrated"]
+    s0 = evtms.simulate(Scenario(season="winter", whr="S0"), thermal="paper-calibrated").summary
+    assert cal.baseline_summary["pwr_heat_pump_avg_watts"] == pytest.approx(s0["pwr_heat_pump_avg_watts"], rel=1e-12)
+    best = evtms.simulate(Scenario(season="winter", whr="S2", q_whr_watts=cal.best_genes["q_whr_watts"]),
+                          thermal="paper-calibrated").summary
+    assert cal.best_summary["pwr_heat_pump_avg_watts"] == pytest.approx(best["pwr_heat_pump_avg_watts"], rel=1e-12)
+    assert abs(cal.baseline_summary["pwr_heat_pump_avg_watts"] - runs[None].baseline_summary["pwr_heat_pump_avg_watts"]) > 50.0
+
+
+def test_thermal_with_a_custom_evaluation_is_refused():
+    with pytest.raises(evtms.ParameterError, match="give it to the evaluate function"):
+        optimize_whr("S2", -5.0, GAConfig(population=2, generations=0), backend="serial", progress=False,
+                     evaluate=lambda s: {}, thermal="paper-calibrated")
