@@ -67,9 +67,9 @@ def cycle_speed_meters_per_second(cycle: str, repeats: int = 1, duration_seconds
     elif cycle in ("udds", "hwfet"):
         base = _fastsim_cycle(cycle)
     else:
-        raise ParameterError(f"--cycle: unknown cycle {cycle!r}; allowed: {', '.join(CYCLES)}")
+        raise ParameterError(f"Scenario.cycle: unknown cycle {cycle!r}; allowed: {', '.join(CYCLES)}")
     if repeats < 1:
-        raise ParameterError(f"--repeats = {repeats} is outside the allowed range [1, 100]")
+        raise ParameterError(f"Scenario.repeats={repeats} is outside the allowed range [1, 100]")
     # Each cycle starts and ends at standstill: drop the closing sample of all but the last repeat.
     parts = [base[:-1]] * (repeats - 1) + [base]
     return np.concatenate(parts)

@@ -164,7 +164,7 @@ def _read_vehicle_file(vehicle: str) -> str:
     try:
         return Path(vehicle).read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
-        raise ParameterError(f"--vehicle: cannot read {vehicle!r} ({exc.__class__.__name__})") from None
+        raise ParameterError(f"Scenario.vehicle: cannot read {vehicle!r} ({exc.__class__.__name__})") from None
 
 
 def _vehicle_key(vehicle: str) -> tuple[str, str | None]:
@@ -207,15 +207,15 @@ def load_vehicle(vehicle: str = MODEL3_SR, energy_capacity_joules: float | None 
         try:
             veh = fastsim.Vehicle.from_yaml(text)
         except Exception as exc:  # FASTSim raises plain exceptions on bad files
-            raise ParameterError(f"--vehicle: cannot read {vehicle!r} as a FASTSim vehicle ({exc})".splitlines()[0]) from None
+            raise ParameterError(f"Scenario.vehicle: cannot read {vehicle!r} as a FASTSim vehicle ({exc})".splitlines()[0]) from None
     else:
         raise ParameterError(
-            f"--vehicle: unknown vehicle {vehicle!r}; allowed: {MODEL3_SR}, a FASTSim resource "
+            f"Scenario.vehicle: unknown vehicle {vehicle!r}; allowed: {MODEL3_SR}, a FASTSim resource "
             f"({'; '.join(names)}) or a path to a .yaml file"
         )
     d = veh.to_dict()
     if "BEV" not in d.get("pt_type", {}):
-        raise ParameterError(f"--vehicle: {vehicle!r} is not a battery-electric vehicle (BEV)")
+        raise ParameterError(f"Scenario.vehicle: {vehicle!r} is not a battery-electric vehicle (BEV)")
     d = _strip_thermal(d)
     if energy_capacity_joules is None and vehicle == MODEL3_SR:
         energy_capacity_joules = PackParameters().energy_capacity_joules
@@ -225,7 +225,7 @@ def load_vehicle(vehicle: str = MODEL3_SR, energy_capacity_joules: float | None 
     try:
         return fastsim.Vehicle.from_dict(d)
     except Exception as exc:  # FASTSim rejects inconsistent files with plain exceptions
-        raise ParameterError(f"--vehicle: {vehicle!r} is not a valid FASTSim vehicle ({exc})".splitlines()[0]) from None
+        raise ParameterError(f"Scenario.vehicle: {vehicle!r} is not a valid FASTSim vehicle ({exc})".splitlines()[0]) from None
 
 
 #: Numeric vehicle fields the powertrain uses: dotted path → (low, high, unit, required).
@@ -300,7 +300,7 @@ def _non_finite(x, path: str):
 def check_vehicle(d: dict, vehicle: str) -> None:
     """Check the numeric fields of a FASTSim BEV dict that the powertrain uses.
 
-    Raises :class:`ParameterError` with one line naming ``--vehicle``, the
+    Raises :class:`ParameterError` with one line naming ``Scenario.vehicle``, the
     field (dotted path in the FASTSim file) and its allowed range.
     """
     for path, (lo, hi, unit, required) in VEHICLE_FIELDS.items():
@@ -309,7 +309,7 @@ def check_vehicle(d: dict, vehicle: str) -> None:
             node = node.get(part) if isinstance(node, dict) else None
         if node is None:
             if required:
-                raise ParameterError(f"--vehicle {vehicle!r}: {path} is missing; allowed range [{lo:g}, {hi:g}] {unit}".rstrip())
+                raise ParameterError(f"Scenario.vehicle={vehicle!r}: {path} is missing; allowed range [{lo:g}, {hi:g}] {unit}".rstrip())
             continue
         values = _interp_values(node) if path.endswith(("eff_interp", "eff_interp_achieved", "eff_interp_at_max_input")) else [node]
         for value in values:
@@ -317,15 +317,15 @@ def check_vehicle(d: dict, vehicle: str) -> None:
             if not ok:
                 u = f" {unit}" if unit else ""
                 raise ParameterError(
-                    f"--vehicle {vehicle!r}: {path} = {value!r} is outside the allowed range [{lo:g}, {hi:g}]{u}"
+                    f"Scenario.vehicle={vehicle!r}: {path} = {value!r} is outside the allowed range [{lo:g}, {hi:g}]{u}"
                 )
     found = _non_finite(d, "")
     if found:
-        raise ParameterError(f"--vehicle {vehicle!r}: {found[0]} = {found[1]} is not a finite number")
+        raise ParameterError(f"Scenario.vehicle={vehicle!r}: {found[0]} = {found[1]} is not a finite number")
     res = d["pt_type"]["BEV"]["res"]
     if res["max_soc"] - res["min_soc"] < 0.01:
         raise ParameterError(
-            f"--vehicle {vehicle!r}: pt_type.BEV.res.min_soc = {res['min_soc']} must be at least 0.01 below "
+            f"Scenario.vehicle={vehicle!r}: pt_type.BEV.res.min_soc = {res['min_soc']} must be at least 0.01 below "
             f"max_soc = {res['max_soc']}"
         )
 
@@ -440,7 +440,7 @@ def check_repeats(vehicle: str = MODEL3_SR, cycle: str = "wltc3b", repeats: int 
             where = (f" at this ambient's road load (air {lap.air_density_kilograms_per_cubic_meter:.3g} kg/m3, "
                      f"rolling resistance x{lap.factor_rolling_resistance:.3g})")
         raise ParameterError(
-            f"--repeats = {repeats} is more than vehicle {vehicle!r} can drive on --cycle {cycle}{where}: "
+            f"Scenario.repeats={repeats} is more than vehicle {vehicle!r} can drive on Scenario.cycle={cycle}{where}: "
             f"{_lap_energy_joules(lap) / 3.6e6:.3g} kWh per lap from {lap.energy_usable_joules / 3.6e6:.3g} kWh "
             f"usable (SOC {lap.soc_min:g}-{lap.soc_max:g}); {allowed}"
         )
@@ -455,8 +455,8 @@ def _follow_error(vehicle: str, cycle: str, repeats: int, text: str) -> str:
     if prescribed and achieved:
         where += (f" (reaches {float(achieved.group(1)) * 1.609344:.3g} of the prescribed "
                   f"{float(prescribed.group(1)) * 1.609344:.3g} km/h)")
-    laps = f" --repeats {repeats}" if repeats > 1 else ""
-    return f"--vehicle {vehicle!r} cannot follow --cycle {cycle}{laps}: FASTSim fails{where}"
+    laps = f" Scenario.repeats={repeats}" if repeats > 1 else ""
+    return f"Scenario.vehicle={vehicle!r} cannot follow Scenario.cycle={cycle}{laps}: FASTSim fails{where}"
 
 
 def _lap_energy_joules(lap: DriveTrace) -> float:

@@ -225,6 +225,9 @@ class Scenario(ParameterSet):
         super().__post_init__()
         if self.duration_seconds is not None and self.cycle != "parked":
             raise ParameterError(f"{self.label('duration_seconds')} applies to {self.setting('cycle', 'parked')} only")
+        if self.duration_seconds is not None and self.duration_seconds != round(self.duration_seconds):
+            raise ParameterError(f"{self.setting('duration_seconds', self.duration_seconds)}: the drive steps in whole "
+                                 f"seconds (1 s steps); give a whole number of seconds")
         self._check_architecture()
         if auto:
             self._resolve_auto(auto)

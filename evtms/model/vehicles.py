@@ -180,7 +180,7 @@ def load_thermal_set(name_or_path: str) -> ThermalSet:
     path = Path(name_or_path)
     if path.suffix == ".toml":
         return read_thermal_set(path)
-    raise ParameterError(f"--thermal-set: unknown thermal set {name_or_path!r}; allowed: "
+    raise ParameterError(f"Scenario.thermal_set: unknown thermal set {name_or_path!r}; allowed: "
                          f"{', '.join(thermal_set_names())} or a path to a .toml file")
 
 
@@ -203,37 +203,37 @@ def read_thermal_set(path, shipped: bool = False) -> ThermalSet:
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise ParameterError(f"--thermal-set: {where}: no such file") from None
+        raise ParameterError(f"Scenario.thermal_set: {where}: no such file") from None
     except (OSError, UnicodeDecodeError) as exc:
-        raise ParameterError(f"--thermal-set: {where}: cannot read it "
+        raise ParameterError(f"Scenario.thermal_set: {where}: cannot read it "
                              f"({getattr(exc, 'strerror', None) or exc})") from None
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"--thermal-set: {where}: not valid TOML ({str(exc).splitlines()[0]})") from None
+        raise ParameterError(f"Scenario.thermal_set: {where}: not valid TOML ({str(exc).splitlines()[0]})") from None
     meta = doc.get("vehicle")
     if not isinstance(meta, dict):
-        raise ParameterError(f"--thermal-set: {where}: the [vehicle] table is missing")
+        raise ParameterError(f"Scenario.thermal_set: {where}: the [vehicle] table is missing")
     for key, required in _VEHICLE_KEYS.items():
         v = meta.get(key)
         if (required or v is not None) and (not isinstance(v, str) or not v.strip()):
-            raise ParameterError(f"--thermal-set: {where}: [vehicle] {key} must be a non-empty text")
+            raise ParameterError(f"Scenario.thermal_set: {where}: [vehicle] {key} must be a non-empty text")
     unknown = sorted(set(meta) - set(_VEHICLE_KEYS))
     if unknown:
-        raise ParameterError(f"--thermal-set: {where}: unknown [vehicle] key(s) {', '.join(unknown)}; "
+        raise ParameterError(f"Scenario.thermal_set: {where}: unknown [vehicle] key(s) {', '.join(unknown)}; "
                              f"known: {', '.join(_VEHICLE_KEYS)}")
     unknown = sorted(set(doc) - set(SECTIONS) - {"vehicle"})
     if unknown:
-        raise ParameterError(f"--thermal-set: {where}: unknown section(s) {', '.join(unknown)}; "
+        raise ParameterError(f"Scenario.thermal_set: {where}: unknown section(s) {', '.join(unknown)}; "
                              f"known: vehicle, {', '.join(SECTIONS)}")
     entries = []
     overrides: dict[str, dict[str, Any]] = {}
     for section, cls in SECTIONS.items():
         table = doc.get(section, {})
         if not isinstance(table, dict):
-            raise ParameterError(f"--thermal-set: {where}: [{section}] must be a table")
+            raise ParameterError(f"Scenario.thermal_set: {where}: [{section}] must be a table")
         for name, entry in table.items():
-            label = f"--thermal-set: {where}: {section}.{name}"
+            label = f"Scenario.thermal_set: {where}: {section}.{name}"
             try:
                 f = cls.field(name)
             except ParameterError:
@@ -242,21 +242,21 @@ def read_thermal_set(path, shipped: bool = False) -> ThermalSet:
             overrides.setdefault(section, {})[name] = entries[-1].value
     name = meta["name"]
     if shipped and name != Path(str(path)).stem:
-        raise ParameterError(f"--thermal-set: {where}: [vehicle] name {name!r} must be the file's name")
+        raise ParameterError(f"Scenario.thermal_set: {where}: [vehicle] name {name!r} must be the file's name")
     if name != DEFAULT_SET:
         given = {(e.section, e.name) for e in entries}
         missing = [f"{s}.{n}" for s, names in _required(overrides).items() for n in names if (s, n) not in given]
         if missing:
-            raise ParameterError(f"--thermal-set: {where}: missing required entr{'y' if len(missing) == 1 else 'ies'} "
+            raise ParameterError(f"Scenario.thermal_set: {where}: missing required entr{'y' if len(missing) == 1 else 'ies'} "
                                  f"{', '.join(missing)} (a car's own values; see evtms.model.vehicles)")
     elif entries:
-        raise ParameterError(f"--thermal-set: {where}: the {DEFAULT_SET} set is the declared defaults and gives "
+        raise ParameterError(f"Scenario.thermal_set: {where}: the {DEFAULT_SET} set is the declared defaults and gives "
                              "no entries")
     try:
         config = ThermalConfig().with_overrides(overrides)
         config.battery.constants(pack=config.pack, fluids=config.fluids)  # cross-field checks (cell format)
     except ParameterError as exc:
-        raise ParameterError(f"--thermal-set: {where}: {exc}") from None
+        raise ParameterError(f"Scenario.thermal_set: {where}: {exc}") from None
     return ThermalSet(name=name, title=meta["title"], fastsim_resource=meta.get("fastsim_resource"),
                       architecture=meta["architecture"], source=meta["source"], entries=tuple(entries),
                       config=config, path=where)
@@ -374,8 +374,8 @@ def scaled_thermal_set(vehicle: str) -> ThermalSet:
     try:
         config = base.with_overrides(overrides)
     except ParameterError as exc:
-        raise ParameterError(f"--vehicle {vehicle!r}: the Model 3 SR thermal set cannot be scaled to it ({exc}); "
-                             "pass --thermal-set NAME|PATH") from None
+        raise ParameterError(f"Scenario.vehicle={vehicle!r}: the Model 3 SR thermal set cannot be scaled to it ({exc}); "
+                             "give Scenario.thermal_set (a set's name or file)") from None
     how = (f"Model 3 SR architecture scaled to {energy / 3.6e6:.3g} kWh ({cells} cells), "
            f"frontal area x{r_area:.3g}, mass x{r_mass:.3g}")
     entries = tuple(SetEntry(s, n, v, f"scaled from {DEFAULT_SET}") for s, vals in overrides.items()

@@ -426,14 +426,14 @@ def rule_choice(strategy: str, temp_amb_celsius: float, cycle: str, repeats: int
     source = f"{RULE_FILE}" if rule is None else "the rule"
     rule = load_rule() if rule is None else rule
     if strategy not in STRATEGIES:
-        raise ParameterError(f"auto WHR parameters apply to --whr S1 or S2, not {strategy}")
+        raise ParameterError(f"auto WHR parameters apply to Scenario.whr S1 or S2, not {strategy}")
     missing = [g for g in GENE_NAMES[strategy] if g not in rule["coefficients"]]
     if missing:
-        raise ParameterError(f"auto WHR parameters: {source} has no coefficients for --whr {strategy} "
+        raise ParameterError(f"auto WHR parameters: {source} has no coefficients for Scenario.whr={strategy} "
                              f"({', '.join(missing)}); refit it with 'evtms map --part rule'")
     feats = rule["cycles"].get(cycle)
     if feats is None:
-        raise ParameterError(f"auto WHR parameters: --cycle {cycle} is not in the WHR map; "
+        raise ParameterError(f"auto WHR parameters: Scenario.cycle={cycle} is not in the WHR map; "
                              f"allowed: {', '.join(sorted(rule['cycles']))}")
     dom = rule_domain(rule, cycle)
     notes = []

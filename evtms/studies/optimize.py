@@ -55,7 +55,7 @@ import pandas as pd
 from evtms.core import paper
 from evtms.core.parameters import ParameterError, ParameterSet, check_range, param
 from evtms.model.cosim import TMS_POWER_COMPONENTS
-from evtms.model.parallel import BACKENDS, Executor, map_parallel, summary_of
+from evtms.model.parallel import BACKENDS, Executor, ParallelConfig, map_parallel, summary_of
 from evtms.model.scenario import Scenario
 from evtms.model.simulation import flat_summary, simulate_many
 from evtms.model.whr import (GENE_NAMES, RESOLUTION_KELVIN, RESOLUTION_WATTS, STRATEGIES, check_strategy,
@@ -506,7 +506,7 @@ def _check_common(strategy, temp_amb_celsius, config, objective, backend):
     if objective not in OBJECTIVES:
         raise ParameterError(f"objective: unknown objective {objective!r}; allowed: {', '.join(OBJECTIVES)}")
     if backend not in BACKENDS:
-        raise ParameterError(f"--backend: unknown backend {backend!r}; allowed: {', '.join(BACKENDS)}")
+        raise ParameterError(f"{ParallelConfig.label('backend')}: unknown backend {backend!r}; allowed: {', '.join(BACKENDS)}")
     lo, hi = Scenario.bounds("temp_amb_celsius")
     check_range(Scenario.label("temp_amb_celsius"), temp_amb_celsius, lo, hi, "°C")
 

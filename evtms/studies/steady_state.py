@@ -298,7 +298,7 @@ def periodic_saving(scenario: Scenario, *, cycles: int = PERIODIC_CYCLES,
         comfort, and ``depleted`` (either drive emptied the battery: not a steady state).
     """
     if scenario.whr == "S0":
-        raise ParameterError("periodic saving: the scenario needs --whr S1 or S2")
+        raise ParameterError("periodic saving: the scenario needs Scenario.whr S1 or S2")
     ps = PeriodicSummary(cycles)
     long = _long(scenario, drive_seconds)
     return _compare(ps(long), ps(_s0(long)))

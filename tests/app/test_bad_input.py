@@ -41,16 +41,18 @@ ROWS = [
      "pt_type.BEV.em.pwr_out_max_watts = 1000.0 is outside the allowed range"),
     ("vehicle-mass-inf", ["simulate", "--vehicle", "{inputs}/inf_mass.yaml", "--cycle", "udds", "--repeats", "1"], 2,
      "mass_kilograms = inf is outside the allowed range"),
+    ("parked-duration-fraction", ["simulate", "--cycle", "parked", "--duration", "100.5"], 2,
+     "--duration 100.5: the drive steps in whole seconds"),
     # 2. laps FASTSim cannot complete, and a vehicle that cannot follow the cycle
     ("vehicle-cannot-follow", ["simulate", "--vehicle", "{inputs}/motor10k.yaml", "--cycle", "udds",
                                "--repeats", "1"], 2, "cannot follow --cycle udds"),
     ("repeats-wltc-22", ["simulate", "--repeats", "22"], 2,
-     "--repeats = 22 is more than vehicle 'model3-sr' can drive on --cycle wltc3b"),
+     "--repeats 22 is more than vehicle 'model3-sr' can drive on --cycle wltc3b"),
     ("repeats-udds-100", ["simulate", "--cycle", "udds", "--repeats", "100"], 2, "allowed range [1, 49]"),
     ("repeats-hwfet-100", ["simulate", "--cycle", "hwfet", "--repeats", "100", "--season", "winter"], 2,
      "at this ambient's road load (air 1.32 kg/m3, rolling resistance x1.32)"),  # 29 laps at -5 C (34 at 25 C)
     ("repeats-sweep-worker", ["sweep", "t-amb", "--values", "30,40", "--season", "summer", "--cycle", "udds",
-                              "--repeats", "100", "--backend", "processes", "--workers", "2"], 2, "--repeats = 100"),
+                              "--repeats", "100", "--backend", "processes", "--workers", "2"], 2, "--repeats 100"),
     # 3. output paths checked before the run
     ("timeseries-proc", ["simulate", "--timeseries", "/proc/x.csv"], 2, "--timeseries: cannot create files in folder"),
     ("timeseries-folder", ["simulate", "--timeseries", "{here}"], 2, "--timeseries: '{here}' is a folder"),

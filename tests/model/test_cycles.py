@@ -29,7 +29,7 @@ def test_fastsim_cycles(name):
 
 def test_parked_and_unknown():
     assert np.all(cycle_speed_meters_per_second("parked", duration_seconds=100) == 0)
-    with pytest.raises(ParameterError, match="--cycle"):
+    with pytest.raises(ParameterError, match="Scenario.cycle"):
         cycle_speed_meters_per_second("nedc")
 
 

@@ -71,7 +71,7 @@ def test_other_fastsim_vehicle_runs():
 
 
 def test_bad_vehicle():
-    with pytest.raises(ParameterError, match="--vehicle"):
+    with pytest.raises(ParameterError, match="Scenario.vehicle"):
         load_vehicle("no such car")
     with pytest.raises(ParameterError, match="not a battery-electric"):
         load_vehicle("2016_TOYOTA_Prius_Two.yaml")
@@ -87,7 +87,7 @@ def test_vehicle_from_yaml_path(tmp_path):
     np.testing.assert_array_equal(tr.pwr_battery_watts, ref.pwr_battery_watts)
     bad = tmp_path / "bad.yaml"
     bad.write_text("name: broken\n")
-    with pytest.raises(ParameterError, match="--vehicle: cannot read"):
+    with pytest.raises(ParameterError, match="Scenario.vehicle: cannot read"):
         load_vehicle(str(bad))
 
 
@@ -99,7 +99,7 @@ def test_repeats_limit_is_where_fastsim_stops():
     assert drive_trace("model3-sr", "wltc3b", 21).soc[-1] >= 0.05
     with pytest.raises(RuntimeError, match="failed|solver"):
         _drive_trace("model3-sr", _vehicle_key("model3-sr"), "wltc3b", 22, None, *road_load_conditions())
-    with pytest.raises(ParameterError, match=r"--repeats = 22 .* allowed range \[1, 21\]"):
+    with pytest.raises(ParameterError, match=r"Scenario.repeats=22 .* allowed range \[1, 21\]"):
         drive_trace("model3-sr", "wltc3b", 22)
 
 
