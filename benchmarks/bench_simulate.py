@@ -25,8 +25,12 @@ Usage: ``make bench`` or ``.venv/bin/python benchmarks/bench_simulate.py [--runs
 5. **Campaign throughput**, simulations per second per core (one process, serial): a GA generation
    (:func:`evtms.studies.optimize.optimize_whr`), a Monte Carlo chunk of the uncertainty campaign
    (:func:`evtms.studies.gsa.run_campaign`, four simulations per point) and WHR map cells
-   (:func:`evtms.studies.whr_map.campaign_cell`, one small GA per cell), at small budgets.
-   ``--workers N`` adds the GA on a pool of N processes (throughput divided by N, pool start-up included).
+   (:func:`evtms.studies.whr_map.campaign_cell`, one small GA per cell; ``--map-cells 4`` adds a warm
+   cell, 6 h drives), at small budgets.  The GSA chunk and the map cells run twice, interleaved: in
+   compiled batches (:func:`evtms.simulate_many`, the campaigns' path; the CPU time of its threads summed)
+   and one simulation at a time (the evaluation without its batch form), so the two compare on the same
+   load.  ``--workers N`` adds the GA on a pool of N processes (throughput divided by N, pool start-up
+   included).
 6. **Process start-up** (warm caches): ``evtms simulate --season winter --json`` and ``evtms --version``
    processes (run as ``python -m evtms``, what the console script calls) against a bare
    ``python -c "import numpy"`` process, medians of several.
@@ -255,29 +259,53 @@ def campaigns(ga_population: int, ga_generations: int, gsa_points: int, map_cell
             "cores": workers, "cpu_seconds": None, "simulations_per_second_per_core": (res.simulations + 1) / w / workers,
             "simulations_per_wall_second": (res.simulations + 1) / w, "note": "pool start-up included, wall time"}
 
+    from evtms.studies import steady_state
+
+    point = gsa._evaluate_point
     with tempfile.TemporaryDirectory(prefix="evtms-bench-gsa-") as tmp:
         for s in gsa.paper_scenarios().values():  # traces cached, as in a running campaign
             evtms.simulate(s)
-        c0, t0 = time.process_time(), time.perf_counter()
-        gsa.run_campaign("mc", Path(tmp) / "mc", size=gsa_points, backend="serial", chunk=gsa_points)
-        out["GSA Monte Carlo chunk, serial"] = _throughput(
-            f"{gsa_points} points x 4 scenarios (summer, S0, S1, S2), new parameters per point", 4 * gsa_points, c0, t0)
+        # two interleaved rounds, the first warms the caches; the second's figures are kept
+        for k, (name, fn) in enumerate([("one point at a time", _without_batch(point)), ("in batches", point)] * 2):
+            gsa._evaluate_point = fn
+            try:
+                c0, t0 = time.process_time(), time.perf_counter()
+                gsa.run_campaign("mc", Path(tmp) / f"{k}", size=gsa_points, backend="serial", chunk=gsa_points)
+                out[f"GSA Monte Carlo chunk, serial, {name}"] = _throughput(
+                    f"{gsa_points} points x 4 scenarios (summer, S0, S1, S2), new parameters per point",
+                    4 * gsa_points, c0, t0)
+            finally:
+                gsa._evaluate_point = point
 
-    cells = [("S1", -10.0, "udds", "cold2"), ("S2", 0.0, "hwfet", "cold4"), ("S1", -15.0, "wltc3b", "cold1")]
+    cells = [("S1", -10.0, "udds", "cold2"), ("S2", 0.0, "hwfet", "cold4"), ("S1", -15.0, "wltc3b", "cold1"),
+             ("S1", -5.0, "udds", "warm")]
     cells = cells[:max(1, map_cells)]
     map_cfg = GAConfig(population=ga_population, generations=max(1, ga_generations - 1))
     for cell in cells:  # the drive traces of the cells, cached as after a campaign's first cell
         evtms.simulate(evtms.Scenario(season="winter", temp_amb_celsius=cell[1], cycle=cell[2],
                                       repeats=whr_map.trip_scenario(cell[3], cell[2])[0]))
-    c0, t0 = time.process_time(), time.perf_counter()
-    rows = [whr_map.campaign_cell(c, map_cfg) for c in cells]
-    sims = sum(int(r["simulations"]) + 1 for r in rows)
-    out["WHR map cells, serial"] = _throughput(
-        f"{len(cells)} cells {', '.join('/'.join(map(str, c)) for c in cells)}, "
-        f"GA {map_cfg.population} x {map_cfg.generations} each", sims, c0, t0)
-    hours = sum((int(r["simulations"]) + 1) * r["trip_duration_seconds"] for r in rows) / 3600.0
-    out["WHR map cells, serial"]["driven_hours_per_cpu_second"] = hours / out["WHR map cells, serial"]["cpu_seconds"]
+    summary, periodic = whr_map.summary_of, steady_state.PeriodicSummary.batch
+    for name in ("one run at a time", "in batches") * 2:  # as for the GSA: the second round's figures kept
+        if name != "in batches":  # the evaluations without their batch forms
+            whr_map.summary_of = _without_batch(summary)
+            del steady_state.PeriodicSummary.batch
+        try:
+            c0, t0 = time.process_time(), time.perf_counter()
+            rows = [whr_map.campaign_cell(c, map_cfg) for c in cells]
+        finally:
+            whr_map.summary_of, steady_state.PeriodicSummary.batch = summary, periodic
+        sims = sum(int(r["simulations"]) + 1 for r in rows)
+        key = f"WHR map cells, serial, {name}"
+        out[key] = _throughput(f"{len(cells)} cells {', '.join('/'.join(map(str, c)) for c in cells)}, "
+                               f"GA {map_cfg.population} x {map_cfg.generations} each", sims, c0, t0)
+        hours = sum((int(r["simulations"]) + 1) * r["trip_duration_seconds"] for r in rows) / 3600.0
+        out[key]["driven_hours_per_cpu_second"] = hours / out[key]["cpu_seconds"]
     return out
+
+
+def _without_batch(fn):
+    """``fn`` without its batch form: an executor maps it one item at a time."""
+    return lambda item: fn(item)
 
 
 def _throughput(budget: str, simulations: int, cpu0: float, wall0: float) -> dict:
@@ -454,7 +482,8 @@ def main() -> None:
     ap.add_argument("--ga", type=int, nargs=2, default=(10, 3), metavar=("POPULATION", "GENERATIONS"),
                     help="GA budget of the throughput figures (default 10 3)")
     ap.add_argument("--gsa-points", type=int, default=8, help="Monte Carlo points (default 8: 32 simulations)")
-    ap.add_argument("--map-cells", type=int, default=2, help="WHR map cells, 1 to 3 (default 2)")
+    ap.add_argument("--map-cells", type=int, default=2,
+                    help="WHR map cells, 1 to 4 (default 2; the fourth is a warm cell of 6 h drives)")
     ap.add_argument("--batch", type=int, default=32, help="scenarios of the simulate_many batch (default 32)")
     ap.add_argument("--workers", type=int, default=1, help="also run the GA on a pool of this many processes")
     ap.add_argument("--only", nargs="+", choices=SECTIONS + OPTIONAL, default=SECTIONS,

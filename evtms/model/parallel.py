@@ -5,6 +5,11 @@ sweeps and genetic-algorithm generations parallelise trivially. One
 :class:`Executor` holds one process pool (or one Dask client and cluster)
 for a whole sweep or optimisation; its workers build their FASTSim trace and
 refrigerant table once and reuse them (both are cached per process).
+
+A function with a batch form (:func:`with_batch`: ``fn.batch(items, threads)``, the results of
+``[fn(item) for item in items]``, e.g. through :func:`evtms.model.simulation.simulate_many`) is
+mapped in batches: one call in this process on every core, or one batch per worker process or
+Dask task (one thread each), so each task carries many simulations, not one.
 """
 from __future__ import annotations
 
@@ -15,9 +20,10 @@ from concurrent.futures import ProcessPoolExecutor
 from typing import Any, Callable, Iterable, Sequence
 
 from evtms.core.parameters import ParameterError, ParameterSet, param
-from evtms.model.simulation import simulate
+from evtms.model.simulation import simulate, simulate_many
 
-__all__ = ["BACKENDS", "ParallelConfig", "Executor", "map_parallel", "summary_of", "check_scheduler_address",
+__all__ = ["BACKENDS", "ParallelConfig", "Executor", "map_parallel", "summary_of", "summaries_of", "with_batch",
+           "check_scheduler_address",
            "SCHEDULER_CONNECT_TIMEOUT_SECONDS", "WORKERS_LOST_TIMEOUT_SECONDS"]
 
 #: How long connecting to a Dask scheduler may take before ``--scheduler`` is reported unreachable, s.
@@ -73,9 +79,35 @@ def summary_of(scenario, thermal: Any = None) -> dict:
     return simulate(scenario, thermal=thermal).summary
 
 
+def summaries_of(scenarios: Sequence[Any], threads: int | None = None, thermal: Any = None) -> list[dict]:
+    """``[summary_of(s, thermal) for s in scenarios]`` in compiled batches
+    (:func:`evtms.model.simulation.simulate_many`; the batch form of :func:`summary_of`)."""
+    return [r.summary for r in simulate_many(scenarios, thermal=thermal, threads=threads)]
+
+
+def with_batch(fn: Callable[[Any], Any], batch: Callable[..., list]) -> Callable[[Any], Any]:
+    """Give ``fn`` its batch form: ``batch(items, threads)`` returns ``[fn(item) for item in items]``.
+
+    :meth:`Executor.map` then sends batches, not single items (``threads`` is ``None`` for the call in
+    this process, which may use every core, and 1 on a worker, where the workers share the cores).
+    Returns ``fn``.
+    """
+    fn.batch = batch
+    return fn
+
+
+with_batch(summary_of, summaries_of)
+
+
 def _call(args):
     fn, item = args
     return fn(item)
+
+
+def _call_batch(args):
+    """A worker's batch: ``fn.batch(items)`` on one thread."""
+    fn, items = args
+    return fn.batch(items, threads=1)
 
 
 class Executor:
@@ -176,8 +208,15 @@ class Executor:
 
     def map(self, fn: Callable[[Any], Any], items: Sequence[Any] | Iterable[Any], *, progress: bool = False,
             description: str = "") -> list:
-        """Apply ``fn`` (a picklable top-level function) to every item; results in input order."""
+        """Apply ``fn`` (a picklable top-level function) to every item; results in input order.
+
+        A function with a batch form (:func:`with_batch`; also a callable object with a ``batch`` method)
+        runs in batches: in this process one call of ``fn.batch(items, threads=None)``, on workers the
+        items dealt out round-robin, one batch per worker.
+        """
         items = list(items)
+        if callable(getattr(fn, "batch", None)) and items:
+            return self._map_batches(fn, items, progress, description)
         bar = None
         if progress:
             from tqdm.auto import tqdm
@@ -208,6 +247,42 @@ class Executor:
                 if bar is not None:
                     bar.update(1)
             return list(client.gather(futures))
+        finally:
+            if bar is not None:
+                bar.close()
+
+
+    def _map_batches(self, fn, items: list, progress: bool, description: str) -> list:
+        n = self.config.worker_count
+        if self.config.backend == "serial" or n == 1 or len(items) == 1:
+            n = 1
+        batches = [items[k::n] for k in range(min(n, len(items)))]  # round-robin: long and short runs mixed
+        bar = None
+        if progress:
+            from tqdm.auto import tqdm
+
+            bar = tqdm(total=len(items), desc=description or "simulations", leave=False)
+        try:
+            if len(batches) == 1:
+                parts = [fn.batch(items, threads=None)]
+            elif self.config.backend == "processes":
+                if self._pool is None:
+                    self._pool = ProcessPoolExecutor(max_workers=n)
+                parts = list(self._pool.map(_call_batch, [(fn, b) for b in batches]))
+            else:
+                client = self._dask_client()
+                futures = client.map(_call_batch, [(fn, b) for b in batches], pure=False)
+                for _ in self.completed(futures):
+                    pass
+                parts = list(client.gather(futures))
+            out: list = [None] * len(items)
+            for k, part in enumerate(parts):
+                if len(part) != len(batches[k]):
+                    raise ValueError(f"{fn!r}: its batch form returned {len(part)} results for {len(batches[k])} items")
+                out[k::n] = part
+            if bar is not None:
+                bar.update(len(items))
+            return out
         finally:
             if bar is not None:
                 bar.close()

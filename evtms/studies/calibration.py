@@ -40,11 +40,11 @@ from evtms.core.parameters import ParameterError, ParameterSet, param
 from evtms.model.parameter_sets import calibrated_mapping, load_calibration
 from evtms.model.parallel import Executor
 from evtms.model.scenario import Scenario
-from evtms.model.simulation import simulate
+from evtms.model.simulation import simulate_many
 from evtms.studies.gsa import DATA_DIR as GSA_DIR
 from evtms.studies.gsa import default_out_dir as gsa_out_dir
 from evtms.studies.gsa import OUTPUTS
-from evtms.studies.gsa import evaluate
+from evtms.studies.gsa import evaluate, evaluate_many
 from evtms.studies.gsa import morris_indices as morris
 from evtms.studies.gsa import select_influential
 from evtms.studies.uncertainty import thermal_mapping
@@ -159,14 +159,39 @@ def _cost(unit_point: np.ndarray, keys: tuple[str, ...], target_names: tuple[str
         return math.inf
 
 
-class _ExecutorMap:
-    """``map(func, iterable)`` over an :class:`evtms.model.parallel.Executor` (for SciPy's ``workers``)."""
+@dataclasses.dataclass(frozen=True)
+class _Cost:
+    """:func:`_cost` of ``keys`` and ``target_names`` as a picklable callable with a batch form: the points
+    of a population run their simulations in one compiled batch (:func:`evtms.studies.gsa.evaluate_many`)."""
 
-    def __init__(self, executor):
+    keys: tuple[str, ...]
+    target_names: tuple[str, ...]
+
+    def __call__(self, unit_point: np.ndarray) -> float:
+        return _cost(unit_point, self.keys, self.target_names)
+
+    def batch(self, unit_points: Sequence[np.ndarray], threads: int | None = None) -> list[float]:
+        """``[self(p) for p in unit_points]``; a batch the model rejects runs point by point."""
+        targets = [t for t in TARGETS if t.output in self.target_names]
+        try:
+            outputs = evaluate_many([_point_mapping(p, self.keys) for p in unit_points], outputs=self.target_names,
+                                    threads=threads)
+        except ParameterError:
+            return [self(p) for p in unit_points]
+        return [objective(o, targets) for o in outputs]
+
+
+class _ExecutorMap:
+    """SciPy's ``workers``: ``map(func, population)`` over an :class:`evtms.model.parallel.Executor`, where
+    ``func`` is SciPy's wrapper of ``cost`` (passed without extra arguments), so ``cost`` and its batch form
+    are mapped."""
+
+    def __init__(self, executor, cost: _Cost):
         self.executor = executor
+        self.cost = cost
 
     def __call__(self, func, iterable):
-        return self.executor.map(func, list(iterable))
+        return self.executor.map(self.cost, list(iterable))
 
 
 def calibration_inputs(morris_indices: pd.DataFrame | None = None, threshold: float = 0.1,
@@ -208,10 +233,11 @@ def calibrate(keys: Sequence[str], *, targets: Sequence[str] | None = None, seed
 
     keys = tuple(keys)
     names = tuple(t.output for t in TARGETS) if targets is None else tuple(targets)
+    cost = _Cost(keys, names)
     with Executor(backend, workers, dask_address) as executor:
-        res = differential_evolution(_cost, [(0.0, 1.0)] * len(keys), args=(keys, names), seed=seed,
+        res = differential_evolution(cost, [(0.0, 1.0)] * len(keys), seed=seed,
                                      popsize=popsize, maxiter=maxiter, tol=1e-4, polish=False, init="sobol",
-                                     updating="deferred", workers=_ExecutorMap(executor))
+                                     updating="deferred", workers=_ExecutorMap(executor, cost))
     mapping = _point_mapping(res.x, keys)
     return {"parameters": mapping, "objective": float(res.fun), "evaluations": int(res.nfev),
             "optimizer": {"method": "scipy.optimize.differential_evolution", "seed": seed, "popsize": popsize,
@@ -271,7 +297,7 @@ def run_calibration(config: CalibrationConfig | None = None, *, gsa_dir: str | P
     t0 = time.perf_counter()
     keys = calibration_inputs(max_inputs=config.max_inputs, gsa_dir=gsa_out_dir() if gsa_dir is None else gsa_dir)
     fit = calibrate(keys, seed=config.seed, popsize=config.popsize, maxiter=config.maxiter, **run)
-    est, cal = evaluate(None), evaluate(fit["parameters"])
+    est, cal = evaluate_many([None, fit["parameters"]])
     table = residual_table(est, cal)
     subsets = {}
     for name, outs in (SUBSETS.items() if config.subset_maxiter else ()):
@@ -321,9 +347,9 @@ def s2_optimum(thermal: Any = None, q_values: Sequence[float] | None = None) -> 
     """
     if q_values is None:
         q_values = np.linspace(paper.value("q_whr_min_watts"), paper.value("q_whr_max_watts"), 13)
-    rows = [{"q_whr_watts": float(q), "pwr_heat_pump_avg_watts": simulate(
-        Scenario(season="winter", whr="S2", q_whr_watts=float(q)), thermal=thermal).summary["pwr_heat_pump_avg_watts"]}
-        for q in q_values]
+    runs = simulate_many([Scenario(season="winter", whr="S2", q_whr_watts=float(q)) for q in q_values], thermal)
+    rows = [{"q_whr_watts": float(q), "pwr_heat_pump_avg_watts": r.summary["pwr_heat_pump_avg_watts"]}
+            for q, r in zip(q_values, runs)]
     return pd.DataFrame(rows)
 
 

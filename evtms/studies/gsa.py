@@ -14,7 +14,9 @@ range):
   number, inside or outside.
 
 One sample point runs four simulations (summer, winter S0, and winter S1
-and S2 at the paper's optimum parameters) and yields :data:`OUTPUTS`.
+and S2 at the paper's optimum parameters) and yields :data:`OUTPUTS`; the
+points of a batch run their simulations together in compiled batches
+(:func:`evaluate_many`, one batch per worker).
 
 A campaign lives in one directory: ``campaign.json`` (method, seed, sample
 size, the inputs with their ranges, the package versions), ``samples.csv``
@@ -49,13 +51,14 @@ from evtms.core.paths import DATA_DIR as REPOSITORY_DATA_DIR
 from evtms.core.paths import user_data_dir
 from evtms.studies.uncertainty import UncertainInput, thermal_mapping, uncertain_inputs
 from evtms.model.cosim import ThermalConfig
-from evtms.model.parallel import Executor, ParallelConfig
+from evtms.model.parallel import Executor, ParallelConfig, with_batch
 from evtms.model.parameter_sets import parameter_set
 from evtms.model.scenario import Scenario
-from evtms.model.simulation import simulate
+from evtms.model.simulation import simulate, simulate_many
 
 __all__ = [
     "OUTPUTS", "NEEDS", "SENSITIVITY_OUTPUTS", "DATA_DIR", "CAMPAIGNS", "GSAConfig", "default_out_dir", "evaluate",
+    "evaluate_many",
     "outputs_of", "paper_scenarios", "problem", "run_campaign", "load_campaign", "morris_indices",
     "read_morris_indices", "select_influential", "sobol_indices", "intervals", "check_order", "run_all",
 ]
@@ -178,6 +181,17 @@ def outputs_of(summer: Mapping | None, s0: Mapping | None, s1: Mapping | None, s
     return out
 
 
+def _config_of(thermal: Any) -> ThermalConfig:
+    """The configuration of a parameter set: a name, a :class:`ThermalConfig` or overrides of the estimates."""
+    if isinstance(thermal, str):
+        return parameter_set(thermal)
+    return thermal if isinstance(thermal, ThermalConfig) else ThermalConfig.from_mapping(thermal)
+
+
+def _needed(outputs: Sequence[str] | None) -> set[str]:
+    return {run for out in (OUTPUTS if outputs is None else outputs) for run in NEEDS[out]}
+
+
 def evaluate(thermal: Any = None, outputs: Sequence[str] | None = None) -> dict[str, float]:
     """:data:`OUTPUTS` of one parameter set (four simulations, or only those ``outputs`` need).
 
@@ -189,13 +203,38 @@ def evaluate(thermal: Any = None, outputs: Sequence[str] | None = None) -> dict[
     outputs : sequence of str, optional
         Outputs wanted (default: all); the others come back NaN.
     """
-    if isinstance(thermal, str):
-        config = parameter_set(thermal)
-    else:
-        config = thermal if isinstance(thermal, ThermalConfig) else ThermalConfig.from_mapping(thermal)
-    needed = {run for out in (OUTPUTS if outputs is None else outputs) for run in NEEDS[out]}
+    config = _config_of(thermal)
+    needed = _needed(outputs)
     runs = {k: simulate(s, thermal=config).summary if k in needed else None for k, s in paper_scenarios().items()}
     return outputs_of(runs["summer"], runs["s0"], runs["s1"], runs["s2"])
+
+
+def evaluate_many(thermals: Sequence[Any], outputs: Sequence[str] | None = None, *,
+                  threads: int | None = None) -> list[dict[str, float]]:
+    """``[evaluate(t, outputs) for t in thermals]``, the simulations of all points in one compiled batch.
+
+    The runs of every point (:func:`evtms.model.simulation.simulate_many`, each with the point's
+    configuration) give the summaries :func:`evaluate` gets from one run at a time (to round-off).
+
+    Parameters
+    ----------
+    thermals : sequence of mapping, ThermalConfig or str
+        One parameter set per point (as for :func:`evaluate`).
+    outputs : sequence of str, optional
+        Outputs wanted (default: all); the others come back NaN.
+    threads : int, optional
+        Threads of the batch (:func:`evtms.model.simulation.simulate_many`; default every core).
+    """
+    configs = [_config_of(t) for t in thermals]
+    needed = _needed(outputs)
+    scenarios = {k: s for k, s in paper_scenarios().items() if k in needed}
+    runs = [(i, k) for i in range(len(configs)) for k in scenarios]
+    results = simulate_many([scenarios[k] for _, k in runs], thermal=[configs[i] for i, _ in runs],
+                            threads=threads)
+    points: list[dict[str, Any]] = [dict.fromkeys(("summer", "s0", "s1", "s2")) for _ in configs]
+    for (i, k), r in zip(runs, results):
+        points[i][k] = r.summary
+    return [outputs_of(p["summer"], p["s0"], p["s1"], p["s2"]) for p in points]
 
 
 def _evaluate_point(item: tuple[int, dict]) -> dict[str, float]:
@@ -206,6 +245,20 @@ def _evaluate_point(item: tuple[int, dict]) -> dict[str, float]:
     except ParameterError:  # a point whose combination the model rejects (none are known)
         row = {k: math.nan for k in OUTPUTS}
     return {"index": index, **row}
+
+
+def _evaluate_points(items: Sequence[tuple[int, dict]], threads: int | None = None) -> list[dict[str, float]]:
+    """The batch form of :func:`_evaluate_point`: the rows of many points from one compiled batch
+    (:func:`evaluate_many`); a batch the model rejects runs point by point, so only its rejected points
+    are NaN."""
+    try:
+        rows = evaluate_many([mapping for _, mapping in items], threads=threads)
+    except ParameterError:
+        return [_evaluate_point(item) for item in items]
+    return [{"index": index, **row} for (index, _), row in zip(items, rows)]
+
+
+with_batch(_evaluate_point, _evaluate_points)
 
 
 # --------------------------------------------------------------------------- sampling

@@ -55,9 +55,9 @@ import pandas as pd
 from evtms.core import paper
 from evtms.core.parameters import ParameterError, ParameterSet, check_range, param
 from evtms.model.cosim import TMS_POWER_COMPONENTS
-from evtms.model.parallel import BACKENDS, Executor, map_parallel, summary_of
+from evtms.model.parallel import BACKENDS, Executor, map_parallel, summaries_of, summary_of
 from evtms.model.scenario import Scenario
-from evtms.model.simulation import flat_summary, simulate_many
+from evtms.model.simulation import flat_summary
 from evtms.model.whr import (GENE_NAMES, RESOLUTION_KELVIN, RESOLUTION_WATTS, STRATEGIES, check_strategy,
                              constraint_violations, gene_bounds, project, snap_to_grid)
 
@@ -347,28 +347,15 @@ class WHRResult:
 
 
 def summaries_of_batch(scenarios: Sequence[Scenario], threads: int | None = None) -> list[dict]:
-    """``[summary_of(s) for s in scenarios]`` in compiled batches (:func:`evtms.model.simulation.simulate_many`;
-    a picklable top-level function for workers)."""
-    return [r.summary for r in simulate_many(scenarios, threads=threads)]
+    """``[summary_of(s) for s in scenarios]`` in compiled batches (:func:`evtms.model.parallel.summaries_of`)."""
+    return summaries_of(scenarios, threads=threads)
 
 
 def batch_summaries(scenarios: Sequence[Scenario], executor: Executor) -> list[dict]:
-    """The summaries of many scenarios, in order: one :func:`summaries_of_batch` call in this process (its
-    threads on every core) on the serial backend or a single worker, else one batch per worker of
-    ``executor`` (one thread each), the scenarios dealt out round-robin."""
-    scenarios = list(scenarios)
-    n = executor.config.worker_count
-    if executor.config.backend == "serial" or n == 1 or len(scenarios) <= 1:
-        return summaries_of_batch(scenarios)
-    chunks = [scenarios[k::n] for k in range(n) if scenarios[k::n]]
-    out: list[dict] = [{}] * len(scenarios)
-    for k, summaries in enumerate(executor.map(_summaries_one_thread, chunks)):
-        out[k::n] = summaries
-    return out
-
-
-def _summaries_one_thread(scenarios: Sequence[Scenario]) -> list[dict]:
-    return summaries_of_batch(scenarios, threads=1)
+    """The summaries of many scenarios, in order: one compiled batch in this process (its threads on every
+    core) on the serial backend or a single worker, else one batch per worker of ``executor`` (one thread
+    each), the scenarios dealt out round-robin (:meth:`evtms.model.parallel.Executor.map`)."""
+    return executor.map(summary_of, scenarios)
 
 
 # DEAP plumbing ----------------------------------------------------------------
@@ -406,10 +393,8 @@ class _Evaluator:
         new = list(dict.fromkeys(k for k in keys if k not in self.cache))
         if new:
             scenarios = [winter_scenario(self.strategy, k, self.temp_amb, self.cycle, self.repeats) for k in new]
-            if self.evaluate is summary_of:  # the model itself: the whole generation in compiled batches
-                summaries = batch_summaries(scenarios, self.executor)
-            else:
-                summaries = self.executor.map(self.evaluate, scenarios)
+            # an evaluation with a batch form (the model itself, summary_of) runs the generation in compiled batches
+            summaries = self.executor.map(self.evaluate, scenarios)
             for key, summary in zip(new, summaries):
                 self.cache[key] = summary
         return len(new)
@@ -556,7 +541,9 @@ def optimize_whr(
         periodic state of a long drive (whole hysteresis cycles; pass
         ``repeats=evtms.studies.steady_state.periodic_laps(cycle)``), which neither
         credits recovery with heat the motor banked before the window nor cuts a
-        hysteresis cycle.
+        hysteresis cycle.  An evaluation with a batch form
+        (:func:`evtms.model.parallel.with_batch`; both of these have one) runs each generation in
+        compiled batches.
 
     Returns
     -------

@@ -44,12 +44,12 @@ from evtms.model.cosim import HEAT_PUMP_POWER_COMPONENTS, comfort_excess_kelvin,
 from evtms.model.parallel import map_parallel
 from evtms.model.powertrain import max_repeats, road_load_conditions
 from evtms.model.scenario import Scenario
-from evtms.model.simulation import simulate, trace_for
+from evtms.model.simulation import simulate, simulate_many, trace_for
 from evtms.model.whr import GENE_NAMES
 
 __all__ = [
     "PERIODIC_DRIVE_SECONDS", "PERIODIC_CYCLES", "LAP_WINDOW_SECONDS", "CYCLE_AGREEMENT_POINTS",
-    "lap_seconds", "periodic_laps", "recovery_starts", "Window", "periodic_window", "window_balance",
+    "BATCH_DRIVES", "lap_seconds", "periodic_laps", "recovery_starts", "Window", "periodic_window", "window_balance",
     "PeriodicSummary", "periodic_saving", "warm_start_savings", "warm_start_means", "main",
 ]
 
@@ -62,6 +62,8 @@ PERIODIC_CYCLES = 2
 LAP_WINDOW_SECONDS = 7200.0
 #: Two consecutive cycles' savings agree within this many percentage points (tested on WLTC, UDDS and HWFET).
 CYCLE_AGREEMENT_POINTS = 3.0
+#: Drives of one compiled batch of :meth:`PeriodicSummary.batch` (each 6 h drive keeps about 11 MB of time series).
+BATCH_DRIVES = 8
 
 
 def lap_seconds(cycle: str) -> float:
@@ -198,21 +200,55 @@ class PeriodicSummary:
 
     def __call__(self, scenario: Scenario) -> dict[str, Any]:
         r = simulate(scenario)
-        c = r.columns
-        t = np.asarray(c["time_seconds"], dtype=float)
+        lap, win = self._window(scenario, r.columns)
+        longer = self._longer(scenario, r.columns, win)
+        if longer is not None:
+            scenario, r = longer, simulate(longer)
+            win = periodic_window(r.columns, lap, self.cycles, self.lap_window_seconds)
+        return self._score(scenario, r, win)
+
+    def batch(self, scenarios: Sequence[Scenario], threads: int | None = None) -> list[dict[str, Any]]:
+        """``[self(s) for s in scenarios]``, the drives in compiled batches of :data:`BATCH_DRIVES`
+        (:func:`evtms.model.simulation.simulate_many`; the drives to extend in a second batch)."""
+        scenarios = list(scenarios)
+        out: list[dict[str, Any]] = []
+        for start in range(0, len(scenarios), BATCH_DRIVES):
+            part = scenarios[start:start + BATCH_DRIVES]
+            rows: list[dict[str, Any] | None] = [None] * len(part)
+            longer: dict[int, tuple[Scenario, float]] = {}
+            for j, (sc, r) in enumerate(zip(part, simulate_many(part, timeseries=True, threads=threads))):
+                lap, win = self._window(sc, r.columns)
+                extended = self._longer(sc, r.columns, win)
+                if extended is None:
+                    rows[j] = self._score(sc, r, win)
+                else:
+                    longer[j] = (extended, lap)
+            again = simulate_many([sc for sc, _ in longer.values()], timeseries=True, threads=threads)
+            for (j, (sc, lap)), r in zip(longer.items(), again):
+                rows[j] = self._score(sc, r, periodic_window(r.columns, lap, self.cycles, self.lap_window_seconds))
+            out.extend(rows)  # type: ignore[arg-type]
+        return out
+
+    def _window(self, scenario: Scenario, columns: Mapping[str, np.ndarray]) -> tuple[float, Window]:
+        """The lap duration (s) of a drive and its periodic window."""
+        t = np.asarray(columns["time_seconds"], dtype=float)
         lap = (t[-1] - t[0]) / scenario.repeats
-        win = periodic_window(c, lap, self.cycles, self.lap_window_seconds)
-        if self.extend and win.kind == "laps" and _cycling(c["whr_active"]):
-            # the recovery cycles but too slowly for whole cycles in this drive: drive as far as the pack allows
+        return lap, periodic_window(columns, lap, self.cycles, self.lap_window_seconds)
+
+    def _longer(self, scenario: Scenario, columns: Mapping[str, np.ndarray], win: Window) -> Scenario | None:
+        """The drive as far as the pack allows, when its recovery cycles too slowly for whole cycles (else ``None``)."""
+        if self.extend and win.kind == "laps" and _cycling(columns["whr_active"]):
             density, factor_rr = road_load_conditions(scenario.temp_amb, scenario.altitude_meters)
             longest = max_repeats(scenario.vehicle, scenario.cycle, air_density_kilograms_per_cubic_meter=density,
                                   factor_rolling_resistance=factor_rr)
             if longest > scenario.repeats:
-                scenario = dataclasses.replace(scenario, repeats=longest)
-                r = simulate(scenario)
-                c = r.columns
-                t = np.asarray(c["time_seconds"], dtype=float)
-                win = periodic_window(c, lap, self.cycles, self.lap_window_seconds)
+                return dataclasses.replace(scenario, repeats=longest)
+        return None
+
+    def _score(self, scenario: Scenario, r, win: Window) -> dict[str, Any]:
+        """The summary of a drive's periodic window."""
+        c = r.columns
+        t = np.asarray(c["time_seconds"], dtype=float)
         bal = window_balance(c, win)
         parts = [window_balance(c, Window(a, b, win.kind, 1, (a, b)))["pwr_heat_pump_avg_watts"]
                  for a, b in zip(win.boundaries[:-1], win.boundaries[1:])]

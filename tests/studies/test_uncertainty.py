@@ -209,3 +209,35 @@ def test_calibration_optimiser_runs_on_a_tiny_budget():
     u = uncertainty.uncertain_inputs()[0]
     assert u.low <= fit["parameters"][section][name] <= u.high
     assert math.isfinite(fit["objective"])
+
+
+
+_POINT = gsa._evaluate_point  # the real evaluation of one point
+
+
+def _one_point_at_a_time(item):
+    """``gsa._evaluate_point`` without its batch form: four ``simulate`` calls per point."""
+    return _POINT(item)
+
+
+def test_a_batch_of_points_gives_the_rows_of_one_point_at_a_time(tmp_path, monkeypatch):
+    """A chunk of a campaign in one compiled batch stores the rows of the point-by-point path (1e-9 relative)."""
+    inputs = uncertainty.uncertain_inputs()
+    batched = gsa.run_campaign("mc", tmp_path / "batched", size=3, seed=11, inputs=inputs, backend="serial", chunk=3)
+    monkeypatch.setattr(gsa, "_evaluate_point", _one_point_at_a_time)
+    alone = gsa.run_campaign("mc", tmp_path / "alone", size=3, seed=11, inputs=inputs, backend="serial", chunk=3)
+    a, b = gsa.load_campaign(batched)[2], gsa.load_campaign(alone)[2]
+    assert list(a.index) == list(b.index) == [0, 1, 2]
+    np.testing.assert_allclose(a.to_numpy(), b.to_numpy(), rtol=1e-9, atol=1e-9)
+    assert (tmp_path / "batched" / "samples.csv").read_bytes() == (tmp_path / "alone" / "samples.csv").read_bytes()
+
+
+def test_evaluate_many_equals_evaluate_per_point():
+    thermals = [None, {"cabin": {"mass_shell_kilograms": 240.0}}]
+    outputs = ["savings_s1_percent", "range_reduction_summer_percent"]
+    many = gsa.evaluate_many(thermals, outputs, threads=2)
+    for t, row in zip(thermals, many):
+        one = gsa.evaluate(t, outputs)
+        assert set(row) == set(one)
+        for k in row:
+            assert (math.isnan(row[k]) and math.isnan(one[k])) or row[k] == pytest.approx(one[k], rel=1e-9, abs=1e-12)

@@ -389,3 +389,45 @@ def test_stored_results_tables():
     coef = whr_map.rule_coefficients(st.rule)
     assert list(coef.columns) == ["intercept", *st.rule["features"]]
     assert set(coef.index) == set(st.rule["coefficients"])
+
+
+def _summary_alone(scenario):
+    """``summary_of`` without its batch form: one ``simulate`` call per scenario."""
+    return evtms.simulate(scenario).summary
+
+
+def test_a_map_cell_in_batches_gives_the_row_of_one_run_at_a_time(monkeypatch):
+    """A cold cell whose GA generations run in compiled batches gives the row of the run-by-run path (1e-9)."""
+    cell, tiny = ("S1", -10.0, "hwfet", "cold1"), GAConfig(population=4, generations=1, seed=2)
+    batched = whr_map.campaign_cell(cell, tiny)
+    monkeypatch.setattr(whr_map, "summary_of", _summary_alone)
+    alone = whr_map.campaign_cell(cell, tiny)
+    assert set(batched) == set(alone)
+    for k, v in batched.items():
+        if k == "wall_time_seconds" or k.endswith("wall_time_seconds"):
+            continue
+        if isinstance(v, float):
+            assert v == pytest.approx(alone[k], rel=1e-9, abs=1e-9, nan_ok=True), k
+        else:
+            assert v == alone[k], k
+
+
+def test_periodic_summaries_in_batches_equal_one_drive_at_a_time():
+    """The warm trips' scoring of a batch of long drives equals that of one drive at a time (1e-9 relative)."""
+    laps = steady_state.periodic_laps("wltc3b")
+    scenarios = [evtms.Scenario(season="winter", temp_amb_celsius=-10.0, cycle="wltc3b", repeats=laps, whr="S1",
+                                temp_whr_on_celsius=on, temp_whr_off_celsius=-5.0) for on in (20.0, 45.0)]
+    scenarios.append(evtms.Scenario(season="winter", temp_amb_celsius=-10.0, cycle="wltc3b", repeats=laps))
+    ev, longer = steady_state.PeriodicSummary(), steady_state.PeriodicSummary(cycles=50)  # 50 cycles: driven further
+    pairs = [(ev, sc, b) for sc, b in zip(scenarios, ev.batch(scenarios, threads=2))]
+    pairs += [(longer, sc, b) for sc, b in zip(scenarios[:1], longer.batch(scenarios[:1], threads=2))]
+    assert pairs[-1][2]["periodic"]["laps"] > laps
+    for e, sc, b in pairs:
+        one = e(sc)
+        flat_b, flat_one = pd.json_normalize(b).iloc[0].to_dict(), pd.json_normalize(one).iloc[0].to_dict()
+        assert set(flat_b) == set(flat_one)
+        for k, v in flat_b.items():
+            if isinstance(v, str):
+                assert v == flat_one[k], k
+            else:
+                np.testing.assert_allclose(v, flat_one[k], rtol=1e-9, atol=1e-9, err_msg=k)
