@@ -28,8 +28,10 @@ Usage: ``make bench`` or ``.venv/bin/python benchmarks/bench_simulate.py [--runs
    (:func:`evtms.studies.whr_map.campaign_cell`, one small GA per cell; ``--map-cells 4`` adds a warm
    cell, 6 h drives), at small budgets.  The GSA chunk and the map cells run twice, interleaved: in
    compiled batches (:func:`evtms.simulate_many`, the campaigns' path; the CPU time of its threads summed)
-   and one simulation at a time (the evaluation without its batch form), so the two compare on the same
-   load.  ``--workers N`` adds the GA on a pool of N processes (throughput divided by N, pool start-up
+   and one simulation at a time (the evaluation without its batch form), in ``--campaign-rounds``
+   interleaved rounds after a warm-up round, so the two compare on the same load; the fastest round is
+   reported (the one other processes inflated least), the median CPU time beside it in ``--json``.  Both
+   run on one core (the process pinned to it: a batch then runs on one thread) and on every core.  ``--workers N`` adds the GA on a pool of N processes (throughput divided by N, pool start-up
    included).
 6. **Process start-up** (warm caches): ``evtms simulate --season winter --json`` and ``evtms --version``
    processes (run as ``python -m evtms``, what the console script calls) against a bare
@@ -49,7 +51,9 @@ load.  ``--json`` writes the figures as one JSON object to stdout.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import os
 import random
 import statistics
 import subprocess
@@ -240,8 +244,8 @@ def memory() -> dict:
 
 
 # 5 ---------------------------------------------------------------------------------------------
-def campaigns(ga_population: int, ga_generations: int, gsa_points: int, map_cells: int, workers: int) -> dict:
-    from evtms.studies import gsa, whr_map
+def campaigns(ga_population: int, ga_generations: int, gsa_points: int, map_cells: int, workers: int,
+              rounds: int = 3) -> dict:
     from evtms.studies.optimize import GAConfig, optimize_whr
 
     out = {}
@@ -259,23 +263,52 @@ def campaigns(ga_population: int, ga_generations: int, gsa_points: int, map_cell
             "cores": workers, "cpu_seconds": None, "simulations_per_second_per_core": (res.simulations + 1) / w / workers,
             "simulations_per_wall_second": (res.simulations + 1) / w, "note": "pool start-up included, wall time"}
 
-    from evtms.studies import steady_state
+    for cores in sorted({1, len(os.sched_getaffinity(0))}):
+        with _on_cores(cores):
+            out.update(_batched_campaigns(ga_population, ga_generations, gsa_points, map_cells, rounds, cores))
+    return out
 
+
+@contextlib.contextmanager
+def _on_cores(n: int):
+    """This thread (and the threads it starts: a batch's) on its first ``n`` cores."""
+    allowed = os.sched_getaffinity(0)
+    os.sched_setaffinity(0, sorted(allowed)[:n])
+    try:
+        yield
+    finally:
+        os.sched_setaffinity(0, allowed)
+
+
+def _batched_campaigns(ga_population: int, ga_generations: int, gsa_points: int, map_cells: int, rounds: int,
+                       cores: int) -> dict:
+    """The GSA chunk and the map cells in batches and one at a time, on ``cores`` cores."""
+    from evtms.studies import gsa, steady_state, whr_map
+    from evtms.studies.optimize import GAConfig
+
+    out = {}
+    where = f"serial, {cores} core{'s' if cores > 1 else ''}"
     point = gsa._evaluate_point
+    gsa_paths = {"one point at a time": _without_batch(point), "in batches": point}
     with tempfile.TemporaryDirectory(prefix="evtms-bench-gsa-") as tmp:
         for s in gsa.paper_scenarios().values():  # traces cached, as in a running campaign
             evtms.simulate(s)
-        # two interleaved rounds, the first warms the caches; the second's figures are kept
-        for k, (name, fn) in enumerate([("one point at a time", _without_batch(point)), ("in batches", point)] * 2):
-            gsa._evaluate_point = fn
-            try:
-                c0, t0 = time.process_time(), time.perf_counter()
-                gsa.run_campaign("mc", Path(tmp) / f"{k}", size=gsa_points, backend="serial", chunk=gsa_points)
-                out[f"GSA Monte Carlo chunk, serial, {name}"] = _throughput(
-                    f"{gsa_points} points x 4 scenarios (summer, S0, S1, S2), new parameters per point",
-                    4 * gsa_points, c0, t0)
-            finally:
-                gsa._evaluate_point = point
+        times: dict = {k: [] for k in gsa_paths}
+        for r in range(rounds + 1):  # interleaved rounds; the first warms the caches and is not counted
+            for name, fn in gsa_paths.items():
+                gsa._evaluate_point = fn
+                try:
+                    c0, t0 = time.process_time(), time.perf_counter()
+                    gsa.run_campaign("mc", Path(tmp) / f"{name}-{r}".replace(" ", "-"), size=gsa_points,
+                                     backend="serial", chunk=gsa_points)
+                    if r:
+                        times[name].append((time.process_time() - c0, time.perf_counter() - t0))
+                finally:
+                    gsa._evaluate_point = point
+        for name, t in times.items():
+            out[f"GSA Monte Carlo chunk, {where}, {name}"] = _rounds_throughput(
+                f"{gsa_points} points x 4 scenarios (summer, S0, S1, S2), new parameters per point",
+                4 * gsa_points, t, cores)
 
     cells = [("S1", -10.0, "udds", "cold2"), ("S2", 0.0, "hwfet", "cold4"), ("S1", -15.0, "wltc3b", "cold1"),
              ("S1", -5.0, "udds", "warm")]
@@ -285,22 +318,37 @@ def campaigns(ga_population: int, ga_generations: int, gsa_points: int, map_cell
         evtms.simulate(evtms.Scenario(season="winter", temp_amb_celsius=cell[1], cycle=cell[2],
                                       repeats=whr_map.trip_scenario(cell[3], cell[2])[0]))
     summary, periodic = whr_map.summary_of, steady_state.PeriodicSummary.batch
-    for name in ("one run at a time", "in batches") * 2:  # as for the GSA: the second round's figures kept
-        if name != "in batches":  # the evaluations without their batch forms
-            whr_map.summary_of = _without_batch(summary)
-            del steady_state.PeriodicSummary.batch
-        try:
-            c0, t0 = time.process_time(), time.perf_counter()
-            rows = [whr_map.campaign_cell(c, map_cfg) for c in cells]
-        finally:
-            whr_map.summary_of, steady_state.PeriodicSummary.batch = summary, periodic
-        sims = sum(int(r["simulations"]) + 1 for r in rows)
-        key = f"WHR map cells, serial, {name}"
-        out[key] = _throughput(f"{len(cells)} cells {', '.join('/'.join(map(str, c)) for c in cells)}, "
-                               f"GA {map_cfg.population} x {map_cfg.generations} each", sims, c0, t0)
-        hours = sum((int(r["simulations"]) + 1) * r["trip_duration_seconds"] for r in rows) / 3600.0
+    times, sims, hours = {"one run at a time": [], "in batches": []}, 0, 0.0
+    for r in range(rounds + 1):  # as for the GSA
+        for name in times:
+            if name != "in batches":  # the evaluations without their batch forms
+                whr_map.summary_of = _without_batch(summary)
+                del steady_state.PeriodicSummary.batch
+            try:
+                c0, t0 = time.process_time(), time.perf_counter()
+                rows = [whr_map.campaign_cell(c, map_cfg) for c in cells]
+                if r:
+                    times[name].append((time.process_time() - c0, time.perf_counter() - t0))
+            finally:
+                whr_map.summary_of, steady_state.PeriodicSummary.batch = summary, periodic
+            sims = sum(int(row["simulations"]) + 1 for row in rows)
+            hours = sum((int(row["simulations"]) + 1) * row["trip_duration_seconds"] for row in rows) / 3600.0
+    for name, t in times.items():
+        key = f"WHR map cells, {where}, {name}"
+        out[key] = _rounds_throughput(f"{len(cells)} cells {', '.join('/'.join(map(str, c)) for c in cells)}, "
+                                      f"GA {map_cfg.population} x {map_cfg.generations} each", sims, t, cores)
         out[key]["driven_hours_per_cpu_second"] = hours / out[key]["cpu_seconds"]
     return out
+
+
+def _rounds_throughput(budget: str, simulations: int, times: list[tuple[float, float]], cores: int) -> dict:
+    """Throughput of the fastest of several rounds ``(cpu, wall)`` (the one other load inflated least), with the
+    median CPU time beside it."""
+    cpu, wall = min(c for c, _ in times), min(w for _, w in times)
+    return {"budget": f"{budget}; fastest of {len(times)} interleaved rounds", "simulations": simulations,
+            "cpu_seconds": cpu, "cpu_seconds_median": statistics.median(c for c, _ in times), "wall_seconds": wall,
+            "cores": cores, "simulations_per_second_per_core": simulations / cpu,
+            "simulations_per_wall_second": simulations / wall}
 
 
 def _without_batch(fn):
@@ -484,6 +532,9 @@ def main() -> None:
     ap.add_argument("--gsa-points", type=int, default=8, help="Monte Carlo points (default 8: 32 simulations)")
     ap.add_argument("--map-cells", type=int, default=2,
                     help="WHR map cells, 1 to 4 (default 2; the fourth is a warm cell of 6 h drives)")
+    ap.add_argument("--campaign-rounds", type=int, default=3,
+                    help="interleaved rounds of the GSA chunk and the map cells, each path (default 3; the fastest "
+                         "is reported)")
     ap.add_argument("--batch", type=int, default=32, help="scenarios of the simulate_many batch (default 32)")
     ap.add_argument("--workers", type=int, default=1, help="also run the GA on a pool of this many processes")
     ap.add_argument("--only", nargs="+", choices=SECTIONS + OPTIONAL, default=SECTIONS,
@@ -498,7 +549,8 @@ def main() -> None:
         "fastsim": lambda: against_fastsim(args.pairs),
         "per_step": lambda: per_step(args.runs),
         "memory": memory,
-        "campaigns": lambda: campaigns(args.ga[0], args.ga[1], args.gsa_points, args.map_cells, args.workers),
+        "campaigns": lambda: campaigns(args.ga[0], args.ga[1], args.gsa_points, args.map_cells, args.workers,
+                                       args.campaign_rounds),
         "startup": lambda: startup(args.processes),
         "many": lambda: batches(args.batch),
         "exact": exact_path,
