@@ -241,3 +241,17 @@ def test_evaluate_many_equals_evaluate_per_point():
         assert set(row) == set(one)
         for k in row:
             assert (math.isnan(row[k]) and math.isnan(one[k])) or row[k] == pytest.approx(one[k], rel=1e-9, abs=1e-12)
+
+
+@pytest.mark.parametrize("method", ["mc", "morris"])
+def test_a_batch_reproduces_rows_of_the_stored_campaigns(method):
+    """The first points of a stored campaign, run as one batch, give its stored rows (written to 10 digits)."""
+    meta, samples, results = gsa.load_campaign(gsa.DATA_DIR / method)
+    by_key = {u.key: u for u in uncertainty.uncertain_inputs()}
+    inputs = [by_key[d["input"]] for d in meta["inputs"]]
+    items = [(i, uncertainty.thermal_mapping(samples.loc[i, [u.key for u in inputs]].to_numpy(), inputs))
+             for i in range(4)]
+    rows = gsa._evaluate_points(items, threads=2)
+    assert [r["index"] for r in rows] == [0, 1, 2, 3]
+    got = np.array([[r[k] for k in gsa.OUTPUTS] for r in rows])
+    np.testing.assert_allclose(got, results.loc[range(4), list(gsa.OUTPUTS)].to_numpy(), rtol=1e-9, atol=1e-9)
