@@ -26,13 +26,13 @@ Usage: ``make bench`` or ``.venv/bin/python benchmarks/bench_simulate.py [--runs
    (:func:`evtms.studies.optimize.optimize_whr`), a Monte Carlo chunk of the uncertainty campaign
    (:func:`evtms.studies.gsa.run_campaign`, four simulations per point) and WHR map cells
    (:func:`evtms.studies.whr_map.campaign_cell`, one small GA per cell; ``--map-cells 4`` adds a warm
-   cell, 6 h drives), at small budgets.  The GSA chunk and the map cells run twice, interleaved: in
+   cell, 6 h drives), at small budgets.  The GSA chunk and the map cells run two ways: in
    compiled batches (:func:`evtms.simulate_many`, the campaigns' path; the CPU time of its threads summed)
    and one simulation at a time (the evaluation without its batch form), in ``--campaign-rounds``
    interleaved rounds after a warm-up round, so the two compare on the same load; the fastest round is
    reported (the one other processes inflated least), the median CPU time beside it in ``--json``.  Both
-   run on one core (the process pinned to it: a batch then runs on one thread) and on every core.  ``--workers N`` adds the GA on a pool of N processes (throughput divided by N, pool start-up
-   included).
+   run on one core (the process pinned to it: a batch then runs on one thread) and on every core.
+   ``--workers N`` adds the GA on a pool of N processes (throughput divided by N, pool start-up included).
 6. **Process start-up** (warm caches): ``evtms simulate --season winter --json`` and ``evtms --version``
    processes (run as ``python -m evtms``, what the console script calls) against a bare
    ``python -c "import numpy"`` process, medians of several.

@@ -251,7 +251,6 @@ class Executor:
             if bar is not None:
                 bar.close()
 
-
     def _map_batches(self, fn, items: list, progress: bool, description: str) -> list:
         n = self.config.worker_count
         if self.config.backend == "serial" or n == 1 or len(items) == 1:
