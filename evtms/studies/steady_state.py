@@ -62,8 +62,10 @@ PERIODIC_CYCLES = 2
 LAP_WINDOW_SECONDS = 7200.0
 #: Two consecutive cycles' savings agree within this many percentage points (tested on WLTC, UDDS and HWFET).
 CYCLE_AGREEMENT_POINTS = 3.0
-#: Drives of one compiled batch of :meth:`PeriodicSummary.batch` (each 6 h drive keeps about 11 MB of time series).
-BATCH_DRIVES = 8
+#: Drives of one compiled batch of :meth:`PeriodicSummary.batch`: one per thread of a two-core machine.  The batch
+#: keeps every drive's time series (about 11 MB for 6 h); batches of 4 and 8 ran slower per core than one drive at
+#: a time on two cores (``make bench``), batches of 2 as fast.
+BATCH_DRIVES = 2
 
 
 def lap_seconds(cycle: str) -> float:
