@@ -55,9 +55,10 @@ import pandas as pd
 from evtms.core import paper
 from evtms.core.parameters import ParameterError, ParameterSet, check_range, param
 from evtms.model.cosim import TMS_POWER_COMPONENTS
-from evtms.model.parallel import BACKENDS, Executor, ParallelConfig, map_parallel, summary_of
+from evtms.model.parallel import (BACKENDS, Executor, ParallelConfig, SummaryOf, map_parallel, summaries_of,
+                                  summary_of)
 from evtms.model.scenario import Scenario
-from evtms.model.simulation import flat_summary, simulate_many
+from evtms.model.simulation import flat_summary
 from evtms.model.whr import (GENE_NAMES, RESOLUTION_KELVIN, RESOLUTION_WATTS, STRATEGIES, check_strategy,
                              constraint_violations, gene_bounds, project, snap_to_grid)
 
@@ -346,30 +347,16 @@ class WHRResult:
         return out
 
 
-def summaries_of_batch(scenarios: Sequence[Scenario], threads: int | None = None, thermal: Any = None) -> list[dict]:
-    """``[summary_of(s, thermal) for s in scenarios]`` in compiled batches
-    (:func:`evtms.model.simulation.simulate_many`; a picklable top-level function for workers)."""
-    return [r.summary for r in simulate_many(scenarios, thermal=thermal, threads=threads)]
+def summaries_of_batch(scenarios: Sequence[Scenario], threads: int | None = None) -> list[dict]:
+    """``[summary_of(s) for s in scenarios]`` in compiled batches (:func:`evtms.model.parallel.summaries_of`)."""
+    return summaries_of(scenarios, threads=threads)
 
 
-def batch_summaries(scenarios: Sequence[Scenario], executor: Executor, thermal: Any = None) -> list[dict]:
-    """The summaries of many scenarios, in order: one :func:`summaries_of_batch` call in this process (its
-    threads on every core) on the serial backend or a single worker, else one batch per worker of
-    ``executor`` (one thread each), the scenarios dealt out round-robin."""
-    scenarios = list(scenarios)
-    n = executor.config.worker_count
-    if executor.config.backend == "serial" or n == 1 or len(scenarios) <= 1:
-        return summaries_of_batch(scenarios, thermal=thermal)
-    chunks = [(scenarios[k::n], thermal) for k in range(n) if scenarios[k::n]]
-    out: list[dict] = [{}] * len(scenarios)
-    for k, summaries in enumerate(executor.map(_summaries_one_thread, chunks)):
-        out[k::n] = summaries
-    return out
-
-
-def _summaries_one_thread(chunk: tuple[Sequence[Scenario], Any]) -> list[dict]:
-    scenarios, thermal = chunk
-    return summaries_of_batch(scenarios, threads=1, thermal=thermal)
+def batch_summaries(scenarios: Sequence[Scenario], executor: Executor) -> list[dict]:
+    """The summaries of many scenarios, in order: one compiled batch in this process (its threads on every
+    core) on the serial backend or a single worker, else one batch per worker of ``executor`` (one thread
+    each), the scenarios dealt out round-robin (:meth:`evtms.model.parallel.Executor.map`)."""
+    return executor.map(summary_of, scenarios)
 
 
 # DEAP plumbing ----------------------------------------------------------------
@@ -388,10 +375,9 @@ class _Evaluator:
     """Memoised, penalised fitness of one optimisation run (parent-side state only)."""
 
     def __init__(self, strategy, temp_amb_celsius, config, objective, executor, cycle, repeats, bar,
-                 evaluate=summary_of, thermal=None):
+                 evaluate=summary_of):
         self.strategy = strategy
         self.evaluate = evaluate
-        self.thermal = thermal
         self.temp_amb = float(temp_amb_celsius)
         self.config = config
         self.objective = OBJECTIVES[objective]
@@ -408,10 +394,8 @@ class _Evaluator:
         new = list(dict.fromkeys(k for k in keys if k not in self.cache))
         if new:
             scenarios = [winter_scenario(self.strategy, k, self.temp_amb, self.cycle, self.repeats) for k in new]
-            if self.evaluate is summary_of:  # the model itself: the whole generation in compiled batches
-                summaries = batch_summaries(scenarios, self.executor, self.thermal)
-            else:
-                summaries = self.executor.map(self.evaluate, scenarios)
+            # an evaluation with a batch form (the model itself, summary_of) runs the generation in compiled batches
+            summaries = self.executor.map(self.evaluate, scenarios)
             for key, summary in zip(new, summaries):
                 self.cache[key] = summary
         return len(new)
@@ -506,7 +490,8 @@ def _check_common(strategy, temp_amb_celsius, config, objective, backend):
     if objective not in OBJECTIVES:
         raise ParameterError(f"objective: unknown objective {objective!r}; allowed: {', '.join(OBJECTIVES)}")
     if backend not in BACKENDS:
-        raise ParameterError(f"{ParallelConfig.label('backend')}: unknown backend {backend!r}; allowed: {', '.join(BACKENDS)}")
+        raise ParameterError(f"{ParallelConfig.label('backend')}: unknown backend {backend!r}; "
+                             f"allowed: {', '.join(BACKENDS)}")
     lo, hi = Scenario.bounds("temp_amb_celsius")
     check_range(Scenario.label("temp_amb_celsius"), temp_amb_celsius, lo, hi, "°C")
 
@@ -559,7 +544,9 @@ def optimize_whr(
         periodic state of a long drive (whole hysteresis cycles; pass
         ``repeats=evtms.studies.steady_state.periodic_laps(cycle)``), which neither
         credits recovery with heat the motor banked before the window nor cuts a
-        hysteresis cycle.
+        hysteresis cycle.  An evaluation with a batch form
+        (:func:`evtms.model.parallel.with_batch`; both of these have one) runs each generation in
+        compiled batches.
     thermal : optional
         The thermal parameters of every drive of the default evaluation (as :func:`evtms.simulate`'s
         ``thermal``: ``"paper-calibrated"``, overrides or a configuration; ``None``: the car's set).
@@ -601,11 +588,12 @@ def optimize_whr(
     steps = [config.resolution_watts if strategy == "S2" else config.resolution_kelvin] * len(bounds)
     # baseline in this process first: it builds the cached drive trace and refrigerant table,
     # which forked workers then inherit
-    if thermal is not None and evaluate is not summary_of:
-        raise ParameterError("optimize_whr: thermal applies to the default evaluation; give it to the evaluate "
-                             "function instead (e.g. PeriodicSummary(thermal=...))")
-    s0 = winter_scenario("S0", (), temp_amb, cycle, repeats)
-    baseline = summary_of(s0, thermal) if evaluate is summary_of else evaluate(s0)
+    if thermal is not None:
+        if evaluate is not summary_of:
+            raise ParameterError("optimize_whr: thermal applies to the default evaluation; give it to the evaluate "
+                                 "function instead (e.g. PeriodicSummary(thermal=...))")
+        evaluate = SummaryOf(thermal)
+    baseline = evaluate(winter_scenario("S0", (), temp_amb, cycle, repeats))
     individual_type = _deap_types()
 
     bar = None
@@ -613,7 +601,7 @@ def optimize_whr(
         from tqdm.auto import tqdm
 
         bar = tqdm(total=config.generations + 1, desc=f"GA {strategy} at {temp_amb:g} °C", unit="gen")
-    evaluator = _Evaluator(strategy, temp_amb, config, objective, executor, cycle, repeats, bar, evaluate, thermal)
+    evaluator = _Evaluator(strategy, temp_amb, config, objective, executor, cycle, repeats, bar, evaluate)
     rng = random.Random(config.seed)
 
     def repair(ind):
