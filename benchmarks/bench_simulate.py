@@ -35,6 +35,11 @@ Usage: ``make bench`` or ``.venv/bin/python benchmarks/bench_simulate.py [--runs
    rounds; wall time, the figure a campaign sees, with the CPU time beside it).
 8. Optional (``--only exact``): the tabulated refrigerant path against the exact CoolProp path.
 9. Optional (``--only year``): a simulated year (``evtms year --weather greensboro``), in-process and as a process.
+10. Optional (``--only explorer``): the explorer's redraw (:class:`evtms.app.explorer.Explorer`, no browser), the
+    median over control changes of the time from setting a control to the new PNG, split into the model's
+    part (the ``evtms.simulate`` calls of the run and its S0 reference) and the rest (figure, labels), each
+    change a scenario not seen before on a cached drive trace; and the same for ambient changes, whose new
+    road load may need a FASTSim run.
 
 Times in 1-3 and 5 are CPU time of the benchmark process (``time.process_time``; every run is
 single-threaded), which other processes on a shared machine inflate far less than wall time (they
@@ -359,6 +364,44 @@ def year() -> dict:
             "warm_wall_seconds": wall, "process_wall_seconds": process_wall}
 
 
+def explorer(changes: int) -> dict:
+    """Redraw times of the explorer after control changes (model and total, medians), warm caches."""
+    from evtms.app.explorer import Explorer
+
+    app = Explorer()  # compiled code, the start scenario, the presets and the figure's first layout
+    c = app.controls
+    c["whr"].value = "S2"
+    c["whr"].value = "S0"  # the S0/S2 bar layouts drawn once
+    figure = app.plot.figure
+    steps = []  # (control, value): scenarios not seen before, on the start's drive trace
+    for i in range(changes):
+        steps.append(("occupants", 1 + (i + 1) % 5) if i % 3 == 0 else
+                     ("solar_diffuse_watts_per_square_meter", 150.0 + 25.0 * i) if i % 3 == 1 else
+                     ("battery_policy", ("cold-only", "paper")[(i // 3) % 2]))
+    ambient = [-5.0 - 1.0 * (i + 1) for i in range(changes)]
+
+    def run(controls: list[tuple[str, object]]) -> dict:
+        model, total, callback = [], [], []
+        layouts = app.plot.layouts
+        for name, value in controls:
+            t0 = time.perf_counter()
+            c[name].value = value
+            callback.append(time.perf_counter() - t0)
+            model.append(app.timings["model"])
+            total.append(app.timings["total"])
+        return {"changes": len(controls), "model_median_ms": 1e3 * statistics.median(model),
+                "total_median_ms": 1e3 * statistics.median(total), "total_max_ms": 1e3 * max(total),
+                "callback_median_ms": 1e3 * statistics.median(callback),
+                "figure_median_ms": 1e3 * statistics.median(t - m for t, m in zip(total, model)),
+                "layouts": app.plot.layouts - layouts}
+
+    out = {"controls": run(steps)}
+    c["occupants"].value, c["battery_policy"].value = 1, "paper"
+    out["ambient"] = run([("temp_amb_celsius", t) for t in ambient])
+    out["same_figure"] = app.plot.figure is figure
+    return out
+
+
 # report ----------------------------------------------------------------------------------------
 def _table(rows: list[tuple], head: tuple) -> list[str]:
     w = [max(len(str(x)) for x in col) for col in zip(head, *rows)]
@@ -439,11 +482,20 @@ def report(res: dict) -> str:
                   f"   first in this process (builds missing traces) {y['first_cpu_seconds']:.1f} s CPU, "
                   f"{y['first_wall_seconds']:.1f} s wall; warm {y['warm_cpu_seconds']:.1f} s CPU, "
                   f"{y['warm_wall_seconds']:.1f} s wall; whole `evtms year --json` process {y['process_wall_seconds']:.1f} s wall"]
+    if "explorer" in res:
+        e = res["explorer"]
+        lines += ["", "10. explorer redraw after a control change (no browser; medians; model = the simulate calls)"]
+        lines += _table([(k, v["changes"], f"{v['model_median_ms']:.0f}", f"{v['figure_median_ms']:.0f}",
+                          f"{v['total_median_ms']:.0f}", f"{v['total_max_ms']:.0f}", v["layouts"])
+                         for k, v in ((k, e[k]) for k in ("controls", "ambient"))],
+                        ("changes of", "n", "model ms", "figure+labels ms", "total ms", "max total ms",
+                         "axes redrawn"))
+        lines += [f"   the same matplotlib figure throughout: {e['same_figure']}"]
     return "\n".join(lines)
 
 
 SECTIONS = ("warm", "fastsim", "per_step", "memory", "campaigns", "startup", "many")
-OPTIONAL = ("exact", "year")  # run only when named in --only
+OPTIONAL = ("exact", "year", "explorer")  # run only when named in --only
 
 
 def main() -> None:
@@ -456,6 +508,7 @@ def main() -> None:
     ap.add_argument("--gsa-points", type=int, default=8, help="Monte Carlo points (default 8: 32 simulations)")
     ap.add_argument("--map-cells", type=int, default=2, help="WHR map cells, 1 to 3 (default 2)")
     ap.add_argument("--batch", type=int, default=32, help="scenarios of the simulate_many batch (default 32)")
+    ap.add_argument("--changes", type=int, default=10, help="control changes of the explorer figure (default 10)")
     ap.add_argument("--workers", type=int, default=1, help="also run the GA on a pool of this many processes")
     ap.add_argument("--only", nargs="+", choices=SECTIONS + OPTIONAL, default=SECTIONS,
                     help="sections to run (default all but 'exact', the tabulated against the exact CoolProp path)")
@@ -474,6 +527,7 @@ def main() -> None:
         "many": lambda: batches(args.batch),
         "exact": exact_path,
         "year": year,
+        "explorer": lambda: explorer(args.changes),
     }
     for name in SECTIONS + OPTIONAL:
         if name in args.only:

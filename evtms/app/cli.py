@@ -312,7 +312,10 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--quick", action="store_true", help="small budgets (CI)")
     r.add_argument("--only", metavar="NN", action="append", type=_nonempty("--only", "a notebook number such as 00"),
                    help="only notebook NN (repeatable)")
-    r.add_argument("--out", metavar="DIR", type=_nonempty("--out"), help="output root (default: the repository)")
+    r.add_argument("--out", metavar="DIR", type=_nonempty("--out"),
+                   help="output root (default: the repository; with --quick a temporary folder, evtms-quick)")
+    r.add_argument("--jobs", metavar="N", type=int,
+                   help="notebooks run at once, each in its own kernel (default: 2 with --quick on two cores, else 1)")
 
     k = sub.add_parser("cache", help="show or prune the on-disk cache: compiled code, drive traces, refrigerant tables",
                        epilog=_EXAMPLES["cache"],
@@ -744,7 +747,7 @@ def _cmd_paramdoc(args) -> int:
 
 def _cmd_reproduce(args) -> int:
     outputs.check_output_dir(args.out, "--out")
-    reproduce(quick=args.quick, only=args.only, out=args.out)
+    reproduce(quick=args.quick, only=args.only, out=args.out, jobs=args.jobs)
     return 0
 
 

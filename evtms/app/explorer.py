@@ -14,13 +14,17 @@ twice, computed once per vehicle) and beside S0 at the same conditions.
 from __future__ import annotations
 
 import html
-import io
+import math
+import struct
 import time
 import warnings
+import zlib
 from collections import OrderedDict
 from typing import Any
 
 import ipywidgets as w
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from evtms.core import paper
@@ -31,7 +35,7 @@ from evtms.model.simulation import shortfall_message, simulate
 from evtms.model.vehicles import vehicle_table
 from evtms.app.plotting import COMPONENT_LABELS, PAPER_COLORS
 
-__all__ = ["Explorer", "build_explorer", "vehicle_choices", "PRESETS"]
+__all__ = ["Explorer", "ExplorerFigure", "build_explorer", "vehicle_choices", "PRESETS"]
 
 #: The paper's reference cases the range is compared with (S0, WLTC Class 3b twice, the season's sun).
 PRESETS = ("summer", "winter")
@@ -91,6 +95,8 @@ class Explorer:
         run's notes (shortfalls, the rule's choice) and the time the last update took.
     figure : ipywidgets.Image
         The temperatures, TMS power and range bars of the last valid run (PNG).
+    plot : ExplorerFigure
+        The matplotlib figure behind ``figure``, made once and updated in place.
     last_summary : dict or None
         ``summary`` of the last valid run.
     timings : dict of str to float
@@ -145,6 +151,7 @@ class Explorer:
         self.timing_label = w.HTML()
         self.timing_label.add_class("evtms-timing")
         self.figure = w.Image(format="png", layout=w.Layout(width="760px"))
+        self.plot = ExplorerFigure()
         controls = w.VBox([self.preset, c["vehicle"], c["cycle"], c["repeats"], c["temp_amb_celsius"],
                            c["solar_direct_watts_per_square_meter"], c["solar_diffuse_watts_per_square_meter"],
                            c["occupants"], w.VBox([c["humid_air"]], layout=w.Layout(margin="0 0 0 10.5em")),
@@ -257,7 +264,7 @@ class Explorer:
         self.range_label.value = self._range_html(summary, s0, presets)
         self.note_label.value = self._notes_html(summary)
         t2 = time.perf_counter()
-        self.figure.value = self._figure_png(result, s0, presets)
+        self.figure.value = self.plot.update(result, s0, presets)
         t_end = time.perf_counter()
         self.timings = {"model": t_model, "figure": t_end - t2, "total": t_end - t0}
         self._show_timing()
@@ -304,64 +311,230 @@ class Explorer:
             notes.append(f"the WHR map's rule chose {chosen}")
         return "".join(f"<div style='color:#8a5a00'>note: {html.escape(n)}</div>" for n in notes)
 
-    @staticmethod
-    def _figure_png(result, s0: dict, presets: dict[str, dict]) -> bytes:
-        ts, summary = result.timeseries, result.summary
-        fig = Figure(figsize=(7.6, 6.4), dpi=100)
+
+#: Bar slots of panels B and C: this run, S0 at these conditions (only for S1/S2), then the presets.
+_BAR_SLOTS = 2 + len(PRESETS)
+#: Temperature axis limits are whole multiples of this step, one step beyond the curves when they are set.
+_TEMP_STEP_CELSIUS = 5.0
+#: Temperature limits are kept while the curves fit inside and leave at most this much more room.
+_TEMP_SLACK_CELSIUS = 20.0
+#: Headroom above the tallest bar of panels B (legend) and C (bar labels), as a factor.
+_POWER_HEADROOM = 1.45
+_RANGE_HEADROOM = 1.2
+#: A bar axis' top is kept while the tallest bar with its headroom fits and uses at least 1/this of it;
+#: a new top leaves room for bars this much taller.
+_BAR_TOP_SLACK = 2.0
+_BAR_TOP_GROWTH = 1.1
+#: zlib level of the PNG sent to the browser (1: fastest; the image is redrawn on every change).
+_PNG_COMPRESS_LEVEL = 1
+
+
+def _nice_ceiling(value: float) -> float:
+    """The smallest of 1, 1.5, 2, 3, 4, 5, 6, 8 times a power of ten that is at least ``value`` (> 0)."""
+    exponent = math.floor(math.log10(value))
+    for mantissa in (1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0):
+        if mantissa * 10.0 ** exponent >= value * (1.0 - 1e-12):
+            return mantissa * 10.0 ** exponent
+    return 10.0 ** (exponent + 1)
+
+
+def _temperature_limits(current: tuple[float, float] | None, low: float, high: float) -> tuple[float, float]:
+    """Limits of panel A for curves between ``low`` and ``high`` (°C): ``current`` while they fit it with
+    at most :data:`_TEMP_SLACK_CELSIUS` to spare, else whole steps one step beyond the curves."""
+    if current is not None and current[0] <= low and high <= current[1] \
+            and current[1] - current[0] <= high - low + _TEMP_SLACK_CELSIUS:
+        return current
+    step = _TEMP_STEP_CELSIUS
+    return step * (math.floor(low / step) - 1), step * (math.ceil(high / step) + 1)
+
+
+def _bar_top(current: float | None, needed: float) -> float:
+    """Top of a bar axis that must reach ``needed`` (> 0): ``current`` while it fits (see :data:`_BAR_TOP_SLACK`),
+    else a round value with room to grow."""
+    if current is not None and needed <= current <= _BAR_TOP_SLACK * needed:
+        return current
+    return _nice_ceiling(_BAR_TOP_GROWTH * needed)
+
+
+def png_bytes(rgba) -> bytes:
+    """A PNG (8-bit RGB, no row filter, zlib level :data:`_PNG_COMPRESS_LEVEL`) of an ``(height, width, 4)`` uint8 array.
+
+    About three times faster than Pillow's encoder on the explorer's figure (which filters every row
+    adaptively); the alpha channel is dropped (the figure is opaque).
+    """
+    rgba = np.asarray(rgba)
+    height, width = rgba.shape[:2]
+    rows = np.zeros((height, 1 + 3 * width), dtype=np.uint8)  # a leading 0 per row: filter type None
+    rows[:, 1:] = rgba[:, :, :3].reshape(height, 3 * width)
+
+    def chunk(tag: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + tag + data + struct.pack(">I", zlib.crc32(tag + data))
+
+    header = struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0)  # 8 bits, truecolour, deflate, no interlace
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header)
+            + chunk(b"IDAT", zlib.compress(rows.tobytes(), _PNG_COMPRESS_LEVEL)) + chunk(b"IEND", b""))
+
+
+class ExplorerFigure:
+    """The explorer's figure, made once: each update sets its artists' data and redraws only them.
+
+    Panel A shows the cabin, battery, motor and ambient temperatures against time, panel B the mean TMS
+    power by component and panel C the range, each for this run, S0 at these conditions (S1 and S2 only)
+    and the paper's presets.  The axes, ticks, titles and legends are drawn into a background only when
+    the axis limits or the bars shown change (limits on whole steps, so that most changes keep them);
+    otherwise an update copies that background and draws the curves, bars and labels over it.
+
+    Attributes
+    ----------
+    figure : matplotlib.figure.Figure
+        The one figure of the explorer (the same object across updates).
+    lines : dict of str to matplotlib.lines.Line2D
+        Panel A's curves by node (``cabin``, ``battery``, ``motor``, ``ambient``).
+    power_bars : dict of str to list of matplotlib.patches.Rectangle
+        Panel B's stacked bars by component, one per bar slot.
+    range_bars : list of matplotlib.patches.Rectangle
+        Panel C's bars, one per bar slot.
+    range_labels : list of matplotlib.text.Annotation
+        Panel C's values over the bars.
+    no_tms_line : matplotlib.lines.Line2D
+        Panel C's range without thermal management of this run.
+    names : list of str
+        The bars shown, in order (``this run``, ``S0 here`` for S1/S2, then the presets).
+    layouts : int
+        How many times the background (axes, ticks, legends) has been drawn.
+    """
+
+    def __init__(self):
+        fig = self.figure = Figure(figsize=(7.6, 6.4), dpi=100)
+        FigureCanvasAgg(fig)
         grid = fig.add_gridspec(2, 2, height_ratios=(1.15, 1.0))
-        ax_t = fig.add_subplot(grid[0, :])
-        minutes = (ts["time_seconds"] - ts["time_seconds"][0]) / 60.0
+        ax_t = self._ax_t = fig.add_subplot(grid[0, :])
+        self.lines = {}
         for node in ("cabin", "battery", "motor"):
-            ax_t.plot(minutes, ts[f"temp_{node}_celsius"], color=PAPER_COLORS[node], label=node)
-        ax_t.plot(minutes, ts["temp_amb_celsius"], color="0.5", ls=":", label="ambient")
+            self.lines[node], = ax_t.plot([], [], color=PAPER_COLORS[node], label=node, animated=True)
+        self.lines["ambient"], = ax_t.plot([], [], color="0.5", ls=":", label="ambient", animated=True)
         ax_t.set_xlabel("time [min]")
         ax_t.set_ylabel("temperature [°C]")
-        ax_t.legend(loc="best", ncol=4, fontsize="small")
+        # above the axes, beside the title: the curves never hide it, whatever the run
+        ax_t.legend(loc="lower right", bbox_to_anchor=(1.0, 1.0), ncol=4, fontsize="small", frameon=False,
+                    borderaxespad=0.1)
         ax_t.grid(alpha=0.3)
         ax_t.set_title("A  temperatures", loc="left", fontsize="medium")
 
-        ax_p = fig.add_subplot(grid[1, 0])
-        power = summary["pwr_tms_avg_watts"]
-        cases = {"this run": power}
-        if summary["scenario"]["whr"] != "S0":
-            cases["S0 here"] = s0["pwr_tms_avg_watts"]
-        for season in PRESETS:
-            cases[season] = presets[season]["pwr_tms_avg_watts"]
-        names = list(cases)
-        bottom = [0.0] * len(names)
+        slots = list(range(_BAR_SLOTS))
+        zeros = [0.0] * _BAR_SLOTS
+        ax_p = self._ax_p = fig.add_subplot(grid[1, 0])
+        self.power_bars = {}
         for comp in _COMPONENTS:
-            vals = [cases[n].get(comp, 0.0) for n in names]
-            ax_p.bar(names, vals, bottom=bottom, color=PAPER_COLORS[comp], label=COMPONENT_LABELS[comp], width=0.6)
-            bottom = [b + v for b, v in zip(bottom, vals)]
+            bars = ax_p.bar(slots, zeros, bottom=zeros, color=PAPER_COLORS[comp], label=COMPONENT_LABELS[comp],
+                            width=0.6)
+            self.power_bars[comp] = list(bars)
         ax_p.set_ylabel("mean TMS power [W]")
         ax_p.legend(fontsize="x-small", loc="upper right")
-        ax_p.set_ylim(0, max(max(bottom), 1.0) * 1.45)
         ax_p.grid(alpha=0.3, axis="y")
         ax_p.set_title("B  TMS power by component", loc="left", fontsize="medium")
         ax_p.tick_params(axis="x", labelsize="small")
 
-        ax_r = fig.add_subplot(grid[1, 1])
-        ranges = {"this run": summary["range_miles"]}
-        if summary["scenario"]["whr"] != "S0":
-            ranges["S0 here"] = s0["range_miles"]
-        for season in PRESETS:
-            ranges[season] = presets[season]["range_miles"]
-        colors = ["#4c72b0"] + ["#8c8c8c"] * (len(ranges) - 1)
-        ranges = {k: (v or 0.0) for k, v in ranges.items()}
-        no_tms = summary["range_no_tms_miles"] or 0.0
-        bars = ax_r.bar(list(ranges), list(ranges.values()), color=colors, width=0.6)
-        ax_r.bar_label(bars, fmt="%.0f", fontsize="small")
-        ax_r.axhline(no_tms, color="k", ls="--", lw=1, label="without TMS (this run)")
+        ax_r = self._ax_r = fig.add_subplot(grid[1, 1])
+        self.range_bars = list(ax_r.bar(slots, zeros, color=["#4c72b0"] + ["#8c8c8c"] * (_BAR_SLOTS - 1), width=0.6))
+        self.range_labels = [ax_r.annotate("", (x, 0.0), xytext=(0, 3), textcoords="offset points", ha="center",
+                                           va="bottom", fontsize="small", animated=True) for x in slots]
+        self.no_tms_line = ax_r.axhline(0.0, color="k", ls="--", lw=1, label="without TMS (this run)", animated=True)
         ax_r.set_ylabel("range [mi]")
-        ax_r.set_ylim(0, max(max(ranges.values()), no_tms, 1.0) * 1.2)
         ax_r.legend(fontsize="x-small", loc="upper right")
         ax_r.grid(alpha=0.3, axis="y")
         ax_r.set_title("C  range", loc="left", fontsize="medium")
         ax_r.tick_params(axis="x", labelsize="small")
+        for bar in self._bars():
+            bar.set_animated(True)
         fig.subplots_adjust(left=0.09, right=0.98, top=0.95, bottom=0.07, hspace=0.32, wspace=0.3)
-        buf = io.BytesIO()
-        fig.savefig(buf, format="png")
-        return buf.getvalue()
+        self.names: list[str] = []
+        self.layouts = 0
+        self._layout_key: tuple | None = None
+        self._background = None
+
+    def _bars(self):
+        for bars in self.power_bars.values():
+            yield from bars
+        yield from self.range_bars
+
+    def _animated(self):
+        yield from self.lines.values()
+        for bar in self._bars():
+            if bar.get_visible():
+                yield bar
+        yield from (label for label in self.range_labels if label.get_visible())
+        yield self.no_tms_line
+
+    def update(self, result, s0: dict, presets: dict[str, dict]) -> bytes:
+        """Show ``result`` (an :class:`evtms.SimulationResult`) beside ``s0`` and ``presets`` (summaries); return the PNG."""
+        ts, summary = result.columns, result.summary  # NumPy columns: no DataFrame built per update
+        minutes = (ts["time_seconds"] - ts["time_seconds"][0]) / 60.0
+        curves = {node: ts[f"temp_{node}_celsius"] for node in ("cabin", "battery", "motor")}
+        curves["ambient"] = ts["temp_amb_celsius"]
+        cases = {"this run": summary}
+        if summary["scenario"]["whr"] != "S0":
+            cases["S0 here"] = s0
+        for season in PRESETS:
+            cases[season] = presets[season]
+        names = list(cases)
+        power = {comp: [cases[n]["pwr_tms_avg_watts"].get(comp, 0.0) for n in names] for comp in _COMPONENTS}
+        totals = [sum(power[comp][i] for comp in _COMPONENTS) for i in range(len(names))]
+        ranges = [cases[n]["range_miles"] or 0.0 for n in names]
+        no_tms = summary["range_no_tms_miles"] or 0.0
+
+        last = self._layout_key or (None,) * 5
+        key = (tuple(names), (0.0, float(minutes[-1]) if len(minutes) > 1 else 1.0),
+               _temperature_limits(last[2], min(float(c.min()) for c in curves.values()),
+                                   max(float(c.max()) for c in curves.values())),
+               _bar_top(last[3], max(max(totals), 1.0) * _POWER_HEADROOM),
+               _bar_top(last[4], max(max(ranges), no_tms, 1.0) * _RANGE_HEADROOM))
+        if key != self._layout_key:
+            self._lay_out(key)
+
+        for node, line in self.lines.items():
+            line.set_data(minutes, curves[node])
+        for comp in _COMPONENTS:
+            bottom = [sum(power[c][i] for c in _COMPONENTS[:_COMPONENTS.index(comp)]) for i in range(len(names))]
+            for bar, height, base in zip(self.power_bars[comp], power[comp], bottom):
+                bar.set_height(height)
+                bar.set_y(base)
+        for bar, label, value in zip(self.range_bars, self.range_labels, ranges):
+            bar.set_height(value)
+            label.xy = (bar.get_x() + 0.5 * bar.get_width(), value)
+            label.set_text(f"{value:.0f}")
+        self.no_tms_line.set_ydata([no_tms, no_tms])
+
+        canvas = self.figure.canvas
+        canvas.restore_region(self._background)
+        for artist in self._animated():
+            self.figure.draw_artist(artist)
+        return self._png()
+
+    def _lay_out(self, key: tuple) -> None:
+        """Set the limits and bar slots of ``key`` and draw the background (everything but the data)."""
+        names, time_limits, temp_limits, power_top, range_top = key
+        self.names = list(names)
+        self._ax_t.set_xlim(*time_limits)
+        self._ax_t.set_ylim(*temp_limits)
+        shown = list(range(len(names)))
+        for ax, top in ((self._ax_p, power_top), (self._ax_r, range_top)):
+            ax.set_xlim(-0.5, len(names) - 0.5)
+            ax.set_xticks(shown, names)
+            ax.set_ylim(0.0, top)
+        for slot in range(_BAR_SLOTS):
+            visible = slot < len(names)
+            for bar in [bars[slot] for bars in self.power_bars.values()] + [self.range_bars[slot]]:
+                bar.set_visible(visible)
+            self.range_labels[slot].set_visible(visible)
+        self.figure.canvas.draw()
+        self._background = self.figure.canvas.copy_from_bbox(self.figure.bbox)
+        self._layout_key = key
+        self.layouts += 1
+
+    def _png(self) -> bytes:
+        return png_bytes(self.figure.canvas.buffer_rgba())
+
 
 
 def build_explorer(vehicles: list[tuple[str, str]] | None = None) -> w.Widget:

@@ -48,6 +48,9 @@ COMPONENT_LABELS = {"compressor": "compressor", "fans": "fans", "pumps": "pumps"
 #: Raster resolution of the PNG copies.
 DPI = 300
 
+#: Raster resolution of the draft PNG that ``evtms reproduce --quick`` saves instead (no PDF).
+QUICK_DPI = 100
+
 #: Metadata that would change on every run (creation date) is left out of the PDF copies.
 _PDF_METADATA = {"CreationDate": None, "ModDate": None}
 
@@ -101,12 +104,16 @@ def save(fig, figures_dir: str | Path | None, name: str) -> None:
     """Save ``fig`` as ``name.png`` (300 dpi) and ``name.pdf`` in :func:`evtms.core.paths.figures_dir` of ``figures_dir``.
 
     ``None`` (a notebook run by hand) means :func:`scratch_figures_dir`, a private folder of this run
-    (``evtms reproduce`` stages its figures elsewhere). Returns nothing, so a notebook cell that ends
-    with ``save(...)`` shows no output.
+    (``evtms reproduce`` stages its figures elsewhere). Under ``evtms reproduce --quick``
+    (:data:`evtms.core.paths.QUICK_FIGURES_ENV` set) only a draft ``name.png`` at :data:`QUICK_DPI` is saved.
+    Returns nothing, so a notebook cell that ends with ``save(...)`` shows no output.
     """
     if (figures_dir is None or str(figures_dir) == "") and not os.environ.get(paths.STAGING_ENV):
         figures_dir = scratch_figures_dir()
     folder = paths.figures_dir(figures_dir)
+    if os.environ.get(paths.QUICK_FIGURES_ENV):
+        fig.savefig(folder / f"{name}.png", dpi=QUICK_DPI, bbox_inches="tight", metadata={"Software": None})
+        return
     fig.savefig(folder / f"{name}.png", dpi=DPI, bbox_inches="tight", metadata={"Software": None})
     fig.savefig(folder / f"{name}.pdf", bbox_inches="tight", metadata=_PDF_METADATA)
 

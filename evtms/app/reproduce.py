@@ -10,6 +10,11 @@ that re-running an unchanged checkout reproduces the committed files byte for by
   notebook-level start/end time, duration and input/output paths are removed;
 * cell durations go to ``<out>/papermill_runs/<name>.timing.txt`` (ignored by git) instead.
 
+``--quick`` runs the notebooks at small budgets into :data:`evtms.core.paths.QUICK_OUT_DIR` (never into the
+repository's committed folders), saves each figure as a draft PNG only
+(:data:`evtms.core.paths.QUICK_FIGURES_ENV`, :func:`evtms.app.plotting.save`) and runs two notebooks at once
+on a machine with two cores or more (``jobs``), the longest of the last run first.
+
 Long cells send their progress bars to the terminal of ``evtms reproduce``, never into the
 executed notebook, and draw none when that is not a terminal (:func:`progress_to_terminal`).
 """
@@ -24,11 +29,12 @@ import tempfile
 from pathlib import Path
 
 from evtms.core.parameters import ParameterError
-from evtms.core.paths import IN_CHECKOUT, NOTEBOOK_DIR, PACKAGE_DIR, REPO_ROOT, STAGING_ENV
-from evtms.app.outputs import write_output
+from evtms.core.paths import (IN_CHECKOUT, NOTEBOOK_DIR, PACKAGE_DIR, QUICK_FIGURES_ENV, QUICK_OUT_DIR, REPO_ROOT,
+                              STAGING_ENV)
+from evtms.app.outputs import Terminated, install_signal_handlers, write_output
 
 __all__ = ["REPO_ROOT", "NOTEBOOK_DIR", "NotebookError", "numbered_notebooks", "normalize_executed",
-           "run_notebook", "reproduce", "progress_to_terminal"]
+           "run_notebook", "reproduce", "default_jobs", "progress_to_terminal"]
 
 _NUMBERED = re.compile(r"^(\d\d)_.+\.ipynb$")
 _ANSI = re.compile(r"\x1b\[[0-9;]*[A-Za-z]")
@@ -190,8 +196,11 @@ def _run_in(work: Path, path: Path, runs: Path, figs: Path, quick: bool, progres
     # (which is what makes ipykernel warn once per notebook); the sockets live in the temporary
     # folder, not in the kernel's working folder (notebooks/, read-only in a read-only checkout)
     config = Config({"KernelManager": {"transport": "ipc", "ip": str(work / "kernel-ipc")}})
+    kernel_env = {STAGING_ENV: str(staged_figs), _PROGRESS_ENV: "1"}
+    if quick:
+        kernel_env[QUICK_FIGURES_ENV] = "1"
     try:
-        with _environment(**{STAGING_ENV: str(staged_figs), _PROGRESS_ENV: "1"}):
+        with _environment(**kernel_env):
             pm.execute_notebook(
                 str(path), str(staged_nb),
                 parameters={"quick": bool(quick), "figures_dir": _figures_parameter(figs)},
@@ -221,8 +230,45 @@ def _run_in(work: Path, path: Path, runs: Path, figs: Path, quick: bool, progres
     return target
 
 
-def reproduce(quick: bool = False, only: list[str] | None = None, out: str | Path | None = None) -> list[Path]:
-    """Run the numbered notebooks (all, or ``only``) and return the executed copies.
+def default_jobs(quick: bool) -> int:
+    """Notebooks run at once by default: two under ``--quick`` where this process may use two cores or more, else one.
+
+    The full run stays one notebook at a time (its long campaigns use every core themselves).
+    """
+    if not quick:
+        return 1
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:  # not Linux
+        cores = os.cpu_count() or 1
+    return 2 if cores >= 2 else 1
+
+
+def _last_seconds(runs: Path, path: Path) -> float:
+    """Total cell seconds of ``path``'s last run recorded in ``runs`` (0 when there is none)."""
+    try:
+        last = (runs / f"{path.stem}.timing.txt").read_text().splitlines()[-1].split()
+        return float(last[0]) if last[-1] == "total" else 0.0
+    except (OSError, IndexError, ValueError):
+        return 0.0
+
+
+def reproduce(quick: bool = False, only: list[str] | None = None, out: str | Path | None = None,
+              jobs: int | None = None) -> list[Path]:
+    """Run the numbered notebooks (all, or ``only``) and return the executed copies (in notebook order).
+
+    Parameters
+    ----------
+    quick : bool
+        Small budgets and draft figures; the default ``out`` is then :data:`evtms.core.paths.QUICK_OUT_DIR`,
+        and the repository itself is refused (its committed outputs are those of the full run).
+    only : list of str, optional
+        Notebook numbers to run.
+    out : str or Path, optional
+        Output root (``out/papermill_runs``, ``out/figures``); default: the repository (full run).
+    jobs : int, optional
+        Notebooks run at once, each in its own kernel (default :func:`default_jobs`); with more than
+        one, the longest of the last run in ``out`` start first and papermill's progress bar is not drawn.
 
     The notebooks are those of a checkout of the repository: an installed package without one raises
     :class:`~evtms.core.parameters.ParameterError` (one line) before anything runs.
@@ -232,6 +278,8 @@ def reproduce(quick: bool = False, only: list[str] | None = None, out: str | Pat
                              "repository; reproduce runs in a checkout (make reproduce there)")
     if out is not None and not str(out).strip():
         raise ParameterError("--out: empty folder name; give a folder or leave --out out (default: the repository)")
+    if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1):
+        raise ParameterError(f"--jobs: {jobs!r} is not a whole number of notebooks at once (1 or more)")
     books = numbered_notebooks()
     if only is not None:
         if any(not str(o).strip() for o in only):
@@ -241,9 +289,75 @@ def reproduce(quick: bool = False, only: list[str] | None = None, out: str | Pat
         if missing:
             raise ParameterError(f"--only: no notebook {', '.join(missing)}; available: {', '.join(books)}")
         books = {k: books[k] for k in wanted}
-    out = Path(out) if out is not None else REPO_ROOT
-    done = []
-    for path in books.values():
-        print(f"[evtms reproduce] {path.name} ({'quick' if quick else 'full'})", flush=True)
-        done.append(run_notebook(path, out, quick=quick))
+    if out is None:
+        out = QUICK_OUT_DIR if quick else REPO_ROOT
+    out = Path(out)
+    if quick and out.resolve() == REPO_ROOT.resolve():
+        raise ParameterError(f"--out: {out} is the repository, whose figures/ and papermill_runs/ are the full run's; "
+                             f"quick outputs go elsewhere (default {QUICK_OUT_DIR})")
+    jobs = min(default_jobs(quick) if jobs is None else jobs, len(books)) or 1
+    mode = "quick" if quick else "full"
+    if jobs == 1:
+        done = []
+        for path in books.values():
+            print(f"[evtms reproduce] {path.name} ({mode})", flush=True)
+            done.append(run_notebook(path, out, quick=quick))
+        return done
+    order = sorted(books.values(), key=lambda p: -_last_seconds(out / "papermill_runs", p))
+    print(f"[evtms reproduce] {len(order)} notebooks ({mode}), {jobs} at once", flush=True)
+    done = _run_parallel(order, out, quick, jobs)
+    return [done[p] for p in books.values()]
+
+
+def _worker(path: Path, out: Path, quick: bool, results) -> None:
+    """One notebook in a process of its own; puts ``(path, executed copy or None, error line or None)``."""
+    install_signal_handlers()  # SIGTERM stops the kernel and removes the working folder, as in a serial run
+    try:
+        results.put((str(path), str(run_notebook(path, out, quick=quick, progress=False)), None))
+    except (Terminated, KeyboardInterrupt):
+        results.put((str(path), None, None))
+    except Exception as exc:  # reported by the parent as one line
+        results.put((str(path), None, " ".join(str(exc).split()) if isinstance(exc, ParameterError)
+                     else f"{path.name}: {type(exc).__name__}: {' '.join(str(exc).split())}"))
+
+
+def _run_parallel(order: list[Path], out: Path, quick: bool, jobs: int) -> dict[Path, Path]:
+    """Run ``order`` with at most ``jobs`` notebooks at once (a process and a kernel each); stop all at the first failure.
+
+    Interrupted (SIGINT, SIGTERM) or failed, the running notebooks are stopped (SIGTERM: each stops its kernel
+    and removes its working folder) before the exception propagates; finished notebooks stay installed.
+    """
+    import multiprocessing
+    import queue
+
+    ctx = multiprocessing.get_context("spawn")  # fresh interpreters: each sets its own kernel environment
+    results = ctx.Queue()
+    pending, running, done = list(order), {}, {}
+    mode = "quick" if quick else "full"
+    try:
+        while pending or running:
+            while pending and len(running) < jobs:
+                path = pending.pop(0)
+                proc = ctx.Process(target=_worker, args=(path, out, quick, results), name=f"evtms-{path.stem}")
+                proc.start()
+                running[str(path)] = (path, proc)
+            try:
+                name, target, error = results.get(timeout=1.0)
+            except queue.Empty:
+                for key, (path, proc) in list(running.items()):
+                    if not proc.is_alive() and proc.exitcode != 0:
+                        raise NotebookError(f"{path.name}: its process ended with exit code {proc.exitcode}")
+                continue
+            path, proc = running.pop(name)
+            proc.join()
+            if error is not None or target is None:
+                raise NotebookError(error or f"{path.name}: stopped")
+            done[path] = Path(target)
+            print(f"[evtms reproduce] {path.name} ({mode}) done", flush=True)
+    finally:
+        for path, proc in running.values():
+            if proc.is_alive():
+                proc.terminate()
+        for path, proc in running.values():
+            proc.join()
     return done

@@ -42,7 +42,7 @@ from importlib.resources.abc import Traversable
 from pathlib import Path
 
 __all__ = ["PACKAGE_DIR", "REPO_ROOT", "NOTEBOOK_DIR", "RUNS_DIR", "FIGURES_DIR", "DATA_DIR",
-           "IN_CHECKOUT", "SCRATCH_FIGURES_DIR", "STAGING_ENV", "figures_dir", "data_file", "user_data_dir",
+           "IN_CHECKOUT", "SCRATCH_FIGURES_DIR", "STAGING_ENV", "QUICK_FIGURES_ENV", "QUICK_OUT_DIR", "figures_dir", "data_file", "user_data_dir",
            "home_dir", "xdg_dir"]
 
 #: The package folder ``evtms/``.
@@ -61,6 +61,13 @@ SCRATCH_FIGURES_DIR = Path(tempfile.gettempdir()) / "evtms-figures"
 
 #: Set by ``evtms reproduce`` in the kernel's environment: the folder figures are staged in.
 STAGING_ENV = "EVTMS_FIGURES_STAGING_DIR"
+
+#: Set by ``evtms reproduce --quick`` in the kernel's environment: figures are drafts (a low-resolution PNG only).
+QUICK_FIGURES_ENV = "EVTMS_QUICK_FIGURES"
+
+#: Default output root of ``evtms reproduce --quick`` (never the repository's committed ``figures/`` and
+#: ``papermill_runs/``).
+QUICK_OUT_DIR = Path(tempfile.gettempdir()) / "evtms-quick"
 
 
 def figures_dir(value: str | os.PathLike | None = None) -> Path:

@@ -2,6 +2,15 @@
 
 Modules, in import order (a module imports only from lower layers and from the ones above it):
 """
+import os as _os
+
+#: FASTSim 3 (Rust) captures a native stack backtrace for each error value it makes, including the ones it makes
+#: and handles itself within a drive, whenever ``RUST_BACKTRACE`` asks for backtraces; each capture walks the
+#: whole stack, so a drive then costs ten to fifty times its ~17 ms, more the deeper the caller (a Jupyter
+#: kernel).  ``RUST_LIB_BACKTRACE=0`` turns those captures off and keeps panic backtraces; it is set only
+#: when unset, before any FASTSim run of this process or of the processes it starts.
+_os.environ.setdefault("RUST_LIB_BACKTRACE", "0")
+
 __all__ = [
     "cycles",           # drive cycles: WLTC Class 3b, UDDS, HWFET, parking
     "climate",          # typical-year weather (TMY2/TMY3/EPW), interpolated to the step; sun on the car by heading

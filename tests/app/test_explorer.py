@@ -98,6 +98,56 @@ def test_bad_combinations_show_the_models_one_line_error(app):
     c["vehicle"].value = MODEL3[1]
 
 
+def test_updates_draw_into_the_same_figure_the_numbers_of_a_direct_simulate(app):
+    """A control change updates the one figure's artists (never a new figure) with what evtms.simulate returns."""
+    import numpy as np
+    from evtms import simulate
+
+    figure, lines = app.plot.figure, dict(app.plot.lines)
+    c = app.controls
+    for name, value in (("occupants", 3), ("solar_diffuse_watts_per_square_meter", 350.0), ("whr", "S2"),
+                        ("q_whr_watts", 250.0), ("temp_amb_celsius", -12.0)):
+        c[name].value = value
+        assert app.plot.figure is figure and app.plot.lines == lines
+        assert app.error_label.value == ""
+        direct = simulate(Scenario(**app.scenario_fields()))
+        s0 = simulate(Scenario(**{**app.scenario_fields(), "whr": "S0", "q_whr_watts": None}))
+        assert app.last_summary["range_miles"] == direct.summary["range_miles"]
+        assert _range_miles(app) == pytest.approx(direct.summary["range_miles"], abs=0.051)
+        for node in ("cabin", "battery", "motor"):
+            np.testing.assert_array_equal(lines[node].get_ydata(), direct.columns[f"temp_{node}_celsius"])
+        np.testing.assert_array_equal(lines["ambient"].get_ydata(), direct.columns["temp_amb_celsius"])
+        shown = app.plot.names
+        assert shown[:2] == (["this run", "S0 here"] if c["whr"].value != "S0" else ["this run", "summer"])
+        ranges = [bar.get_height() for bar in app.plot.range_bars[:len(shown)]]
+        assert ranges[0] == direct.summary["range_miles"]
+        if "S0 here" in shown:
+            assert ranges[1] == s0.summary["range_miles"]
+        power = sum(bars[0].get_height() for bars in app.plot.power_bars.values())
+        assert power == pytest.approx(sum(direct.summary["pwr_tms_avg_watts"].get(k, 0.0)
+                                          for k in app.plot.power_bars), rel=1e-12)
+        assert app.plot.no_tms_line.get_ydata()[0] == direct.summary["range_no_tms_miles"]
+        top = app.plot.range_bars[0].axes.get_ylim()[1]
+        assert max(ranges) <= top  # the kept limits still hold every bar
+        assert app.figure.value[:8] == b"\x89PNG\r\n\x1a\n"
+    c["whr"].value, c["occupants"].value = "S0", 1
+    c["solar_diffuse_watts_per_square_meter"].value, c["temp_amb_celsius"].value = 200.0, -5.0
+
+
+def test_the_png_is_the_canvas_pixels():
+    import io
+
+    import numpy as np
+    from PIL import Image
+
+    from evtms.app.explorer import png_bytes
+
+    rgba = np.random.default_rng(0).integers(0, 256, size=(7, 5, 4), dtype=np.uint8)
+    with Image.open(io.BytesIO(png_bytes(rgba))) as image:
+        assert image.size == (5, 7) and image.mode == "RGB"
+        np.testing.assert_array_equal(np.asarray(image), rgba[:, :, :3])
+
+
 # --- the served app in a real browser ---------------------------------------------------------------------------
 
 def _missing_browser() -> str | None:

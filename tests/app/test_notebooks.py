@@ -1,4 +1,4 @@
-"""Every numbered notebook runs under papermill in quick mode and writes its figures (PNG and PDF).
+"""Every numbered notebook runs under papermill in quick mode and writes its figures (draft PNGs only).
 
 Adding ``notebooks/NN_*.ipynb`` without an entry in ``EXPECTED`` fails
 ``test_every_notebook_has_a_test``.
@@ -49,7 +49,7 @@ def test_notebook_runs_quick(number, tmp_path):
     assert out.exists()
     for stem in EXPECTED[number]:
         assert (tmp_path / "figures" / f"{stem}.png").stat().st_size > 5000
-        assert (tmp_path / "figures" / f"{stem}.pdf").read_bytes().startswith(b"%PDF")
+        assert not (tmp_path / "figures" / f"{stem}.pdf").exists()  # quick: no PDF (the full run writes it)
     nb = json.loads(out.read_text())
     for cell in nb["cells"]:
         for output in cell.get("outputs", []):

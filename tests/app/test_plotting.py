@@ -74,3 +74,26 @@ def test_rule_penalty_has_panel_letters_and_separate_value_and_marker():
         # the written mean and the worst-cell marker are at different x, so a zero never hides under a marker
         assert np.all(np.abs(np.array([v.xy[0] for v in value]) - marker_x) > 0.2)
     plt.close(fig)
+
+
+def test_save_writes_a_300_dpi_png_and_a_pdf_and_under_quick_a_draft_png_only(tmp_path, monkeypatch):
+    from PIL import Image
+
+    from evtms.core import paths
+
+    monkeypatch.delenv(paths.STAGING_ENV, raising=False)
+    monkeypatch.delenv(paths.QUICK_FIGURES_ENV, raising=False)
+    fig, ax = plt.subplots(figsize=(2.0, 1.5))
+    ax.plot([0, 1], [0, 1])
+    plotting.save(fig, tmp_path / "full", "f")
+    monkeypatch.setenv(paths.QUICK_FIGURES_ENV, "1")
+    plotting.save(fig, tmp_path / "quick", "f")
+    plt.close(fig)
+    assert (tmp_path / "full" / "f.pdf").read_bytes().startswith(b"%PDF")
+    assert sorted(p.name for p in (tmp_path / "quick").iterdir()) == ["f.png"]
+    widths = {}
+    for d in ("full", "quick"):
+        with Image.open(tmp_path / d / "f.png") as image:
+            widths[d] = image.width
+    # bbox_inches="tight" trims a few pixels, so the sizes scale with the resolution to within them
+    assert widths["full"] == pytest.approx(widths["quick"] * plotting.DPI / plotting.QUICK_DPI, abs=10)

@@ -13,7 +13,8 @@ import pytest
 
 from evtms.app import cli, reproduce
 from evtms.core import paths
-from evtms.app.reproduce import INJECTED_CELL_ID, NotebookError, _figures_parameter, normalize_executed, run_notebook
+from evtms.app.reproduce import (INJECTED_CELL_ID, NotebookError, _figures_parameter, _run_parallel, normalize_executed,
+                                 run_notebook)
 
 
 def run(*args, cwd=None):
@@ -80,6 +81,41 @@ def test_normalize_is_idempotent():
     normalize_executed(nb)
     assert nbformat.writes(nb) == first
     assert nb.cells[0]["id"] == INJECTED_CELL_ID and nb.metadata["papermill"] == {"parameters": {"quick": True}}
+
+
+def test_parallel_notebooks_install_theirs_and_stop_at_a_failure(tmp_path):
+    """Two kernels at once (quick): each notebook's copy and draft figure installed; a failure is one line,
+    the failed notebook leaves nothing and the others are stopped."""
+    figure = ("import matplotlib.pyplot as plt\nfrom evtms.app import plotting\n"
+              "plotting.save(plt.figure(figsize=(2, 2)), figures_dir, '{name}')")
+    books = [_notebook(tmp_path / f"9{i}_ok.ipynb", figure.format(name=f"fig{i}"), "print(quick)") for i in range(2)]
+    out = tmp_path / "out"
+    done = _run_parallel(books, out, quick=True, jobs=2)
+    assert sorted(p.name for p in done) == ["90_ok.ipynb", "91_ok.ipynb"]
+    for i, book in enumerate(books):
+        assert done[book] == out / "papermill_runs" / book.name and done[book].exists()
+        assert (out / "figures" / f"fig{i}.png").exists()
+        assert not (out / "figures" / f"fig{i}.pdf").exists()  # quick: a draft PNG only
+    bad = _notebook(tmp_path / "97_fails.ipynb", "raise RuntimeError('boom')")
+    with pytest.raises(NotebookError) as info:
+        _run_parallel([bad, books[0]], tmp_path / "out2", quick=True, jobs=2)
+    assert "\n" not in str(info.value) and "97_fails.ipynb" in str(info.value) and "boom" in str(info.value)
+    shutil.rmtree(Path(re.search(r"traceback in (\S+)$", str(info.value)).group(1)).parent)
+    assert not (tmp_path / "out2" / "papermill_runs" / "97_fails.ipynb").exists()
+
+
+def test_quick_outputs_never_go_to_the_committed_folders(monkeypatch):
+    monkeypatch.setattr(reproduce, "run_notebook", lambda *a, **k: pytest.fail("nothing should run"))
+    with pytest.raises(reproduce.ParameterError) as info:
+        reproduce.reproduce(quick=True, out=paths.REPO_ROOT)
+    assert "--out" in str(info.value) and "\n" not in str(info.value)
+    with pytest.raises(reproduce.ParameterError, match="--jobs"):
+        reproduce.reproduce(quick=True, jobs=0)
+    seen = []
+    monkeypatch.setattr(reproduce, "run_notebook", lambda path, out, quick=False: seen.append(out) or path)
+    reproduce.reproduce(quick=True, only=["00"], jobs=1)
+    assert seen == [paths.QUICK_OUT_DIR]
+    assert reproduce.default_jobs(False) == 1
 
 
 def test_committed_run_records_no_machine_path():
