@@ -24,12 +24,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import re
 import shutil
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -41,7 +39,7 @@ STATED = {
     "second process (loads the compiled code)": "README: 4-7 s at load 3-4",
     "evtms --version": "README: 2.6-3.0 s at load 3.7-4",
     "evtms optimize --whr S1 --t-amb -5": "README: 48-49 s at load 3.9-6.4",
-    "evtms reproduce --quick": "",
+    "evtms reproduce --quick": "README: 272-439 s at load 3.3-7.6; Makefile: 4.5-7.5 minutes at load 3-7.6",
     "evtms reproduce (make reproduce)": "README: about 2 min; Makefile: about 8 min",
     "install (make install)": "README: about 2 min; Makefile: typically 2 min",
     "make test": "README: about 5 min; Makefile: about 4 min",
