@@ -126,3 +126,19 @@ def test_tms_energy_beyond_the_soc_window_does_not_crash():
     assert s["depleted"] is True
     assert s["soc_final"] == pytest.approx(0.05)
     assert s["range_miles"] < s["range_no_tms_miles"]
+
+
+def test_fastsim_captures_no_backtraces_unless_asked():
+    """evtms.model sets RUST_LIB_BACKTRACE=0 when unset (FASTSim would otherwise capture a native backtrace for
+    each error value it handles within a drive when RUST_BACKTRACE is set) and keeps a value the user chose."""
+    import os
+    import subprocess
+    import sys
+
+    code = "import os, evtms.model; print(os.environ['RUST_LIB_BACKTRACE'])"
+    env = {k: v for k, v in os.environ.items() if k != "RUST_LIB_BACKTRACE"}
+    env["RUST_BACKTRACE"] = "1"
+    unset = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    chosen = subprocess.run([sys.executable, "-c", code], env={**env, "RUST_LIB_BACKTRACE": "1"},
+                            capture_output=True, text=True, check=True)
+    assert (unset.stdout.strip(), chosen.stdout.strip()) == ("0", "1")
