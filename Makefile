@@ -38,7 +38,7 @@ reproduce: $(STAMP)
 	@echo "[reproduce] every numbered notebook at the paper's budgets (about 8 minutes on two cores)"
 	$(VENV)/bin/evtms reproduce
 
-# small budgets, draft figures, two notebooks at once: 4.5-7.5 minutes on two cores shared with other work (load 3-7.6)
+# small budgets, draft figures, two notebooks at once: 4-7.5 minutes on two cores shared with other work (load 2-7.6)
 reproduce-quick: $(STAMP)
 	$(VENV)/bin/evtms reproduce --quick --out /tmp/evtms-quick
 

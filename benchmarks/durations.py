@@ -39,7 +39,7 @@ STATED = {
     "second process (loads the compiled code)": "README: 4-7 s at load 3-4",
     "evtms --version": "README: 2.6-3.0 s at load 3.7-4",
     "evtms optimize --whr S1 --t-amb -5": "README: 48-49 s at load 3.9-6.4",
-    "evtms reproduce --quick": "README: 272-439 s at load 3.3-7.6; Makefile: 4.5-7.5 minutes at load 3-7.6",
+    "evtms reproduce --quick": "README: 251-439 s at load 2.0-7.6; Makefile: 4-7.5 minutes at load 2-7.6",
     "evtms reproduce (make reproduce)": "README: about 2 min; Makefile: about 8 min",
     "install (make install)": "README: about 2 min; Makefile: typically 2 min",
     "make test": "README: about 5 min; Makefile: about 4 min",
