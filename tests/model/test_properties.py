@@ -52,7 +52,7 @@ def valid_scenarios(draw):
     cycle = draw(st.sampled_from(["udds", "hwfet", "parked"]))  # the first is the one shrinking goes to
     fields["cycle"] = cycle
     if cycle == "parked":
-        fields["duration_seconds"] = draw(st.floats(1.0, 1800.0))
+        fields["duration_seconds"] = float(draw(st.integers(1, 1800)))  # whole seconds: the time step is 1 s
     else:
         fields["repeats"] = 1
     if whr != "S0" and evtms.Scenario(**fields).thermal_management_on:
