@@ -28,17 +28,17 @@ $(STAMP): $(PY) requirements.lock pyproject.toml
 install: $(STAMP)
 
 test: $(STAMP)
-	@echo "[test] pytest, including every notebook in quick mode (about 15 minutes on two quiet cores, 25-35 under load)"
+	@echo "[test] pytest, including every notebook in quick mode (19 minutes on two quiet cores, 25-35 under load)"
 	$(PY) -m pytest -q
 
 test-fast: $(STAMP)
 	$(PY) -m pytest -q -m "not slow"
 
 reproduce: $(STAMP)
-	@echo "[reproduce] every numbered notebook at the paper's budgets (about 8 minutes on two cores)"
+	@echo "[reproduce] every numbered notebook at the paper's budgets (about 25-35 minutes on two cores shared with other work)"
 	$(VENV)/bin/evtms reproduce
 
-# small budgets, draft figures, two notebooks at once: 4-7.5 minutes on two cores shared with other work (load 2-7.6)
+# small budgets, draft figures, two notebooks at once: 157 s on two quiet cores, 4-7.5 minutes shared with other work
 reproduce-quick: $(STAMP)
 	$(VENV)/bin/evtms reproduce --quick --out /tmp/evtms-quick
 

@@ -37,12 +37,12 @@ import _measure  # noqa: E402  (the benchmarks' own helpers, next to this file)
 STATED = {
     "first process (compile, trace, table)": "README: 103 s at load 2-3.6",
     "second process (loads the compiled code)": "README: 4-7 s at load 3-4",
-    "evtms --version": "README: 2.6-3.0 s at load 3.7-4",
+    "evtms --version": "README: 0.16 s at load 1.0",
     "evtms optimize --whr S1 --t-amb -5": "README: 48-49 s at load 3.9-6.4",
-    "evtms reproduce --quick": "README: 251-439 s at load 2.0-7.6; Makefile: 4-7.5 minutes at load 2-7.6",
-    "evtms reproduce (make reproduce)": "README: about 2 min; Makefile: about 8 min",
-    "install (make install)": "README: about 2 min; Makefile: typically 2 min",
-    "make test": "README: about 5 min; Makefile: about 4 min",
+    "evtms reproduce --quick": "README: 157 s on two quiet cores, 251-439 s at load 2.0-7.6; Makefile: the same",
+    "evtms reproduce (make reproduce)": "README and Makefile: about 25-35 min at load 2-5",
+    "install (make install)": "README: 2.4 min on a fresh clone; Makefile: typically 2 minutes",
+    "make test": "README: 19 min (21.6 min with the install) on two quiet cores; Makefile: 19 min quiet, 25-35 loaded",
 }
 
 
