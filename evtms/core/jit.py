@@ -44,8 +44,10 @@ numba never writes next to the sources (``__pycache__``).
 """
 from __future__ import annotations
 
+import ast
 import atexit
 import contextlib
+import functools
 import errno
 import hashlib
 import os
@@ -67,6 +69,7 @@ from evtms.core.limits import GIBIBYTE, ensure_address_space
 from evtms.core.paths import PACKAGE_DIR, xdg_dir
 
 __all__ = ["njit", "compiled_overload", "cache_dir", "configured_cache_dir", "SOURCE_HASH", "COMPILE_KEY",
+           "import_closure", "closure_hash",
            "numba_cache_dir", "cache_info", "clear_cache"]
 
 #: Variable naming the cache folder (also set for child processes when a private temporary one is in use).
@@ -194,6 +197,48 @@ def _source_hash(root: pathlib.Path = PACKAGE_DIR) -> str:
 
 #: Hash of evtms's source files (and the numba version): part of the key of every on-disk cache.
 SOURCE_HASH = _source_hash()
+
+
+def _module_file(module: str) -> pathlib.Path | None:
+    rel = pathlib.Path(*module.split(".")[1:])
+    for path in (PACKAGE_DIR / rel).with_suffix(".py"), PACKAGE_DIR / rel / "__init__.py":
+        if path.is_file():
+            return path
+    return None
+
+
+def import_closure(module: str) -> list[str]:
+    """``module`` and every evtms module it reaches through its evtms imports (transitively, with the
+    packages they sit in), sorted: the sources whose code can enter what ``module`` computes."""
+    seen: set[str] = set()
+    todo = [module]
+    while todo:
+        name = todo.pop()
+        if name in seen or _module_file(name) is None:
+            continue
+        seen.add(name)
+        parts = name.split(".")
+        todo.extend(".".join(parts[:k]) for k in range(1, len(parts)))  # the packages run their __init__
+        tree = ast.parse(_module_file(name).read_bytes())
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and node.module and node.module.split(".")[0] == "evtms":
+                todo.append(node.module)
+                todo.extend(f"{node.module}.{a.name}" for a in node.names)  # a module imported from a package
+            elif isinstance(node, ast.Import):
+                todo.extend(a.name for a in node.names if a.name.split(".")[0] == "evtms")
+    return sorted(seen)
+
+
+@functools.lru_cache(maxsize=None)
+def closure_hash(module: str) -> str:
+    """Hash of the source files of :func:`import_closure` ``(module)`` (paths inside the package and bytes):
+    the key of a cache of what ``module`` computes, which an edit elsewhere in the package leaves valid."""
+    h = hashlib.sha256()
+    for name in import_closure(module):
+        path = _module_file(name)
+        h.update(path.relative_to(PACKAGE_DIR).as_posix().encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()[:16]
 
 
 def _cpu() -> str:

@@ -20,7 +20,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from evtms.core.jit import SOURCE_HASH, cache_dir
+from evtms.core.jit import cache_dir, closure_hash
 from evtms.core.parameters import ParameterError
 from evtms.model.cycles import cycle_file_digest
 from evtms.model.powertrain import METERS_PER_MILE, DriveTrace, drive_trace, range_meters, road_load_conditions
@@ -110,9 +110,10 @@ def trace_for(scenario: Scenario, *, temp_tyre_celsius: float | None = None,
     tyres at the ambient, :func:`evtms.model.powertrain.road_load_conditions`).
     It is stored in ``<cache_dir()>/traces`` under a key made of the vehicle
     (its name, or the content hash of its YAML file), the cycle (and the content hash of its data file), repeats,
-    duration, air density and rolling-resistance factor, the FASTSim version
-    and the hash of evtms's sources, so a later process neither runs nor
-    imports FASTSim for it.
+    duration, air density and rolling-resistance factor, the pack energy, the FASTSim version
+    and the hash of the evtms sources the powertrain reaches through its imports
+    (:func:`evtms.core.jit.closure_hash`; an edit of the thermal model keeps the traces), so a
+    later process neither runs nor imports FASTSim for it.
 
     Parameters
     ----------
@@ -146,7 +147,7 @@ _TRACE_FLOATS = ("energy_capacity_joules", "soc_min", "soc_max", "battery_effici
 def _cached_trace(vehicle: str, ident: str, cycle: str, repeats: int, duration: float | None, density: float,
                   factor_rr: float, energy: float) -> DriveTrace:
     key = (f"{ident}|{cycle}|{cycle_file_digest(cycle)}|{repeats}|{duration}|{density!r}|{factor_rr!r}|{energy!r}|"
-           f"fastsim{_version('fastsim')}|{SOURCE_HASH}")
+           f"fastsim{_version('fastsim')}|{closure_hash('evtms.model.powertrain')}")
     file = cache_dir() / "traces" / f"{hashlib.sha256(key.encode()).hexdigest()[:24]}.npz"
     try:
         with open(file, "rb") as fh, np.load(fh) as z:  # our handle: closed also when np.load fails

@@ -51,6 +51,43 @@ def test_trace_cache_key_covers_the_cycle_file(monkeypatch, tmp_path):
     assert len(list((tmp_path / "traces").glob("*.npz"))) == 2
 
 
+def test_trace_cache_key_covers_the_powertrain_sources_and_no_others(monkeypatch, tmp_path):
+    """The trace key hashes the sources the powertrain reaches through its imports: an edit there is a new
+    trace, an edit to the thermal model (cosim, the cabin, the heat pump) keeps the cached traces."""
+    import shutil
+
+    from evtms.core import jit
+    from evtms.model import simulation
+
+    closure = jit.import_closure("evtms.model.powertrain")
+    for name in ("evtms.model.powertrain", "evtms.model.cycles", "evtms.components.road",
+                 "evtms.components.battery", "evtms.core.parameters", "evtms.model"):
+        assert name in closure
+    for name in ("evtms.model.cosim", "evtms.components.cabin", "evtms.components.heat_pump",
+                 "evtms.model.simulation", "evtms.studies.optimize"):
+        assert name not in closure
+    copy = tmp_path / "evtms"
+    shutil.copytree(jit.PACKAGE_DIR, copy, ignore=shutil.ignore_patterns("__pycache__", "data"))
+    monkeypatch.setattr(jit, "PACKAGE_DIR", copy)
+    hashes = []
+    for edited in (None, "model/cosim.py", "components/cabin.py", "model/powertrain.py", "components/road.py"):
+        if edited:
+            with open(copy / edited, "a", encoding="utf-8") as f:
+                f.write("\n# edited\n")
+        jit.closure_hash.cache_clear()
+        hashes.append(jit.closure_hash("evtms.model.powertrain"))
+    jit.closure_hash.cache_clear()
+    assert hashes[0] == hashes[1] == hashes[2] and len({hashes[2], hashes[3], hashes[4]}) == 3
+    monkeypatch.undo()
+    jit.closure_hash.cache_clear()
+    monkeypatch.setattr(simulation, "cache_dir", lambda: tmp_path)
+    args = ("model3-sr", "model3-sr", "udds", 1, None, 1.2, 1.0, 216e6)
+    simulation._cached_trace.__wrapped__(*args)
+    monkeypatch.setattr(simulation, "closure_hash", lambda module: "other sources")
+    simulation._cached_trace.__wrapped__(*args)
+    assert len(list((tmp_path / "traces").glob("*.npz"))) == 2
+
+
 @pytest.mark.parametrize("content", [b"", b"PK\x03\x04 cut", b"\x93NUMPY garbage"], ids=["empty", "truncated", "garbage"])
 def test_corrupt_trace_cache_entry_is_rebuilt(monkeypatch, tmp_path, content):
     """An empty, truncated or corrupt cached trace (power loss, disk full) is rebuilt, not a crash."""
