@@ -255,3 +255,16 @@ def test_a_batch_reproduces_rows_of_the_stored_campaigns(method):
     assert [r["index"] for r in rows] == [0, 1, 2, 3]
     got = np.array([[r[k] for k in gsa.OUTPUTS] for r in rows])
     np.testing.assert_allclose(got, results.loc[range(4), list(gsa.OUTPUTS)].to_numpy(), rtol=1e-9, atol=1e-9)
+
+
+def test_a_gsa_campaign_on_dask_stores_the_rows_of_the_serial_one(tmp_path):
+    """The same Monte Carlo campaign on a local Dask cluster and in this process: the same rows, in the
+    same file format (each point's runs batched per worker)."""
+    inputs = uncertainty.uncertain_inputs()[:2]
+    tables = {}
+    for backend in ("serial", "dask"):
+        out = gsa.run_campaign("mc", tmp_path / backend, size=4, seed=11, inputs=inputs, backend=backend,
+                               workers=2, chunk=4)
+        tables[backend] = pd.read_csv(out / "results.csv").sort_values("index").reset_index(drop=True)
+    assert len(tables["serial"]) == 4 and list(tables["dask"].columns) == list(tables["serial"].columns)
+    pd.testing.assert_frame_equal(tables["dask"], tables["serial"], rtol=1e-9, atol=0.0)
