@@ -33,22 +33,28 @@ def test_parked_and_unknown():
         cycle_speed_meters_per_second("nedc")
 
 
+def _changed_key_writes_a_new_trace(monkeypatch, tmp_path, cycle: str, part: str, changed) -> None:
+    """One trace cached; with ``simulation.<part>`` replaced by ``changed``, the same drive is cached again."""
+    from evtms.model import simulation
+
+    monkeypatch.setattr(simulation, "cache_dir", lambda: tmp_path)
+    args = ("model3-sr", "model3-sr", cycle, 1, None, 1.2, 1.0, 216e6)
+    simulation._cached_trace.__wrapped__(*args)
+    monkeypatch.setattr(simulation, part, changed)
+    simulation._cached_trace.__wrapped__(*args)
+    assert len(list((tmp_path / "traces").glob("*.npz"))) == 2
+
+
 def test_trace_cache_key_covers_the_cycle_file(monkeypatch, tmp_path):
     """A changed WLTC data file is a different drive: the on-disk trace cache key holds the file's content hash."""
     import hashlib
 
     from evtms.core.paths import data_file
-    from evtms.model import simulation
     from evtms.model.cycles import cycle_file_digest
 
     assert cycle_file_digest("wltc3b") == hashlib.sha256(data_file("wltc_class3b.csv").read_bytes()).hexdigest()
     assert cycle_file_digest("udds") == ""  # FASTSim's cycles: the FASTSim version is in the key
-    monkeypatch.setattr(simulation, "cache_dir", lambda: tmp_path)
-    args = ("model3-sr", "model3-sr", "wltc3b", 1, None, 1.2, 1.0, 216e6)
-    simulation._cached_trace.__wrapped__(*args)
-    monkeypatch.setattr(simulation, "cycle_file_digest", lambda cycle: "another file")
-    simulation._cached_trace.__wrapped__(*args)
-    assert len(list((tmp_path / "traces").glob("*.npz"))) == 2
+    _changed_key_writes_a_new_trace(monkeypatch, tmp_path, "wltc3b", "cycle_file_digest", lambda cycle: "another file")
 
 
 def test_trace_cache_key_covers_the_powertrain_sources_and_no_others(monkeypatch, tmp_path):
@@ -57,7 +63,6 @@ def test_trace_cache_key_covers_the_powertrain_sources_and_no_others(monkeypatch
     import shutil
 
     from evtms.core import jit
-    from evtms.model import simulation
 
     closure = jit.import_closure("evtms.model.powertrain")
     for name in ("evtms.model.powertrain", "evtms.model.cycles", "evtms.components.road",
@@ -80,12 +85,7 @@ def test_trace_cache_key_covers_the_powertrain_sources_and_no_others(monkeypatch
     assert hashes[0] == hashes[1] == hashes[2] and len({hashes[2], hashes[3], hashes[4]}) == 3
     monkeypatch.undo()
     jit.closure_hash.cache_clear()
-    monkeypatch.setattr(simulation, "cache_dir", lambda: tmp_path)
-    args = ("model3-sr", "model3-sr", "udds", 1, None, 1.2, 1.0, 216e6)
-    simulation._cached_trace.__wrapped__(*args)
-    monkeypatch.setattr(simulation, "closure_hash", lambda module: "other sources")
-    simulation._cached_trace.__wrapped__(*args)
-    assert len(list((tmp_path / "traces").glob("*.npz"))) == 2
+    _changed_key_writes_a_new_trace(monkeypatch, tmp_path, "udds", "closure_hash", lambda module: "other sources")
 
 
 @pytest.mark.parametrize("content", [b"", b"PK\x03\x04 cut", b"\x93NUMPY garbage"], ids=["empty", "truncated", "garbage"])
