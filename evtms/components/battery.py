@@ -76,6 +76,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from evtms.core.interpolation import interp_linear
 from evtms.core.jit import njit
 from evtms.components.control import hysteresis, pid_update
 from evtms.components.fluids import FluidParameters, effectiveness
@@ -422,14 +423,14 @@ def battery_heat_generation_watts(current_cell_amps, resistance_cell_ohms, temp_
 @njit
 def cell_open_circuit_volts(soc, const):
     """Open-circuit voltage of a cell at a state of charge (:data:`OCV_CELL_TABLE`), V."""
-    return np.interp(soc, const.ocv_soc, const.ocv_volts)
+    return interp_linear(soc, const.ocv_soc, const.ocv_volts)
 
 
 @njit
 def cell_resistance_ohms(temp_battery_k, soc, const):
     """Cell resistance ``R_25 exp(E_a/R_g (1/T - 1/T_25)) f(SOC)``, ohm (Arrhenius; :data:`RESISTANCE_SOC_FACTOR_TABLE`)."""
     arrhenius = math.exp(const.activation_temperature * (1.0 / temp_battery_k - 1.0 / TEMP_RESISTANCE_REFERENCE_KELVIN))
-    return const.resistance_cell * arrhenius * np.interp(soc, const.resistance_soc, const.resistance_factor)
+    return const.resistance_cell * arrhenius * interp_linear(soc, const.resistance_soc, const.resistance_factor)
 
 
 class BatteryElectrical(NamedTuple):

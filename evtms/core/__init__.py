@@ -8,6 +8,7 @@ __all__ = [
     "paths",       # where packaged data, notebooks, figures and user outputs live
     "limits",      # the process limits a run needs (open files, address space), checked before the work
     "jit",         # the one numba compilation setting and the on-disk cache folders
+    "interpolation",  # linear table interpolation for compiled code, numpy.interp's result without allocating
     "paper",       # every number the paper states, once, with its place in the paper
     "campaign",    # campaign files: append-only CSV log under an exclusive lock, files replaced whole
 ]

@@ -64,12 +64,13 @@ import numba
 import numba.core.caching
 import numba.extending
 import numpy
+from numba.core import cgutils, types
 
 from evtms.core.limits import GIBIBYTE, ensure_address_space
 from evtms.core.paths import PACKAGE_DIR, xdg_dir
 
 __all__ = ["njit", "compiled_overload", "cache_dir", "configured_cache_dir", "SOURCE_HASH", "COMPILE_KEY",
-           "import_closure", "closure_hash",
+           "import_closure", "closure_hash", "borrowed",
            "numba_cache_dir", "cache_info", "clear_cache"]
 
 #: Variable naming the cache folder (also set for child processes when a private temporary one is in use).
@@ -467,6 +468,36 @@ def compiled_overload(python_fn):
     argument types and returns the implementation compiled code calls for them (static dispatch by type),
     inlined into its callers (whose cached code contains it)."""
     return numba.extending.overload(python_fn, jit_options=dict(_OPTIONS), inline="always")
+
+
+def _without_reference_counts(context, builder, ty, value):
+    """``value`` of type ``ty`` with every array member's owner (meminfo and parent object) set to null."""
+    if isinstance(ty, types.Array):
+        ary = context.make_array(ty)(context, builder, value=value)
+        ary.meminfo = cgutils.get_null_value(ary.meminfo.type)
+        ary.parent = cgutils.get_null_value(ary.parent.type)
+        return ary._getvalue()
+    if isinstance(ty, types.BaseTuple):
+        for k, member in enumerate(ty.types):
+            item = _without_reference_counts(context, builder, member, builder.extract_value(value, k))
+            value = builder.insert_value(value, item, k)
+    return value
+
+
+@numba.extending.intrinsic
+def borrowed(typingctx, value):
+    """``value`` (an array, or a tuple or named tuple holding arrays, nested) with its arrays as borrowed views.
+
+    Compiled code counts references to every array it passes to a function that is not inlined: an atomic
+    increment and decrement of the array's owner per array and call.  A borrowed view has no owner, so those
+    counts cost a null test.  The views share the arrays' data and are valid while the arrays they borrow
+    from are alive: use them only within the call that received ``value`` (they must not be returned or
+    stored).  The type is unchanged, so callers compile the same code for either.
+    """
+    def codegen(context, builder, signature, args):
+        return _without_reference_counts(context, builder, signature.args[0], args[0])
+
+    return value(value), codegen
 
 
 # --------------------------------------------------------------------------------------------- evtms cache

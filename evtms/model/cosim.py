@@ -48,7 +48,7 @@ from typing import Any, Callable, NamedTuple
 
 import numpy as np
 
-from evtms.core.jit import njit
+from evtms.core.jit import borrowed, njit
 from evtms.components.battery import (BatteryConstants, BatteryParameters, PackParameters, battery_coolant_command,
                                       battery_electrical, battery_step, coolant_loop_step)
 from evtms.components.cabin import (CabinConstants, CabinParameters, cabin_climate_command, cabin_step,
@@ -377,6 +377,7 @@ def _loop(drive, conditions, consts, out):
     out : numpy.ndarray
         ``(len(COLUMNS), steps)``.
     """
+    drive, consts = borrowed(drive), borrowed(consts)  # their arrays outlive the call: no reference counts
     cc, bc, mc, ctl, circuit = consts.cabin, consts.battery, consts.motor, consts.control, consts.circuit
     hac = consts.humid_air
     hpc = circuit.heat_pump
@@ -642,6 +643,7 @@ def passive_battery_run(drive, conditions, bc):
     numpy.ndarray
         ``(2, steps)``: state of charge and chemical power (W) per step.
     """
+    drive, bc = borrowed(drive), borrowed(bc)
     time_s = drive.time_seconds
     n = time_s.shape[0]
     out = np.empty((2, n))

@@ -1,0 +1,70 @@
+"""interp_linear: numpy.interp's value for one float, bit for bit; borrowed arrays: the same data, no owner."""
+import math
+from typing import NamedTuple
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from evtms.components.battery import OCV_CELL_TABLE, RESISTANCE_SOC_FACTOR_TABLE
+from evtms.core.interpolation import interp_linear
+from evtms.core.jit import borrowed, njit
+
+TABLES = {"ocv": OCV_CELL_TABLE, "resistance factor": RESISTANCE_SOC_FACTOR_TABLE}
+
+
+def _same(a: float, b: float) -> bool:
+    return (math.isnan(a) and math.isnan(b)) or a == b
+
+
+@pytest.mark.parametrize("name", TABLES)
+def test_the_battery_tables_at_every_point_midpoint_and_outside(name):
+    xp = np.array([x for x, _ in TABLES[name]])
+    fp = np.array([y for _, y in TABLES[name]])
+    xs = np.concatenate([xp, (xp[1:] + xp[:-1]) / 2, [-1.0, -1e-12, 1.0 + 1e-12, 2.0, np.nextafter(1.0, 0.0)]])
+    for x in xs:
+        assert _same(interp_linear(float(x), xp, fp), float(np.interp(x, xp, fp))), x
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.floats(-1e6, 1e6, allow_nan=False), min_size=1, max_size=12, unique=True),
+       st.lists(st.floats(-1e6, 1e6, allow_nan=False), min_size=12, max_size=12),
+       st.one_of(st.floats(-2e6, 2e6, allow_nan=False), st.just(math.nan)))
+def test_any_increasing_table_and_point_gives_numpys_value(xs, ys, x):
+    xp = np.array(sorted(xs))
+    fp = np.array(ys[: len(xp)])
+    assert _same(interp_linear(x, xp, fp), float(np.interp(x, xp, fp)))
+
+
+def test_a_point_of_the_table_gives_its_value_even_next_to_an_infinite_one():
+    xp, fp = np.array([0.0, 1.0, 2.0]), np.array([1.0, np.inf, 3.0])
+    for x in (0.0, 0.5, 1.0, 1.5, 2.0):
+        assert _same(interp_linear(x, xp, fp), float(np.interp(x, xp, fp))), x
+
+
+class _Inner(NamedTuple):
+    scale: float
+    values: np.ndarray
+
+
+class _Outer(NamedTuple):
+    inner: _Inner
+    offsets: np.ndarray
+    count: int
+
+
+@njit(cache=False)
+def _weighted(o):
+    b = borrowed(o)
+    total = 0.0
+    for k in range(b.inner.values.shape[0]):
+        total += b.inner.scale * b.inner.values[k] + b.offsets[k]
+    b.offsets[0] = -1.0  # the view writes into the borrowed array
+    return total + b.count
+
+
+def test_borrowed_views_read_and_write_the_arrays_they_borrow_and_keep_the_other_members():
+    values, offsets = np.arange(5.0), np.ones(5)
+    o = _Outer(_Inner(2.0, values), offsets, 3)
+    assert _weighted(o) == 2.0 * values.sum() + 5.0 + 3
+    assert offsets[0] == -1.0 and offsets[1] == 1.0
