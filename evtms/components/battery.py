@@ -420,13 +420,13 @@ def battery_heat_generation_watts(current_cell_amps, resistance_cell_ohms, temp_
     return const.number_cells * i * (i * resistance_cell_ohms - temp_battery_k * const.entropy_coefficient)
 
 
-@njit
+@njit(reference_counts=False)
 def cell_open_circuit_volts(soc, const):
     """Open-circuit voltage of a cell at a state of charge (:data:`OCV_CELL_TABLE`), V."""
     return interp_linear(soc, const.ocv_soc, const.ocv_volts)
 
 
-@njit
+@njit(reference_counts=False)
 def cell_resistance_ohms(temp_battery_k, soc, const):
     """Cell resistance ``R_25 exp(E_a/R_g (1/T - 1/T_25)) f(SOC)``, ohm (Arrhenius; :data:`RESISTANCE_SOC_FACTOR_TABLE`)."""
     arrhenius = math.exp(const.activation_temperature * (1.0 / temp_battery_k - 1.0 / TEMP_RESISTANCE_REFERENCE_KELVIN))
@@ -449,7 +449,7 @@ class BatteryElectrical(NamedTuple):
     pwr_discharge_max_watts: float  # discharge limit at the terminals
 
 
-@njit
+@njit(reference_counts=False)
 def battery_electrical(pwr_demand_watts, temp_battery_k, soc, const):
     """The pack as an equivalent circuit for one step: current, losses and power limits.
 
@@ -691,7 +691,7 @@ class CoolantCommand(NamedTuple):
     temp_coolant_return_k: float  # coolant entering the chiller
 
 
-@njit
+@njit(reference_counts=False)
 def battery_coolant_command(ptc_on, chiller_on, cabin_heating, temp_battery_k, temp_loop_k, pid_state, dt_s, ctl,
                             const):
     """The pack's thermal control for one step: PTC heater, chiller or pump overrun.

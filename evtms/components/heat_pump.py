@@ -908,7 +908,7 @@ def _source_heat(prob, t):
     return qa, qm
 
 
-@njit
+@njit(reference_counts=False)
 def _source_temperature(prob, q_need):
     """Saturation temperature at which the evaporator side of ``prob`` supplies ``q_need``.
 
@@ -969,7 +969,7 @@ def _source_temperature(prob, q_need):
     return t_hi - (q_need - q_hi) / k_air
 
 
-@njit
+@njit(reference_counts=False)
 def _heating_core(q, prob, circuit):
     """Steady heating cycle for supply heat ``q`` (W) of :class:`HeatingProblem` ``prob``.
 
@@ -1031,7 +1031,7 @@ def _heating_core(q, prob, circuit):
                          q_evap_battery_watts=0.0, feasible=feasible, temp_discharge_celsius=t_dis)
 
 
-@njit
+@njit(reference_counts=False)
 def _cooling_core(s, prob, circuit):
     """Steady cooling cycle of :class:`CoolingProblem` ``prob`` with both duties scaled by ``s``.
 
@@ -1121,7 +1121,7 @@ def _cycle_compiled(duty, prob, circuit):
     return None
 
 
-@njit
+@njit(reference_counts=False)
 def _reduce(q_req, prob, circuit, sol_req, q0):
     """Largest feasible duty below ``q_req``.
 
@@ -1226,7 +1226,7 @@ def _warm(guess):
     return guess.pwr_compressor_watts, guess.speed_rpm
 
 
-@njit
+@njit(reference_counts=False)
 def heating_state(request, guess, speed_limit_rpm, circuit):
     """Compiled heating step (no argument validation): see :func:`heating_step`.
 
@@ -1325,7 +1325,7 @@ def heating_state(request, guess, speed_limit_rpm, circuit):
         time_in_state_seconds=math.inf, energy_banked_joules=0.0, q_cycling_loss_watts=0.0, cycling=0.0)
 
 
-@njit
+@njit(reference_counts=False)
 def cooling_state(request, guess, speed_limit_rpm, circuit):
     """Compiled cooling step (no argument validation): see :func:`cooling_step`.
 
@@ -1652,7 +1652,7 @@ class ThermalSystemStep(NamedTuple):
     q_cabin_credited_watts: float  # q_cabin_watts plus the banked heat of on/off cycling that covers this step
 
 
-@njit
+@njit(reference_counts=False)
 def thermal_system_step(request, previous, dt_s, circuit, pwr_backup_heater_rated_watts):
     """The heat pump, the chiller and the cabin backup heater for one step (Eqs. 21-26).
 
@@ -1988,7 +1988,7 @@ class ConditioningPower(NamedTuple):
     limited: bool  # the heat pump cannot deliver the whole duty at full speed (the power is the one it reaches)
 
 
-@njit
+@njit(reference_counts=False)
 def conditioning_power_estimate(q_cabin_watts, temp_cabin_celsius, mass_flow_supply_heat_pump_kgps,
                                 mass_flow_supply_ventilation_kgps, temp_amb_celsius, mass_flow_outdoor_air_kgps,
                                 mass_flow_outdoor_fan_kgps, circuit):

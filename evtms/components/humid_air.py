@@ -399,7 +399,7 @@ def _enthalpy_condensate(temp_celsius, const):
     return const.specific_heat_water * temp_celsius
 
 
-@njit
+@njit(reference_counts=False)
 def _temp_saturated_at_enthalpy_celsius(enthalpy_joules_per_kilogram, temp_start_celsius, pressure_pascals, const):
     """Temperature of saturated air of enthalpy h, °C (Newton's method from a state below it, to 1e-9 K)."""
     t = temp_start_celsius
@@ -431,7 +431,7 @@ class EvaporatorAir(NamedTuple):
     q_coil_watts: float  # heat to the refrigerant: sensible + latent - condensate enthalpy flow
 
 
-@njit
+@njit(reference_counts=False)
 def evaporator_dehumidification(temp_in_celsius, humidity_ratio_in, temp_surface_celsius,
                                 mass_flow_air_kilograms_per_second, bypass_factor, pressure_pascals, const):
     """Air leaving a cooling coil by the bypass-factor / apparatus-dew-point model.
@@ -669,7 +669,7 @@ def frost_conductance_factor(mass_frost_kilograms, ua_clean_watts_per_kelvin, co
                   / (const.density_frost * const.conductivity_frost * area * area))
 
 
-@njit
+@njit(reference_counts=False)
 def outdoor_coil_frost(temp_air_celsius, humidity_ratio_air, temp_surface_celsius, mass_flow_air_kilograms_per_second,
                        mass_frost_kilograms, ua_clean_watts_per_kelvin, pressure_pascals, dt_seconds, const):
     """Frost on the outdoor heat exchanger in heating (it is the evaporator) and its defrost cycle.

@@ -12,7 +12,7 @@ from evtms.core.jit import njit
 __all__ = ["interp_linear"]
 
 
-@njit
+@njit(reference_counts=False)
 def interp_linear(x, xp, fp):
     """``numpy.interp(x, xp, fp)`` for a float ``x`` and strictly increasing ``xp`` (same length as ``fp``).
 

@@ -449,10 +449,19 @@ class _ContentCache(numba.core.caching.FunctionCache):
 _OPTIONS: dict = {"error_model": "numpy"}
 
 
-def njit(fn=None, **kw):
-    """``numba.njit`` with evtms's content-keyed on-disk cache (decorator, with or without arguments)."""
+def njit(fn=None, *, reference_counts: bool = True, **kw):
+    """``numba.njit`` with evtms's content-keyed on-disk cache (decorator, with or without arguments).
+
+    ``reference_counts=False`` compiles the function without numba's runtime: it counts no references to
+    the arrays it receives (they are borrowed from its caller for the call) and may neither allocate nor
+    return an array (numba then refuses to compile it).  For the small functions of the time loop that
+    are called, not inlined, once or more per step: each call otherwise increments and decrements the
+    owner of every array among its arguments (the refrigerant and battery tables).
+    """
     cache = kw.pop("cache", True)
     opts = {**_OPTIONS, **kw}
+    if not reference_counts:
+        opts["_nrt"] = False
 
     def decorate(f):
         dispatcher = numba.njit(**opts)(f)
