@@ -377,7 +377,8 @@ def _loop(drive, conditions, consts, out):
     out : numpy.ndarray
         ``(len(COLUMNS), steps)``.
     """
-    drive, consts = borrowed(drive), borrowed(consts)  # their arrays outlive the call: no reference counts
+    # the arrays of the arguments outlive the call: views of them without reference counts
+    drive, consts, out = borrowed(drive), borrowed(consts), borrowed(out)
     cc, bc, mc, ctl, circuit = consts.cabin, consts.battery, consts.motor, consts.control, consts.circuit
     hac = consts.humid_air
     hpc = circuit.heat_pump
