@@ -184,6 +184,7 @@ class ThermalResult:
     timeseries: dict[str, np.ndarray]
     soc_no_tms: np.ndarray  # the same drive without thermal management (passive_battery_run)
     pwr_battery_chemical_no_tms_watts: np.ndarray
+    integrals: dict[str, float] = dataclasses.field(default_factory=dict)  # time integral of each column (J for W)
 
 
 class ThermalConstants(NamedTuple):
@@ -752,11 +753,16 @@ def run(trace, scenario, thermal: ThermalConfig | dict | None = None, *, weather
     _loop(drive, conditions, consts, out)
     ts = dict(zip(COLUMNS, out))
     integral = dict(zip(COLUMNS, time_integrals(out, time_s).tolist()))
+    ctl = cfg.control
+    red = np.empty(_N_REDUCTIONS)
+    _reductions(out, time_s, ctl.temp_cabin_setpoint_celsius, ctl.temp_cabin_comfort_band_kelvin,
+                ctl.time_comfort_grace_seconds, ctl.temp_battery_window_min_celsius,
+                ctl.temp_battery_window_max_celsius, red)
+    summary = summary_from_reductions(dict(zip(REDUCTIONS, red.tolist())), integral, time_s,
+                                      scenario.thermal_management_on, conditions.humid_air)
     passive = passive_battery_run(drive, conditions, consts.battery)
-    return ThermalResult(pwr_tms_watts=ts["pwr_tms_watts"],
-                         summary=_summary(ts, integral, time_s, cfg.control, scenario.thermal_management_on,
-                                          conditions.humid_air), timeseries=ts,
-                         soc_no_tms=passive[0], pwr_battery_chemical_no_tms_watts=passive[1])
+    return ThermalResult(pwr_tms_watts=ts["pwr_tms_watts"], summary=summary, timeseries=ts,
+                         soc_no_tms=passive[0], pwr_battery_chemical_no_tms_watts=passive[1], integrals=integral)
 
 
 def prepare(trace, scenario, cfg: ThermalConfig, *, weather: dict | None = None, initial: InitialState | None = None,
@@ -887,7 +893,8 @@ _N_REDUCTIONS = len(REDUCTIONS)
 
 
 def _reductions_numpy(ts: dict[str, np.ndarray], time_s, ctl: ControlParameters) -> dict[str, float]:
-    """:data:`REDUCTIONS` of one run's time series (NumPy; :func:`_reductions` is the compiled twin)."""
+    """:data:`REDUCTIONS` of one run's time series in NumPy: the reference the compiled :func:`_reductions`
+    (which :func:`run` and :func:`run_many` use) is tested against."""
     dt = np.diff(time_s, prepend=time_s[0])
     cab = ts["temp_cabin_celsius"]
     bat = ts["temp_battery_celsius"]
@@ -978,11 +985,6 @@ def _reductions(out, time_s, setpoint_celsius, band_kelvin, grace_seconds, windo
     red[5] = mot_max
     red[6] = float(near)
     red[10] /= 3600.0
-
-
-def _summary(ts: dict[str, np.ndarray], integral: dict[str, float], time_s, ctl: ControlParameters,
-             active: bool, humid: bool = False) -> dict[str, Any]:
-    return summary_from_reductions(_reductions_numpy(ts, time_s, ctl), integral, time_s, active, humid)
 
 
 def summary_from_reductions(red: dict[str, float], integral: dict[str, float], time_s, active: bool,

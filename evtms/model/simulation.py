@@ -241,9 +241,8 @@ def simulate(scenario: Scenario, *, thermal: Any = None) -> SimulationResult:
     config, tset, warning, trace = _setup(scenario, thermal)
     th = cosim.run(trace, scenario, config)
     ts = th.timeseries
-    pwr_tms = th.pwr_tms_watts
-    e_trac, e_tms, e_chem = cosim.time_integrals(
-        np.vstack((trace.pwr_battery_watts, pwr_tms, ts["pwr_battery_chemical_watts"])), trace.time_seconds)
+    e_trac = cosim.time_integrals(trace.pwr_battery_watts[None, :], trace.time_seconds)[0]
+    e_tms, e_chem = th.integrals["pwr_tms_watts"], th.integrals["pwr_battery_chemical_watts"]
     soc = ts["soc"]
     # the drive empties the battery where the state of charge reaches the bottom of its window
     empty = np.flatnonzero(soc < trace.soc_min)

@@ -19,6 +19,7 @@ from evtms.components.cabin import CabinParameters
 from evtms.components.control import MODE_COOLING, MODE_HEATING, ControlParameters
 from evtms.components.heat_pump import HeatPumpParameters
 from evtms.components.motor import MotorParameters
+from evtms.model import cosim
 from evtms.model.powertrain import METERS_PER_MILE, range_meters
 from evtms.model.simulation import trace_for
 
@@ -548,3 +549,27 @@ def test_paper_table_states_bounds_as_the_paper(runs):
     assert table.loc["summer compressor share (%)", "paper_value"] == 100 * paper.value("compressor_share_summer_min")
     assert table.loc["winter range reduction (%)", "evtms"] == pytest.approx(
         runs["winter"].summary["range_reduction_percent"], abs=0.05)
+
+
+@pytest.mark.parametrize("scenario", [
+    evtms.Scenario(season="winter"), evtms.Scenario(season="summer"), evtms.Scenario(season="off"),
+    evtms.Scenario(season="winter", temp_amb_celsius=1.0, relative_humidity_percent=90.0),
+], ids=["winter", "summer", "off", "humid-frost"])
+def test_the_compiled_reductions_equal_the_numpy_reference(scenario):
+    """The summary's reductions (compiled, step by step) against the NumPy formulation, on one run each."""
+    trace = trace_for(scenario)
+    cfg = cosim.ThermalConfig()
+    consts, drive, conditions = cosim.prepare(trace, scenario, cfg)
+    out = np.empty((len(cosim.COLUMNS), drive.time_seconds.shape[0]))
+    cosim._loop(drive, conditions, consts, out)
+    red = np.empty(len(cosim.REDUCTIONS))
+    ctl = cfg.control
+    cosim._reductions(out, drive.time_seconds, ctl.temp_cabin_setpoint_celsius, ctl.temp_cabin_comfort_band_kelvin,
+                      ctl.time_comfort_grace_seconds, ctl.temp_battery_window_min_celsius,
+                      ctl.temp_battery_window_max_celsius, red)
+    reference = cosim._reductions_numpy(dict(zip(cosim.COLUMNS, out)), drive.time_seconds, ctl)
+    assert list(reference) == list(cosim.REDUCTIONS)
+    for name, value in zip(cosim.REDUCTIONS, red):
+        assert value == pytest.approx(reference[name], rel=1e-12, abs=1e-9), name
+    if scenario.relative_humidity_percent:
+        assert reference["defrost_cycles"] > 0  # the case exercises the defrost count
