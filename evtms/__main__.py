@@ -2,13 +2,16 @@
 
 ``evtms --version`` and ``evtms --help`` (or no arguments) are answered here, without importing
 the command line's modules (and with them numba, NumPy, pandas, SciPy and FASTSim); every other
-command goes to :func:`evtms.app.cli.main`.  :data:`COMMANDS` is the table of the top-level help,
-the same as the one :func:`evtms.app.cli.build_parser` builds (a test compares the two).
+command goes to :func:`evtms.app.cli.main`, in a process where numba's start-up does not import
+SciPy or cffi (:func:`evtms.core.imports.skip_numba_probes`; the commands that need SciPy import it
+as usual).  :data:`COMMANDS` is the table of the top-level help, the same as the one
+:func:`evtms.app.cli.build_parser` builds (a test compares the two).
 """
 import argparse
 import importlib
 import sys
 
+from evtms.core.imports import skip_numba_probes
 from evtms.core.limits import LIBRARIES_ADDRESS_SPACE_BYTES, ensure_address_space
 from evtms.core.version import __version__
 
@@ -52,6 +55,7 @@ def main(argv=None) -> int:
         return 0
     try:  # the command's own errors are the command line's (evtms.app.cli.main)
         ensure_address_space(LIBRARIES_ADDRESS_SPACE_BYTES, "loading the model's libraries (NumPy, numba, FASTSim)")
+        skip_numba_probes()
         cli = importlib.import_module("evtms.app.cli")
     except MemoryError as exc:
         print(f"evtms: error: {str(exc) or 'out of memory while loading the libraries (ulimit -v)'}", file=sys.stderr)

@@ -8,6 +8,10 @@ error messages are read from the field declarations
 to the user folder :func:`evtms.core.paths.user_data_dir` unless given a folder or file.
 Bad input exits with status 2 and one line naming the flag and its allowed range, before
 any simulation runs; no traceback, and no partial output file is left behind.
+
+A command imports only what it runs: the studies, pandas and SciPy are loaded on first use
+(:func:`evtms.core.imports.lazy_module`), and :func:`main` builds the flags of the command
+given (:func:`build_parser`), so ``evtms simulate`` imports none of them.
 """
 from __future__ import annotations
 
@@ -23,15 +27,13 @@ from pathlib import Path
 
 from evtms.app import outputs
 from evtms.core import jit, paper
+from evtms.core.imports import lazy_module
 from evtms.core.version import __version__
 from evtms.model.parameter_sets import PARAMETER_SETS
 from evtms.model.whr import STRATEGIES
-from evtms.studies.optimize import OBJECTIVES, GAConfig
-from evtms.model.parallel import ParallelConfig, check_limits, check_scheduler_address
 from evtms.core.parameters import (ParameterError, ParameterSet, command_line_message, describe_allowed, field_kind,
                                    format_number, parse_text)
 from evtms.model.scenario import AUTO, WHR_AUTO_FIELDS, Scenario
-from evtms.studies.whr_map import MAP_OBJECTIVE
 from evtms.app.reproduce import reproduce
 from evtms.core.paths import user_data_dir
 from evtms.model.parameter_sets import CALIBRATED_FILE_NAME
@@ -41,14 +43,18 @@ from evtms.model.simulation import COMFORT_WARNING_SECONDS
 from evtms.model.simulation import shortfall_message
 from evtms.model.simulation import VehicleWarning, simulate, thermal_config_for
 from evtms.model.vehicles import DEFAULT_SET, thermal_set_names, vehicle_table
-from evtms.studies import steady_state, whr_map
-from evtms.studies.optimize import optimize_whr
-from evtms.studies.sensitivity import sweep
-from evtms.studies import gsa
-from evtms.studies.calibration import CalibrationConfig, run_calibration
-from evtms.app.paramdoc import render as render_paramdoc
-from evtms.model.climate import CLIMATES, read_typical_year
-from evtms.studies import year as year_study
+
+# imported when a command first uses them (``evtms simulate`` imports none: no pandas, SciPy or study)
+parallel = lazy_module("evtms.model.parallel")
+climate = lazy_module("evtms.model.climate")
+steady_state = lazy_module("evtms.studies.steady_state")
+sensitivity = lazy_module("evtms.studies.sensitivity")
+optimize = lazy_module("evtms.studies.optimize")
+whr_map = lazy_module("evtms.studies.whr_map")
+gsa = lazy_module("evtms.studies.gsa")
+calibration = lazy_module("evtms.studies.calibration")
+year_study = lazy_module("evtms.studies.year")
+paramdoc = lazy_module("evtms.app.paramdoc")
 
 __all__ = ["main", "build_parser", "SWEEP_PARAMETERS"]
 
@@ -184,63 +190,99 @@ def _nonempty(flag: str, what: str = "a path"):
     return convert
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The ``evtms`` argument parser."""
+#: (command, one-line summary) in the order of ``evtms --help`` (:data:`evtms.__main__.COMMANDS` is the same table:
+#: a test compares the two helps).
+_SUMMARIES = {
+    "simulate": "run one scenario and print its summary",
+    "sweep": "single-factor sensitivity sweep of one scenario flag",
+    "optimize": "genetic-algorithm tuning of a winter WHR strategy (DEAP eaSimple)",
+    "map": "WHR map: GA vs exhaustive search at -5 C, optima over ambient x cycle x trip, rule",
+    "gsa": "global sensitivity and uncertainty campaigns: Morris, Sobol', Monte Carlo",
+    "calibrate": "fit the estimated thermal parameters to the paper's numbers",
+    "year": "a year of trips, parking and preconditioning in a typical-year climate",
+    "vehicles": "list the vehicles and their thermal architectures",
+    "paramdoc": "print the parameter document generated from the declarations",
+    "reproduce": "run the numbered notebooks with papermill",
+    "cache": "show or prune the on-disk cache: compiled code, drive traces, refrigerant tables",
+}
+
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The ``evtms`` argument parser.
+
+    Parameters
+    ----------
+    command : str, optional
+        Give only this command its flags; the others are listed as in ``evtms --help``, without
+        flags (building a command's flags imports the study it runs).  Default: every command's flags.
+    """
     p = _Parser(prog="evtms", description="EV vehicle/thermal-management co-simulation (Zhao, Mohebi & Wang 2025).",
                 epilog="run 'evtms COMMAND --help' for the flags of a command")
     p.add_argument("--version", action="version", version=f"evtms {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for name, summary in _SUMMARIES.items():
+        if command is None or name == command:
+            _FLAGS[name](sub)
+        else:
+            sub.add_parser(name, help=summary)
+    return p
 
-    s = sub.add_parser("simulate", help="run one scenario and print its summary", epilog=_EXAMPLES["simulate"],
-                       description="Run one coupled vehicle/thermal simulation.")
+
+def _command(sub, name: str, description: str) -> argparse.ArgumentParser:
+    """The subparser of command ``name``: its summary, description and examples."""
+    return sub.add_parser(name, help=_SUMMARIES[name], epilog=_EXAMPLES[name], description=description)
+
+
+def _simulate_flags(sub) -> None:
+    s = _command(sub, "simulate", "Run one coupled vehicle/thermal simulation.")
     _add_declared(s, Scenario)
     _add_parameters(s)
     s.add_argument("--json", action="store_true", help="print the summary as JSON")
     s.add_argument("--timeseries", metavar="PATH", type=_nonempty("--timeseries"), help="write the time series as CSV")
 
-    w = sub.add_parser("sweep", help="single-factor sensitivity sweep of one scenario flag",
-                       epilog=_EXAMPLES["sweep"], description="Vary one scenario flag, keep the others.")
+
+def _sweep_flags(sub) -> None:
+    w = _command(sub, "sweep", "Vary one scenario flag, keep the others.")
     w.add_argument("parameter", choices=list(SWEEP_PARAMETERS), metavar="PARAM",
                    help=f"flag to vary, without the leading --: {', '.join(SWEEP_PARAMETERS)}")
     w.add_argument("--values", required=True, metavar="V1,V2,...",
                    help="comma-separated values of PARAM, e.g. 25,30,35 or -15,-10")
     _add_declared(w, Scenario)
     _add_parameters(w)
-    _add_declared(w, ParallelConfig)
+    _add_declared(w, parallel.ParallelConfig)
     w.add_argument("--csv", metavar="PATH", type=_nonempty("--csv"), help="write the sweep table as CSV")
     w.add_argument("--json", action="store_true", help="print the sweep table as JSON records")
 
-    o = sub.add_parser("optimize", help="genetic-algorithm tuning of a winter WHR strategy (DEAP eaSimple)",
-                       epilog=_EXAMPLES["optimize"],
-                       description="Tune S1 [T_on, T_off] or S2 [Q_whr] in winter with the paper's GA.")
+
+def _optimize_flags(sub) -> None:
+    o = _command(sub, "optimize", "Tune S1 [T_on, T_off] or S2 [Q_whr] in winter with the paper's GA.")
     _add_declared(o, Scenario, ("whr", "temp_amb_celsius"), required=("whr",), choices={"whr": STRATEGIES},
                   helps={"whr": "strategy to tune: S1 genes [T_on, T_off], S2 gene [Q_whr]",
                          "temp_amb_celsius": "winter ambient temperature"}, temp_amb_celsius=-5.0)
-    o.add_argument("--objective", choices=tuple(OBJECTIVES), default="pwr_heat_pump_avg_watts",
+    o.add_argument("--objective", choices=tuple(optimize.OBJECTIVES), default="pwr_heat_pump_avg_watts",
                    help="mean power to minimise (default: pwr_heat_pump_avg_watts, the heat pump without PTC)")
     o.add_argument("--start", choices=("cold", "periodic"), default="cold",
                    help="cold: 2 x WLTC from a cold soak (the paper's case); periodic: the periodic state of a "
                         "6 h drive, scored over whole hysteresis cycles (evtms.studies.steady_state)")
-    _add_declared(o, GAConfig)
+    _add_declared(o, optimize.GAConfig)
     _add_parameters(o)
-    _add_declared(o, ParallelConfig)
+    _add_declared(o, parallel.ParallelConfig)
     o.add_argument("--history", metavar="PATH", type=_nonempty("--history"),
                    help="write the per-generation statistics as CSV")
     o.add_argument("--json", action="store_true", help="print the result as JSON")
 
-    m = sub.add_parser("map", help="WHR map: GA vs exhaustive search at -5 C, optima over ambient x cycle x trip, rule",
-                       epilog=_EXAMPLES["map"],
-                       description="Regenerate the WHR map files in --out-dir: verify (S1 grid, S2 scan, "
-                                   "GA seeds at -5 C), campaign (GA per cell on Dask, resumable), rule (fit and "
-                                   "leave-one-out evaluation).")
+
+def _map_flags(sub) -> None:
+    m = _command(sub, "map", "Regenerate the WHR map files in --out-dir: verify (S1 grid, S2 scan, GA seeds at -5 C), "
+                             "campaign (GA per cell on Dask, resumable), rule (fit and leave-one-out evaluation).")
     m.add_argument("--part", choices=("all", "verify", "campaign", "long", "rule"), default="all",
                    help="what to (re)compute (default: all; long = 8 x WLTC cold-start drives)")
     _add_scheduler(m, "(default: a LocalCluster of --workers)")
     m.add_argument("--workers", metavar="N", type=_positive_int("--workers"), default=2,
                    help="worker processes of the local pool or LocalCluster (default: 2)")
-    _add_declared(m, GAConfig, ("population", "generations", "seed"))
-    m.add_argument("--objective", choices=tuple(OBJECTIVES), default=MAP_OBJECTIVE,
-                   help=f"GA objective of the campaign (default: {MAP_OBJECTIVE}, heat-pump power, the "
+    _add_declared(m, optimize.GAConfig, ("population", "generations", "seed"))
+    m.add_argument("--objective", choices=tuple(optimize.OBJECTIVES), default=whr_map.MAP_OBJECTIVE,
+                   help=f"GA objective of the campaign (default: {whr_map.MAP_OBJECTIVE}, heat-pump power, the "
                         "backup heater and the unmet-comfort penalty)")
     m.add_argument("--seeds", metavar="N", type=_positive_int("--seeds"), default=5,
                    help="GA seeds compared with the grid at -5 C (default: 5)")
@@ -251,16 +293,18 @@ def build_parser() -> argparse.ArgumentParser:
                    help=f"the fitted rule (default: OUT_DIR/{RULE_FILE_NAME}; in a checkout, "
                         f"evtms/data/{RULE_FILE_NAME} is the rule --t-on/--t-off/--q-whr auto read)")
 
+
+def _gsa_flags(sub) -> None:
     g = _add_campaign(sub, "gsa", gsa.GSAConfig,
-                      "global sensitivity and uncertainty campaigns: Morris, Sobol', Monte Carlo",
                       "Run or resume the Morris, Sobol' and Monte Carlo campaigns over the plausible ranges of the "
                       "estimated thermal parameters.")
     g.add_argument("campaign", choices=(*gsa.CAMPAIGNS, "all"), metavar="CAMPAIGN",
                    help=f"campaign to run: {', '.join(gsa.CAMPAIGNS)}, or all three in that order")
     _add_out_dir(g, "the campaigns", gsa.default_out_dir())
 
-    c = _add_campaign(sub, "calibrate", CalibrationConfig,
-                      "fit the estimated thermal parameters to the paper's numbers",
+
+def _calibrate_flags(sub) -> None:
+    c = _add_campaign(sub, "calibrate", calibration.CalibrationConfig,
                       "Fit the estimated thermal parameters to the paper's numbers inside their plausible ranges "
                       "(SciPy differential evolution).")
     c.add_argument("--gsa-dir", metavar="DIR", type=_nonempty("--gsa-dir"), default=None,
@@ -270,13 +314,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help=f"the calibration record as JSON, - for standard output (default: "
                         f"{user_data_dir() / CALIBRATED_FILE_NAME})")
 
-    y = sub.add_parser("year", help="a year of trips, parking and preconditioning in a typical-year climate",
-                       epilog=_EXAMPLES["year"],
-                       description="Drive the schedule on every day of a typical meteorological year (hourly "
-                                   "weather, humid air), parked between trips; print the annual summary and the "
-                                   "monthly table.")
+
+def _year_flags(sub) -> None:
+    y = _command(sub, "year", "Drive the schedule on every day of a typical meteorological year (hourly weather, "
+                              "humid air), parked between trips; print the annual summary and the monthly table.")
     y.add_argument("--weather", required=True, metavar="NAME|PATH", type=_nonempty("--weather"),
-                   help=f"{', '.join(CLIMATES)}, or an EPW (.epw), TMY3 (.csv) or TMY2 (.tm2) file")
+                   help=f"{', '.join(climate.CLIMATES)}, or an EPW (.epw), TMY3 (.csv) or TMY2 (.tm2) file")
     y.add_argument("--vehicle", default="model3-sr", metavar="NAME", type=_nonempty("--vehicle"),
                    help="as evtms simulate --vehicle (the car's own thermal set)")
     y.add_argument("--schedule", metavar="CSV", default=None, type=_nonempty("--schedule"),
@@ -297,20 +340,21 @@ def build_parser() -> argparse.ArgumentParser:
     y.add_argument("--trips", metavar="PATH", default=None, type=_nonempty("--trips"),
                    help="write one row per trip")
 
-    v = sub.add_parser("vehicles", help="list the vehicles and their thermal architectures",
-                       epilog=_EXAMPLES["vehicles"],
-                       description="The FASTSim battery-electric vehicles, the thermal set each runs with "
-                                   "(evtms/data/vehicles) and its architecture.")
+
+def _vehicles_flags(sub) -> None:
+    v = _command(sub, "vehicles", "The FASTSim battery-electric vehicles, the thermal set each runs with "
+                                  "(evtms/data/vehicles) and its architecture.")
     v.add_argument("--json", action="store_true", help="print the list as JSON")
 
-    d = sub.add_parser("paramdoc", help="print the parameter document generated from the declarations",
-                       epilog=_EXAMPLES["paramdoc"],
-                       description="Every declared parameter set as Markdown tables (data/thermal_parameters.md).")
+
+def _paramdoc_flags(sub) -> None:
+    d = _command(sub, "paramdoc", "Every declared parameter set as Markdown tables (data/thermal_parameters.md).")
     d.add_argument("--out", metavar="PATH", type=_nonempty("--out"), default="-",
                    help="write the document to PATH (default: standard output)")
 
-    r = sub.add_parser("reproduce", help="run the numbered notebooks with papermill", epilog=_EXAMPLES["reproduce"],
-                       description="Execute notebooks/NN_*.ipynb into OUT/papermill_runs and OUT/figures.")
+
+def _reproduce_flags(sub) -> None:
+    r = _command(sub, "reproduce", "Execute notebooks/NN_*.ipynb into OUT/papermill_runs and OUT/figures.")
     r.add_argument("--quick", action="store_true", help="small budgets (CI)")
     r.add_argument("--only", metavar="NN", action="append", type=_nonempty("--only", "a notebook number such as 00"),
                    help="only notebook NN (repeatable)")
@@ -319,19 +363,24 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--jobs", metavar="N", type=int,
                    help="notebooks run at once, each in its own kernel (default: 2 with --quick on two cores, else 1)")
 
-    k = sub.add_parser("cache", help="show or prune the on-disk cache: compiled code, drive traces, refrigerant tables",
-                       epilog=_EXAMPLES["cache"],
-                       description="Compiled machine code (numba-KEY: one folder per set of evtms sources, numba, "
-                                   "NumPy and Python\nversions and CPU, shared by every checkout and environment), "
-                                   "FASTSim drive traces (traces/) and\nR134a property tables (*.npz), in "
-                                   "$EVTMS_CACHE_DIR, else $XDG_CACHE_HOME/evtms or ~/.cache/evtms.")
+
+def _cache_flags(sub) -> None:
+    k = _command(sub, "cache", "Compiled machine code (numba-KEY: one folder per set of evtms sources, numba, "
+                               "NumPy and Python\nversions and CPU, shared by every checkout and environment), "
+                               "FASTSim drive traces (traces/) and\nR134a property tables (*.npz), in "
+                               "$EVTMS_CACHE_DIR, else $XDG_CACHE_HOME/evtms or ~/.cache/evtms.")
     what = k.add_mutually_exclusive_group()
     what.add_argument("--info", action="store_true", help="show the cache folder and what it holds (the default)")
     what.add_argument("--clear", action="store_true",
                       help="remove the compiled code of other sources or versions and the drive traces")
     k.add_argument("--all", action="store_true", help="with --clear: remove everything, the current compiled code too")
     k.add_argument("--json", action="store_true", help="print --info as JSON")
-    return p
+
+
+#: Command -> the function that adds its subparser with its flags.
+_FLAGS = {"simulate": _simulate_flags, "sweep": _sweep_flags, "optimize": _optimize_flags, "map": _map_flags,
+          "gsa": _gsa_flags, "calibrate": _calibrate_flags, "year": _year_flags, "vehicles": _vehicles_flags,
+          "paramdoc": _paramdoc_flags, "reproduce": _reproduce_flags, "cache": _cache_flags}
 
 
 def _add_parameters(parser: argparse.ArgumentParser) -> None:
@@ -347,18 +396,18 @@ def _thermal(args, scenario: Scenario):
     return thermal
 
 
-def _add_campaign(sub, name: str, cls: type[ParameterSet], summary: str, description: str) -> argparse.ArgumentParser:
+def _add_campaign(sub, name: str, cls: type[ParameterSet], description: str) -> argparse.ArgumentParser:
     """Subcommand ``name`` with the flags of ``cls``, the execution flags and ``--scheduler`` (see :func:`_backend`)."""
-    parser = sub.add_parser(name, help=summary, epilog=_EXAMPLES[name], description=description)
+    parser = _command(sub, name, description)
     _add_declared(parser, cls)
-    _add_declared(parser, ParallelConfig)
+    _add_declared(parser, parallel.ParallelConfig)
     _add_scheduler(parser, "(implies --backend dask)")
     return parser
 
 
 def _scheduler_address(text: str) -> str:
     try:
-        return check_scheduler_address(text)
+        return parallel.check_scheduler_address(text)
     except ParameterError as exc:
         raise argparse.ArgumentTypeError(str(exc).removeprefix(f"--scheduler {text!r}: ")) from None
 
@@ -511,14 +560,14 @@ def _cmd_sweep(args) -> int:
             message = f"--values: at {args.parameter} {format_number(v)}: {message}"
         raise ParameterError(message)
     base = Scenario(**{**fields, field: values[0]})
-    run = ParallelConfig(**_fields(args, ParallelConfig))
-    check_limits(run.backend, run.workers)
+    run = parallel.ParallelConfig(**_fields(args, parallel.ParallelConfig))
+    parallel.check_limits(run.backend, run.workers)
     outputs.check_output_path(args.csv, "--csv")
     check_repeats(base.vehicle, base.cycle, base.repeats)
     warning = thermal_config_for(base, args.parameters)[2]
     if warning:
         print(f"evtms sweep: warning: {warning}", file=sys.stderr)
-    df = sweep(field, values, base, backend=run.backend, workers=run.workers, progress=sys.stderr.isatty(),
+    df = sensitivity.sweep(field, values, base, backend=run.backend, workers=run.workers, progress=sys.stderr.isatty(),
                thermal=None if args.parameters == "estimates" else args.parameters)
     checks = _sweep_shortfalls(df)
     where = "the JSON records" if args.json else "the CSV" if args.csv else "the table below"
@@ -551,14 +600,14 @@ def _sweep_shortfalls(df) -> list:
 
 
 def _cmd_optimize(args) -> int:
-    config = GAConfig(**_fields(args, GAConfig))
-    run = ParallelConfig(**_fields(args, ParallelConfig))
-    check_limits(run.backend, run.workers)
+    config = optimize.GAConfig(**_fields(args, optimize.GAConfig))
+    run = parallel.ParallelConfig(**_fields(args, parallel.ParallelConfig))
+    parallel.check_limits(run.backend, run.workers)
     outputs.check_output_path(args.history, "--history")
     thermal = _thermal(args, Scenario(whr="S0"))
     start = {"thermal": thermal} if args.start == "cold" else {
         "evaluate": steady_state.PeriodicSummary(thermal=thermal), "repeats": steady_state.periodic_laps("wltc3b")}
-    result = optimize_whr(args.whr, args.temp_amb_celsius, config, objective=args.objective,
+    result = optimize.optimize_whr(args.whr, args.temp_amb_celsius, config, objective=args.objective,
                           backend=run.backend, workers=run.workers, progress=sys.stderr.isatty(), **start)
     if args.history:
         outputs.write_output(args.history, lambda f: result.generations.to_csv(f, index=True))
@@ -602,8 +651,8 @@ def _cmd_map(args) -> int:
         if args.part == "all" and t_ref not in ambients:
             raise ParameterError(f"--ambients: --part all fits the rule, which needs {t_ref:g} (its reference); "
                                  f"add it or run --part campaign")
-    config = GAConfig(**_fields(args, GAConfig))
-    check_limits("dask" if args.part in ("all", "campaign", "long") else "processes", args.workers,
+    config = optimize.GAConfig(**_fields(args, optimize.GAConfig))
+    parallel.check_limits("dask" if args.part in ("all", "campaign", "long") else "processes", args.workers,
                      args.scheduler, serial_possible=False)
     outputs.check_output_path(args.rule_out, "--rule-out")
     if args.part == "rule":  # reads the campaign there: nothing to create
@@ -642,10 +691,10 @@ def _cmd_map(args) -> int:
 
 def _backend(args) -> dict:
     """``backend``, ``workers`` and ``dask_address`` of the campaign flags (``--scheduler`` implies Dask)."""
-    run = ParallelConfig(**_fields(args, ParallelConfig))
+    run = parallel.ParallelConfig(**_fields(args, parallel.ParallelConfig))
     out = {"backend": "dask" if args.scheduler else run.backend, "workers": run.workers,
            "dask_address": args.scheduler}
-    check_limits(**out)
+    parallel.check_limits(**out)
     return out
 
 
@@ -665,11 +714,11 @@ def _cmd_gsa(args) -> int:
 
 
 def _cmd_calibrate(args) -> int:
-    config = CalibrationConfig(**_fields(args, CalibrationConfig))
+    config = calibration.CalibrationConfig(**_fields(args, calibration.CalibrationConfig))
     run = _backend(args)
     target = args.out or str(_folder(None, user_data_dir(), "--out") / CALIBRATED_FILE_NAME)
     outputs.check_output_path(target, "--out")
-    record = run_calibration(config, gsa_dir=args.gsa_dir, **run)
+    record = calibration.run_calibration(config, gsa_dir=args.gsa_dir, **run)
     outputs.write_output(target, lambda f: f.write(json.dumps(record, indent=1, default=float) + "\n"))
     if target != outputs.STDOUT:
         print(f"calibration: {target}")
@@ -685,7 +734,7 @@ def _cmd_year(args) -> int:
         raise ParameterError(f"--first-day {args.first_day} is outside the allowed range [1, 365]")
     thermal = _thermal(args, Scenario(vehicle=args.vehicle, whr="S0"))  # the vehicle exists, the set fits it
     try:
-        read_typical_year(args.weather)
+        climate.read_typical_year(args.weather)
     except ParameterError as exc:
         raise ParameterError(str(exc) if str(exc).startswith("--weather") else f"--weather: {exc}") from None
     schedule = year_study.read_schedule(args.schedule) if args.schedule else None
@@ -758,7 +807,7 @@ def _cmd_vehicles(args) -> int:
 
 def _cmd_paramdoc(args) -> int:
     outputs.check_output_path(args.out, "--out")
-    outputs.write_output(args.out, lambda f: f.write(render_paramdoc()))
+    outputs.write_output(args.out, lambda f: f.write(paramdoc.render()))
     return 0
 
 
@@ -810,7 +859,8 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``evtms`` console script."""
     outputs.install_signal_handlers()
     warnings.simplefilter("ignore", VehicleWarning)  # the commands print it themselves, once
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(argv[0] if argv and argv[0] in _FLAGS else None)  # only the command's study is imported
     args = parser.parse_args(argv)
     if args.command is None:
         parser.print_help()

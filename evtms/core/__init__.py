@@ -7,6 +7,7 @@ __all__ = [
     "parameters",  # param(): declared parameters with units, bounds, sources; ParameterSet, ParameterError
     "paths",       # where packaged data, notebooks, figures and user outputs live
     "limits",      # the process limits a run needs (open files, address space), checked before the work
+    "imports",     # lazy_module(): imports deferred to first use; numba's optional probes kept out of the CLI
     "jit",         # the one numba compilation setting and the on-disk cache folders
     "paper",       # every number the paper states, once, with its place in the paper
     "campaign",    # campaign files: append-only CSV log under an exclusive lock, files replaced whole

@@ -50,6 +50,7 @@ import contextlib
 import functools
 import errno
 import hashlib
+import json
 import os
 import pathlib
 import pickle
@@ -58,15 +59,18 @@ import stat
 import sys
 import tempfile
 
-import llvmlite
-import llvmlite.binding
-import numba
-import numba.core.caching
-import numba.extending
-import numpy
-
+from evtms.core.imports import numba_probes_skipped
 from evtms.core.limits import GIBIBYTE, ensure_address_space
 from evtms.core.paths import PACKAGE_DIR, xdg_dir
+
+with numba_probes_skipped():  # the command line's processes: numba's SciPy version check is skipped
+    import llvmlite
+    import llvmlite.binding
+    import numba
+    import numba.core.caching
+    import numba.extending
+    import numpy
+    from numba.core.runtime import rtsys
 
 __all__ = ["njit", "compiled_overload", "cache_dir", "configured_cache_dir", "SOURCE_HASH", "COMPILE_KEY",
            "import_closure", "closure_hash",
@@ -207,9 +211,32 @@ def _module_file(module: str) -> pathlib.Path | None:
     return None
 
 
-def import_closure(module: str) -> list[str]:
-    """``module`` and every evtms module it reaches through its evtms imports (transitively, with the
-    packages they sit in), sorted: the sources whose code can enter what ``module`` computes."""
+def _imported_names(tree: ast.AST) -> list[str]:
+    """Every evtms module name a module's syntax tree imports: ``import``, ``from ... import`` (the module
+    and each imported name, which may be a module of a package) and :func:`evtms.core.imports.lazy_module`
+    of a string literal."""
+    names = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.module and node.module.split(".")[0] == "evtms":
+            names.append(node.module)
+            names.extend(f"{node.module}.{a.name}" for a in node.names)
+        elif isinstance(node, ast.Import):
+            names.extend(a.name for a in node.names if a.name.split(".")[0] == "evtms")
+        elif _lazy_module_literal(node).split(".")[0] == "evtms":
+            names.append(_lazy_module_literal(node))
+    return names
+
+
+def _lazy_module_literal(node: ast.AST) -> str:
+    """The module name of a ``lazy_module("...")`` call with a string literal, else ``""``."""
+    if not (isinstance(node, ast.Call) and node.args and isinstance(node.args[0], ast.Constant)):
+        return ""
+    func = node.func.id if isinstance(node.func, ast.Name) else getattr(node.func, "attr", None)
+    value = node.args[0].value
+    return value if func == "lazy_module" and isinstance(value, str) else ""
+
+
+def _parsed_closure(module: str) -> list[str]:
     seen: set[str] = set()
     todo = [module]
     while todo:
@@ -219,14 +246,40 @@ def import_closure(module: str) -> list[str]:
         seen.add(name)
         parts = name.split(".")
         todo.extend(".".join(parts[:k]) for k in range(1, len(parts)))  # the packages run their __init__
-        tree = ast.parse(_module_file(name).read_bytes())
-        for node in ast.walk(tree):
-            if isinstance(node, ast.ImportFrom) and node.module and node.module.split(".")[0] == "evtms":
-                todo.append(node.module)
-                todo.extend(f"{node.module}.{a.name}" for a in node.names)  # a module imported from a package
-            elif isinstance(node, ast.Import):
-                todo.extend(a.name for a in node.names if a.name.split(".")[0] == "evtms")
+        todo.extend(_imported_names(ast.parse(_module_file(name).read_bytes())))
     return sorted(seen)
+
+
+def _closures_file() -> pathlib.Path:
+    """Where :func:`import_closure` keeps the closures of the current sources (``closures/<sources hash>.json``)."""
+    hashed = SOURCE_HASH if PACKAGE_DIR == _HASHED_DIR else _source_hash(PACKAGE_DIR)
+    return cache_dir() / "closures" / f"{hashed}.json"
+
+
+_HASHED_DIR = PACKAGE_DIR
+
+
+def import_closure(module: str) -> list[str]:
+    """``module`` and every evtms module it reaches through its evtms imports (transitively, with the
+    packages they sit in), sorted: the sources whose code can enter what ``module`` computes.
+
+    Parsing the sources takes about 0.1 s, so the closures are kept in the cache folder under
+    the hash of every evtms source file (:data:`SOURCE_HASH`): an edit anywhere finds them again
+    from the sources, and an unreadable or unwritable file only costs the parse.
+    """
+    file = _closures_file()
+    known: dict = {}
+    with contextlib.suppress(OSError, ValueError, _CorruptEntry):
+        loaded = json.loads(_read_verified(str(file)))
+        known = loaded if isinstance(loaded, dict) else {}
+    closure = known.get(module)
+    if isinstance(closure, list) and all(isinstance(n, str) and _module_file(n) for n in closure):
+        return list(closure)
+    closure = _parsed_closure(module)
+    with contextlib.suppress(OSError):
+        file.parent.mkdir(mode=0o700, exist_ok=True)
+        _write_verified(str(file), json.dumps({**known, module: closure}, sort_keys=True).encode())
+    return closure
 
 
 @functools.lru_cache(maxsize=None)
@@ -401,6 +454,7 @@ class _ContentCache(numba.core.caching.FunctionCache):
         overload = self._load_checked(sig, target_context)
         if overload is None:
             self._check_address_space()
+            _ready_to_compile(target_context)
         return overload
 
     def _check_address_space(self) -> None:
@@ -408,7 +462,7 @@ class _ContentCache(numba.core.caching.FunctionCache):
                              " (once compiled, later runs load the code from the cache and need less)")
 
     def _load_checked(self, sig, target_context):
-        target_context.refresh()
+        rtsys.initialize(target_context)  # the runtime (NRT) cached code links against; numba's registries wait
         if not self._enabled or not os.path.isdir(self._cache_path):
             return None
         try:
@@ -416,7 +470,8 @@ class _ContentCache(numba.core.caching.FunctionCache):
             if reason is not None:
                 _warn(f"compiled code not loaded: folder {self._cache_path} is {reason}")
                 return None
-            return self._load_overload(sig, target_context)
+            with numba_probes_skipped():  # the code's environments import their modules (numba.np.arraymath)
+                return self._load_overload(sig, target_context)
         except FileNotFoundError:
             return None
         except Exception as exc:  # noqa: BLE001 - any unreadable entry is rebuilt, never a traceback
@@ -438,6 +493,14 @@ class _ContentCache(numba.core.caching.FunctionCache):
                 self._cache_file.save(self._index_key(sig, data.codegen), self._impl.reduce(data))
         except OSError as exc:  # a full disk or a folder turned read-only: no half-written entry is left
             _warn(f"compiled code not cached: {exc.strerror or exc}")
+
+
+def _ready_to_compile(target_context) -> None:
+    """Load numba's typing and lowering registries before it compiles (what numba does before every cache
+    lookup; a cached function does not need them).  The first call imports numba's implementations (about
+    0.4 s), and in the command line's processes none of :data:`evtms.core.imports.NUMBA_PROBES`."""
+    with numba_probes_skipped():
+        target_context.refresh()
 
 
 # --------------------------------------------------------------------------------------------- decorators
@@ -507,12 +570,13 @@ def clear_cache(everything: bool = False) -> dict:
 
     By default: the compiled code of other sources or versions (every ``numba-<key>`` but the
     current one), the drive traces (rebuilt by one FASTSim run each when next needed; their key
-    cannot tell which sources made them) and leftover temporary files.  ``everything``: also the
+    cannot tell which sources made them), the import closures of :func:`import_closure` (parsed
+    again when next needed) and leftover temporary files.  ``everything``: also the
     current compiled code and the refrigerant tables, i.e. everything evtms put there.
     """
     root = cache_dir()
     targets = [d for d in root.glob("numba-*") if d.is_dir() and (everything or d.name != f"numba-{COMPILE_KEY}")]
-    targets += [root / "traces"] if (root / "traces").is_dir() else []
+    targets += [root / name for name in ("traces", "closures") if (root / name).is_dir()]
     targets += list(root.glob("*.npz.tmp")) + list(root.glob("tmp*.tmp"))
     if everything:
         targets += [p for p in root.glob("*.npz") if p.is_file()]

@@ -26,7 +26,7 @@ from evtms.app import cli
 from evtms.core import campaign
 from evtms.core.parameters import ParameterError
 from evtms.model import parameter_sets, whr
-from evtms.studies import gsa, uncertainty, whr_map
+from evtms.studies import gsa, sensitivity, uncertainty, whr_map
 from evtms.studies.optimize import GAConfig
 
 REPO = Path(evtms.__file__).resolve().parent.parent
@@ -119,7 +119,7 @@ def test_sweep_checks_each_swept_ambient_as_simulate_does(tmp_path, monkeypatch,
         return pd.DataFrame({field: values, "range_miles": 1.0, "time_cabin_outside_band_seconds": 0.0,
                              "depleted": False, "time_discharge_limited_seconds": 0.0})
 
-    monkeypatch.setattr(cli, "sweep", fake_sweep)
+    monkeypatch.setattr(sensitivity, "sweep", fake_sweep)
     argv = ["sweep", "t-amb", "--values", "-10,-20", "--season", "winter", "--whr", "S1", "--t-on", "50",
             "--t-off", "-8", "--backend", "serial"]
     assert cli.main(argv) == 0, capsys.readouterr().err

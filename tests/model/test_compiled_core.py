@@ -1,4 +1,6 @@
-"""The compiled core: caches, the CoolProp-free fast path, the exact path in threads, component control as used."""
+"""The compiled core: caches, the CoolProp-free fast path, the exact path in threads, component control as used,
+and no BLAS, LAPACK or cffi in compiled code."""
+import ast
 import concurrent.futures
 import subprocess
 import sys
@@ -9,6 +11,7 @@ import pytest
 import evtms
 from evtms.components.motor import MotorParameters, motor_cooling_command
 from evtms.components.refrigerant import CycleTable, cycle_point, default_table
+from evtms.core.paths import PACKAGE_DIR
 
 
 def test_table_cache_round_trip(tmp_path, monkeypatch):
@@ -67,3 +70,45 @@ def test_coupled_run_uses_the_motor_ramp():
                                rtol=1e-12, atol=0.0)
     assert expected.max() > 0.0, "the run must reach the ramp band for the test to mean something"
     assert ts["temp_motor_celsius"].max() < 75.0 + 1e-6
+
+
+#: Array operations numba may compile with SciPy's BLAS or LAPACK (``numba.np.linalg``; ``np.convolve`` and
+#: ``np.correlate`` through ``numba.np.arraymath._HAVE_BLAS``), and cffi: evtms's command line skips numba's probes
+#: of them (:mod:`evtms.core.imports`), which is the same computation only while compiled code uses none.
+_PROBED = {"dot", "vdot", "matmul", "inner", "outer", "kron", "tensordot", "einsum", "linalg", "convolve",
+           "correlate", "cov", "corrcoef", "polyfit", "lstsq", "cffi", "ffi"}
+
+
+def _compiled_functions(tree):
+    for node in ast.walk(tree):
+        if isinstance(node, ast.FunctionDef):
+            names = {getattr(d.func if isinstance(d, ast.Call) else d, "id", None) for d in node.decorator_list}
+            if names & {"njit", "compiled_overload"}:
+                yield node
+
+
+def _probed_uses(tree) -> tuple[int, list[str]]:
+    """(compiled functions, ``line function: name`` of each use of :data:`_PROBED` or ``@`` in them)."""
+    found, uses = 0, []
+    for fn in _compiled_functions(tree):
+        found += 1
+        for node in ast.walk(fn):
+            name = node.attr if isinstance(node, ast.Attribute) else getattr(node, "id", None)
+            if name in _PROBED or isinstance(node, ast.BinOp) and isinstance(node.op, ast.MatMult):
+                uses.append(f"{node.lineno} {fn.name}: {name or '@'}")
+    return found, uses
+
+
+def test_compiled_code_uses_no_blas_lapack_or_cffi():
+    """No compiled function (nor an implementation a compiled overload returns) calls what numba routes to
+    BLAS, LAPACK or cffi, nor multiplies matrices with ``@``."""
+    found, bad = 0, []
+    for path in sorted(PACKAGE_DIR.rglob("*.py")):
+        n, uses = _probed_uses(ast.parse(path.read_text(encoding="utf-8")))
+        found += n
+        bad += [f"{path.relative_to(PACKAGE_DIR)}:{u}" for u in uses]
+    assert found > 50  # the scan sees the model's compiled functions
+    assert not bad, bad
+    probe = ast.parse("@njit(nogil=True)\ndef f(a, b):\n    return np.dot(a, b) + (a @ b).sum()\n"
+                      "def g(a, b):\n    return np.dot(a, b)\n")
+    assert _probed_uses(probe) == (1, ["3 f: dot", "3 f: @"])  # and would report a use

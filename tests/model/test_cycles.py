@@ -88,6 +88,33 @@ def test_trace_cache_key_covers_the_powertrain_sources_and_no_others(monkeypatch
     _changed_key_writes_a_new_trace(monkeypatch, tmp_path, "udds", "closure_hash", lambda module: "other sources")
 
 
+def test_the_import_closures_are_kept_under_the_hash_of_the_sources(monkeypatch, tmp_path):
+    """The powertrain's import closure is parsed once per set of sources: later processes read it from the cache
+    folder; an edited copy of the package (another source hash) or a corrupt file parses the sources again."""
+    import shutil
+
+    from evtms.core import jit
+
+    monkeypatch.setenv("EVTMS_CACHE_DIR", str(tmp_path / "cache"))
+    parsed = jit.import_closure("evtms.model.powertrain")
+    (memo,) = (tmp_path / "cache" / "closures").iterdir()
+    assert memo.name == f"{jit.SOURCE_HASH}.json"
+    real_parse = jit._parsed_closure
+    monkeypatch.setattr(jit, "_parsed_closure", lambda module: pytest.fail("parsed again"))
+    assert jit.import_closure("evtms.model.powertrain") == parsed
+    memo.write_bytes(memo.read_bytes()[:-3])  # a cut file fails its checksum: parsed again
+    calls = []
+    monkeypatch.setattr(jit, "_parsed_closure", lambda module: calls.append(module) or real_parse(module))
+    assert jit.import_closure("evtms.model.powertrain") == parsed and calls == ["evtms.model.powertrain"]
+    copy = tmp_path / "evtms"
+    shutil.copytree(jit.PACKAGE_DIR, copy, ignore=shutil.ignore_patterns("__pycache__", "data"))
+    with open(copy / "model" / "powertrain.py", "a", encoding="utf-8") as f:
+        f.write("\nfrom evtms.model import cosim  # edited\n")
+    monkeypatch.setattr(jit, "PACKAGE_DIR", copy)
+    assert "evtms.model.cosim" in jit.import_closure("evtms.model.powertrain") and len(calls) == 2
+    assert len(list((tmp_path / "cache" / "closures").iterdir())) == 2
+
+
 @pytest.mark.parametrize("content", [b"", b"PK\x03\x04 cut", b"\x93NUMPY garbage"], ids=["empty", "truncated", "garbage"])
 def test_corrupt_trace_cache_entry_is_rebuilt(monkeypatch, tmp_path, content):
     """An empty, truncated or corrupt cached trace (power loss, disk full) is rebuilt, not a crash."""
