@@ -35,7 +35,9 @@ Usage: ``make bench`` or ``.venv/bin/python benchmarks/bench_simulate.py [--runs
    ``--workers N`` adds the GA on a pool of N processes (throughput divided by N, pool start-up included).
 6. **Process start-up** (warm caches): ``evtms simulate --season winter --json`` and ``evtms --version``
    processes (run as ``python -m evtms``, what the console script calls) against a bare
-   ``python -c "import numpy"`` process, medians of several.
+   ``python -c "import numpy"`` process, medians of several in interleaved rounds, and the ratio of each to
+   the numpy process.  Like with like: bytecode is present for evtms as for numpy (the package is
+   byte-compiled first and the processes run with ``PYTHONDONTWRITEBYTECODE`` unset).
 7. **Batches** (``--only many``): ``evtms.simulate_many`` of a GA-like batch (winter S1 and S2 genes) on one
    thread and on every core, against a loop of ``evtms.simulate`` over the same scenarios (interleaved
    rounds; wall time, the figure a campaign sees, with the CPU time beside it).
@@ -369,17 +371,40 @@ def _throughput(budget: str, simulations: int, cpu0: float, wall0: float) -> dic
 
 
 # 6 ---------------------------------------------------------------------------------------------
+#: The start-up processes, each against a bare ``import numpy`` process.
+STARTUP = {
+    'python -c "import numpy"': ["-c", "import numpy"],
+    "evtms --version": ["-m", "evtms", "--version"],
+    "evtms simulate --season winter --json": ["-m", "evtms", "simulate", "--season", "winter", "--json"],
+}
+STARTUP_BASE = 'python -c "import numpy"'
+
+
 def startup(runs: int) -> dict:
-    py = sys.executable
-    out = {
-        'python -c "import numpy"': _measure.median_wall([py, "-c", "import numpy"], runs),
-        "evtms --version": _measure.median_wall([py, "-m", "evtms", "--version"], runs),
-        "evtms simulate --season winter --json": _measure.median_wall(
-            [py, "-m", "evtms", "simulate", "--season", "winter", "--json"], runs),
-    }
-    base = out['python -c "import numpy"']["median_seconds"]
-    for v in out.values():
-        v["ratio_to_numpy_import"] = v["median_seconds"] / base
+    """Median wall time of ``runs`` processes of each :data:`STARTUP` command, in interleaved rounds (one process
+    of each per round, so all see the same load), with warm caches and bytecode present for every module: evtms's
+    package is byte-compiled first (``compileall``) and the processes run with ``PYTHONDONTWRITEBYTECODE`` unset,
+    after one untimed process each, as on a user's machine (the variable would make every process compile evtms's
+    sources again, about 0.5 s)."""
+    env = _measure.child_env()
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    package = Path(evtms.__file__).resolve().parent
+    subprocess.run([sys.executable, "-m", "compileall", "-q", str(package)], check=True, env=env,
+                   stdout=subprocess.DEVNULL)
+    cmds = {name: [sys.executable, *args] for name, args in STARTUP.items()}
+    load_start = _measure.load()
+    for cmd in cmds.values():
+        _measure.wall(cmd, env)  # warm: caches, bytecode of whatever compileall did not reach
+    times: dict[str, list[float]] = {name: [] for name in cmds}
+    for _ in range(runs):
+        for name, cmd in cmds.items():
+            times[name].append(_measure.wall(cmd, env))
+    base = statistics.median(times[STARTUP_BASE])
+    out = {name: {"median_seconds": statistics.median(t), "min_seconds": min(t), "max_seconds": max(t), "runs": runs,
+                  "ratio_to_numpy_import": statistics.median(t) / base} for name, t in times.items()}
+    out["conditions"] = {"bytecode": "present for every module (compileall of evtms; PYTHONDONTWRITEBYTECODE unset)",
+                         "rounds": "interleaved, one process of each command per round",
+                         "load_start": load_start, "load_end": _measure.load()}
     return out
 
 
@@ -538,9 +563,14 @@ def report(res: dict) -> str:
                         ("campaign", "simulations", "CPU s", "wall s", "sim/s per core (CPU)", "sim/s (wall)"))
         lines += [f"   {k}: {v['budget']}" for k, v in res["campaigns"].items()]
     if "startup" in res:
-        lines += ["", "6. process start-up, warm caches (median of several processes)"]
-        lines += _table([(k, f"{v['median_seconds']:.2f}", f"{v['min_seconds']:.2f}", f"{v['ratio_to_numpy_import']:.1f}")
-                         for k, v in res["startup"].items()], ("process", "median s", "min s", "x numpy import"))
+        st = res["startup"]
+        c = st["conditions"]
+        lines += ["", f"6. process start-up, warm caches, bytecode {c['bytecode']}; median of {st[STARTUP_BASE]['runs']} "
+                      f"processes each, {c['rounds']} (load {c['load_start']} to {c['load_end']})"]
+        lines += _table([(k, f"{st[k]['median_seconds']:.2f}", f"{st[k]['min_seconds']:.2f}",
+                          f"{st[k]['ratio_to_numpy_import']:.1f}") for k in STARTUP],
+                        ("process", "median s", "min s", "x numpy import"))
+        lines += [f"   {k} / {STARTUP_BASE} = {st[k]['ratio_to_numpy_import']:.2f}" for k in STARTUP if k != STARTUP_BASE]
     if "many" in res:
         b = res["many"]
         lines += ["", f"7. batches: {b['batch']} GA-like winter scenarios (S1, S2), median of {b['rounds']} interleaved rounds"]

@@ -11,27 +11,31 @@ any other import.
 dispatched (it loads its typing and lowering registries then), it probes optional features by
 importing their libraries: SciPy (its version check, and ``scipy.linalg.cython_blas`` for
 ``np.dot``, ``np.linalg`` and ``@`` on arrays) and cffi (cffi functions called from compiled
-code).  evtms's compiled code uses none of them, and in a warm ``evtms simulate`` process the
-probes cost about 0.7 s of a start-up of 3 s (SciPy's linear algebra 0.55 s, cffi and pycparser
-0.2 s).  :func:`skip_numba_probes` (called by evtms's command line only, never by ``import
-evtms``) makes those modules unimportable while numba is imported and while it loads its
-registries (:func:`numba_probes_skipped`), then restores :data:`sys.modules`: later imports of
-SciPy (the calibration's optimiser) and cffi work as usual.  What stays different in such a
-process: numba's ``numba.np.arraymath._HAVE_BLAS`` is ``False``, so ``np.convolve`` and
-``np.correlate`` in compiled code would take numba's own loop rather than BLAS (``np.dot``,
-``np.linalg`` and ``@`` would still compile, importing SciPy when typed), numba skips its check
-of the SciPy version, and cffi objects are not recognised as compiled-code arguments.  evtms's
-compiled functions call none of these (``tests/model/test_compiled_core.py`` checks their
-sources), so they compile and compute the same with or without the probes.
+code); its configuration imports PyYAML to read a ``.numba_config.yaml`` of the working folder.
+evtms's compiled code uses none of them, and in a warm ``evtms simulate`` process the probes
+cost about 0.8 s (SciPy's linear algebra 0.55 s, cffi and pycparser 0.2 s, PyYAML 0.05 s).
+:func:`skip_numba_probes` (called by evtms's command line only, never by ``import evtms``) makes
+those modules unimportable while numba is imported, loads compiled code and loads its registries
+(:func:`numba_probes_skipped`; PyYAML only when there is no numba configuration file), then
+restores :data:`sys.modules`: later imports of SciPy (the calibration's optimiser), cffi and
+PyYAML work as usual.  What stays different in such a process: numba's
+``numba.np.arraymath._HAVE_BLAS`` is ``False``, so ``np.convolve`` and ``np.correlate`` in
+compiled code would take numba's own loop rather than BLAS (``np.dot``, ``np.linalg`` and ``@``
+would still compile, importing SciPy when typed), numba skips its check of the SciPy version, and
+cffi objects are not recognised as compiled-code arguments.  evtms's compiled functions call none
+of these (``tests/model/test_compiled_core.py`` checks their sources), so they compile and
+compute the same with or without the probes.
 """
 from __future__ import annotations
 
 import contextlib
 import importlib
+import os
 import sys
 from typing import Iterator
 
-__all__ = ["lazy_module", "unimportable", "NUMBA_PROBES", "skip_numba_probes", "numba_probes_skipped"]
+__all__ = ["lazy_module", "unimportable", "NUMBA_PROBES", "NUMBA_CONFIG_FILE", "skip_numba_probes",
+           "numba_probes_skipped"]
 
 
 class _LazyModule:
@@ -103,6 +107,8 @@ def unimportable(*names: str) -> Iterator[None]:
 #: The modules numba imports only to probe optional features evtms's compiled code does not use:
 #: SciPy (version check; BLAS and LAPACK through its Cython bindings) and cffi.
 NUMBA_PROBES = ("scipy", "scipy.linalg.cython_blas", "scipy.linalg.cython_lapack", "cffi")
+#: numba's configuration file, read from the working folder with PyYAML (which numba imports for it, 0.05 s).
+NUMBA_CONFIG_FILE = ".numba_config.yaml"
 
 _SKIP = {"probes": False}
 
@@ -123,5 +129,6 @@ def numba_probes_skipped() -> Iterator[None]:
     if not _SKIP["probes"]:
         yield
         return
-    with unimportable(*NUMBA_PROBES):
+    no_config = not os.path.isfile(NUMBA_CONFIG_FILE)  # without one, numba's configuration needs no PyYAML
+    with unimportable(*NUMBA_PROBES, *(("yaml",) if no_config else ())):
         yield

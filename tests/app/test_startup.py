@@ -66,7 +66,7 @@ def test_the_package_names_load_on_first_use():
 
 
 #: Imported by no warm ``evtms simulate`` process: the studies and their libraries, and numba's optional probes.
-NOT_FOR_SIMULATE = ("evtms.studies", "pandas", "scipy", "cffi", "pycparser", "fastsim", "CoolProp")
+NOT_FOR_SIMULATE = ("evtms.studies", "pandas", "scipy", "cffi", "pycparser", "yaml", "fastsim", "CoolProp")
 
 #: Runs ``python -m evtms ARGS`` in the process, then prints what it imported and whether SciPy imports after it.
 _REPORTING = """

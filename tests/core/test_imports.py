@@ -56,3 +56,16 @@ def test_numba_probes_are_skipped_only_when_asked(monkeypatch, probe_module):
         with pytest.raises(ImportError):
             __import__(probe_module)
     assert __import__(probe_module).VALUE == 41
+
+
+def test_pyyaml_is_kept_from_numba_only_without_a_numba_configuration_file(monkeypatch, tmp_path):
+    monkeypatch.setitem(imports._SKIP, "probes", True)
+    for name in ("yaml", "cffi"):
+        monkeypatch.delitem(sys.modules, name, raising=False)
+    monkeypatch.chdir(tmp_path)
+    with imports.numba_probes_skipped():
+        assert sys.modules["yaml"] is None and sys.modules["cffi"] is None
+    (tmp_path / imports.NUMBA_CONFIG_FILE).write_text("opt: 3\n")
+    with imports.numba_probes_skipped():
+        assert "yaml" not in sys.modules and sys.modules["cffi"] is None  # numba reads the file with PyYAML
+    assert "yaml" not in sys.modules and "cffi" not in sys.modules
