@@ -13,7 +13,8 @@ importing their libraries: SciPy (its version check, and ``scipy.linalg.cython_b
 ``np.dot``, ``np.linalg`` and ``@`` on arrays) and cffi (cffi functions called from compiled
 code); its configuration imports PyYAML to read a ``.numba_config.yaml`` of the working folder.
 evtms's compiled code uses none of them, and in a warm ``evtms simulate`` process the probes
-cost about 0.8 s (SciPy's linear algebra 0.55 s, cffi and pycparser 0.2 s, PyYAML 0.05 s).
+cost about 0.55 s (``-X importtime``: SciPy's linear algebra 0.35 s, cffi and pycparser 0.15 s,
+PyYAML 0.05 s).
 :func:`skip_numba_probes` (called by evtms's command line only, never by ``import evtms``) makes
 those modules unimportable while numba is imported, loads compiled code and loads its registries
 (:func:`numba_probes_skipped`; PyYAML only when there is no numba configuration file), then

@@ -23,7 +23,10 @@ gives its functions a cache of its own (:class:`_ContentCache`):
   the user, not writable by group or others, and its digest matches.  An
   empty, truncated or bit-flipped file is removed and the function is
   compiled and stored again, with one warning line on standard error;
-* writes are flushed, fsynced and renamed into place.
+* writes are flushed, fsynced and renamed into place;
+* a cached function loads with numba's runtime (NRT) only: numba's typing and lowering
+  registries, whose first loading takes about 0.4 s, are loaded before numba compiles
+  (numba itself loads them before every cache lookup).
 
 **The cache folder** (:func:`cache_dir`) is ``$EVTMS_CACHE_DIR``, else
 ``$XDG_CACHE_HOME/evtms`` (absolute values only, the XDG rule) or

@@ -91,8 +91,8 @@ def _reporting(*args: str, **env: str) -> tuple[dict, subprocess.CompletedProces
     return json.loads(lines[-1].removeprefix("IMPORTED ")), proc
 
 
-def _heavy(modules: list[str]) -> list[str]:
-    return [m for m in modules if any(m == n or m.startswith(n + ".") for n in NOT_FOR_SIMULATE)]
+def _heavy(modules: list[str], names=NOT_FOR_SIMULATE) -> list[str]:
+    return [m for m in modules if any(m == n or m.startswith(n + ".") for n in names)]
 
 
 def test_simulate_imports_the_model_only_and_computes_the_same(winter_run):
@@ -145,10 +145,11 @@ def test_a_compile_without_the_probes_works_and_scipy_imports_after(tmp_path):
 
 @pytest.mark.slow
 def test_simulate_compiles_the_whole_model_without_the_probes(tmp_path):
-    """``evtms simulate`` from an empty cache (the whole model compiled with numba's probes skipped) prints the
-    summary of a process that compiled it with them; both import no SciPy into the command line."""
+    """``evtms simulate`` from an empty cache (the whole model compiled with numba's probes skipped; FASTSim and
+    CoolProp build the trace and the table) prints the summary of a process that compiled it with them."""
     report, proc = _reporting("simulate", "--season", "winter", "--json", EVTMS_CACHE_DIR=str(tmp_path / "cli"))
-    assert _heavy(report["modules"]) == [] and report["have_blas"] is False and report["scipy_after"]
+    assert _heavy(report["modules"], ("scipy", "cffi", "pycparser")) == [], _heavy(report["modules"])
+    assert report["have_blas"] is False and report["scipy_after"]
     code = "import json, evtms; print(json.dumps(evtms.simulate(evtms.Scenario(season='winter')).summary))"
     plain = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=900,
                            env={**os.environ, "PYTHONPATH": str(REPO_ROOT),
