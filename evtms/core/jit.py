@@ -77,7 +77,7 @@ with numba_probes_skipped():  # the command line's processes: numba's SciPy vers
     from numba.core.runtime import rtsys
 
 __all__ = ["njit", "compiled_overload", "cache_dir", "configured_cache_dir", "SOURCE_HASH", "COMPILE_KEY",
-           "import_closure", "closure_hash", "borrowed",
+           "import_closure", "closure_hash", "borrowed", "UNCOUNTED",
            "numba_cache_dir", "cache_info", "clear_cache"]
 
 #: Variable naming the cache folder (also set for child processes when a private temporary one is in use).
@@ -519,10 +519,12 @@ def njit(fn=None, *, reference_counts: bool = True, **kw):
     """``numba.njit`` with evtms's content-keyed on-disk cache (decorator, with or without arguments).
 
     ``reference_counts=False`` compiles the function without numba's runtime: it counts no references to
-    the arrays it receives (they are borrowed from its caller for the call) and may neither allocate nor
-    return an array (numba then refuses to compile it).  For the small functions of the time loop that
-    are called, not inlined, once or more per step: each call otherwise increments and decrements the
-    owner of every array among its arguments (the refrigerant and battery tables).
+    the arrays it receives (they are borrowed from its caller for the call).  It may not allocate an array
+    (numba refuses to compile that) and must not return one (it would return it uncounted:
+    :data:`UNCOUNTED` lists these functions, and a test checks every compiled signature's return type).
+    For the small functions of the time loop that are called, not inlined, once or more per step: each
+    call otherwise increments and decrements the owner of every array among its arguments (the
+    refrigerant and battery tables).
     """
     cache = kw.pop("cache", True)
     opts = {**_OPTIONS, **kw}
@@ -533,9 +535,15 @@ def njit(fn=None, *, reference_counts: bool = True, **kw):
         dispatcher = numba.njit(**opts)(f)
         if cache:
             dispatcher._cache = _ContentCache(dispatcher.py_func)  # what Dispatcher.enable_caching does
+        if not reference_counts:
+            UNCOUNTED.append(dispatcher)
         return dispatcher
 
     return decorate if fn is None else decorate(fn)
+
+
+#: The functions compiled with ``njit(reference_counts=False)``, in the order they were defined.
+UNCOUNTED: list = []
 
 
 def compiled_overload(python_fn):

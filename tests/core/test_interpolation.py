@@ -1,14 +1,18 @@
-"""interp_linear: numpy.interp's value for one float, bit for bit; borrowed arrays: the same data, no owner."""
+"""interp_linear: numpy.interp's value for one float, bit for bit; borrowed arrays: the same data, no owner;
+functions without reference counts: no allocation, no array returned."""
 import math
 from typing import NamedTuple
 
 import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
+from numba.core import types as numba_types
+
+import evtms
 
 from evtms.components.battery import OCV_CELL_TABLE, RESISTANCE_SOC_FACTOR_TABLE
 from evtms.core.interpolation import interp_linear
-from evtms.core.jit import borrowed, njit
+from evtms.core.jit import UNCOUNTED, borrowed, njit
 
 TABLES = {"ocv": OCV_CELL_TABLE, "resistance factor": RESISTANCE_SOC_FACTOR_TABLE}
 
@@ -68,3 +72,30 @@ def test_borrowed_views_read_and_write_the_arrays_they_borrow_and_keep_the_other
     o = _Outer(_Inner(2.0, values), offsets, 3)
     assert _weighted(o) == 2.0 * values.sum() + 5.0 + 3
     assert offsets[0] == -1.0 and offsets[1] == 1.0
+
+
+def test_a_function_without_reference_counts_may_not_allocate():
+    @njit(reference_counts=False, cache=False)
+    def allocates(n):
+        return np.zeros(n).sum()
+
+    with pytest.raises(Exception, match="zeros"):
+        allocates(3)
+
+
+def _holds_an_array(ty) -> bool:
+    if isinstance(ty, numba_types.Array):
+        return True
+    return isinstance(ty, numba_types.BaseTuple) and any(_holds_an_array(t) for t in ty.types)
+
+
+def test_no_function_without_reference_counts_returns_an_array():
+    """Such a function would hand its caller an array without counting the reference the caller then drops."""
+    for season, extra in (("winter", {}), ("summer", {}), ("winter", {"relative_humidity_percent": 90.0,
+                                                                      "temp_amb_celsius": 1.0})):
+        evtms.simulate(evtms.Scenario(season=season, **extra))
+    compiled = [d for d in UNCOUNTED if d.signatures]
+    assert len(compiled) >= 10  # the loop's functions ran
+    for dispatcher in compiled:
+        for overload in dispatcher.overloads.values():
+            assert not _holds_an_array(overload.signature.return_type), dispatcher.py_func.__qualname__
