@@ -12,7 +12,7 @@ from evtms.core.jit import njit
 __all__ = ["interp_linear"]
 
 
-@njit(reference_counts=False)
+@njit(reference_counts=False, fastmath=False)  # no fused multiply-add: NumPy's rounding
 def interp_linear(x, xp, fp):
     """``numpy.interp(x, xp, fp)`` for a float ``x`` and strictly increasing ``xp`` (same length as ``fp``).
 

@@ -511,8 +511,13 @@ def _ready_to_compile(target_context) -> None:
 #: The compilation setting of every compiled function (caching is evtms's own, :class:`_ContentCache`):
 #: NumPy's error model, a float division by zero gives inf or NaN (IEEE 754) instead of raising, so divisions
 #: carry no zero check and no exception path (the model divides only by quantities it keeps non-zero, and
-#: its results are the same either way: tests/model/test_regression.py).
-_OPTIONS: dict = {"error_model": "numpy"}
+#: its results are the same either way: tests/model/test_regression.py).  Of LLVM's fast-math flags only the
+#: three that keep NaN and infinity semantics and the order of sums: ``contract`` (a multiply and an add may
+#: become one fused multiply-add, rounded once), ``arcp`` (``x / y`` may become ``x * (1 / y)``) and ``nsz`` (the
+#: sign of a zero may be ignored).  They change results by round-off only (the regressions hold to 1e-9) and
+#: made the loop 4-5 % faster (the fastest of four alternating runs, winter and summer).  ``nnan``, ``ninf``,
+#: ``reassoc`` and ``afn`` stay off: the model relies on NaN and infinity, and sums in step order.
+_OPTIONS: dict = {"error_model": "numpy", "fastmath": {"contract", "arcp", "nsz"}}
 
 
 def njit(fn=None, *, reference_counts: bool = True, **kw):
