@@ -195,29 +195,28 @@ def per_step(runs: int) -> dict:
     """The compiled loop alone (on the arguments simulate gives it) against the whole simulate."""
     sc = CASES[REFERENCE]
     captured = {}
-    original_loop, original_passive = cosim._loop, cosim.passive_battery_run
+    original_run = cosim._run_one
 
-    def capture_loop(*args):
-        captured["loop"] = args
-        return original_loop(*args)
+    def capture_run(*args):
+        captured["run"] = args
+        return original_run(*args)
 
-    def capture_passive(*args):
-        captured["passive"] = args
-        return original_passive(*args)
-
-    cosim._loop, cosim.passive_battery_run = capture_loop, capture_passive
+    cosim._run_one = capture_run
     try:
         evtms.simulate(sc)
     finally:
-        cosim._loop, cosim.passive_battery_run = original_loop, original_passive
-    if set(captured) != {"loop", "passive"}:
-        raise SystemExit("bench: evtms.simulate no longer calls cosim._loop and cosim.passive_battery_run from "
-                         "Python; update per_step() to time the compiled loop it calls")
-    drive, conditions, consts, out = captured["loop"]
+        cosim._run_one = original_run
+    if set(captured) != {"run"}:
+        raise SystemExit("bench: evtms.simulate no longer calls cosim._run_one from Python; update per_step() to "
+                         "time the compiled loop it calls")
+    drive, conditions, consts = captured["run"][:3]
+    out, pid, passive = captured["run"][9:12]
+    captured["passive"] = (drive, conditions, consts.battery, passive)
+    original_loop, original_passive = cosim._loop, cosim.passive_battery_run
     steps = int(drive.time_seconds.shape[0])
     loop_t, passive_t, sim_t = [], [], []
     for _ in range(runs):  # interleaved, so that the load affects all three alike
-        loop_t.append(_time(lambda: original_loop(drive, conditions, consts, out)))
+        loop_t.append(_time(lambda: original_loop(drive, conditions, consts, out, pid)))
         passive_t.append(_time(lambda: original_passive(*captured["passive"])))
         sim_t.append(_time(lambda: evtms.simulate(sc)))
     lm, pm, sm = (statistics.median(_cpu(x)) for x in (loop_t, passive_t, sim_t))

@@ -6,16 +6,26 @@ command goes to :func:`evtms.app.cli.main`, in a process where numba's start-up 
 SciPy or cffi (:func:`evtms.core.imports.skip_numba_probes`; the commands that need SciPy import it
 as usual).  :data:`COMMANDS` is the table of the top-level help, the same as the one
 :func:`evtms.app.cli.build_parser` builds (a test compares the two).
+
+A process (:func:`console`, what the console script and ``python -m evtms`` run) imports the libraries
+with the cyclic garbage collector paused, then freezes what they created (:func:`gc.freeze`): the
+collections of the run no longer scan the libraries' objects.  The short commands of
+:data:`QUICK_EXIT_COMMANDS` end without the interpreter's teardown of those objects once their output is
+flushed and the exit handlers have run (:func:`end_process`).
 """
 import argparse
+import atexit
+import gc
 import importlib
+import os
 import sys
+import threading
 
 from evtms.core.imports import skip_numba_probes
 from evtms.core.limits import LIBRARIES_ADDRESS_SPACE_BYTES, ensure_address_space
 from evtms.core.version import __version__
 
-__all__ = ["main", "COMMANDS", "top_level_parser"]
+__all__ = ["main", "console", "end_process", "COMMANDS", "QUICK_EXIT_COMMANDS", "top_level_parser"]
 
 DESCRIPTION = "EV vehicle/thermal-management co-simulation (Zhao, Mohebi & Wang 2025)."
 EPILOG = "run 'evtms COMMAND --help' for the flags of a command"
@@ -36,6 +46,12 @@ COMMANDS = (
 )
 
 
+#: Commands whose process ends without the interpreter's teardown (freeing every module and object one by one,
+#: about a fifth of a warm ``evtms simulate`` process): short, in one process and one thread, and every
+#: file they write closed (:func:`evtms.app.outputs.write_output`) before the command returns.
+QUICK_EXIT_COMMANDS = frozenset({"simulate", "vehicles", "paramdoc", "cache"})
+
+
 def top_level_parser() -> argparse.ArgumentParser:
     """The top level of the ``evtms`` parser (commands without their flags): what ``evtms --help`` prints."""
     p = argparse.ArgumentParser(prog="evtms", description=DESCRIPTION, epilog=EPILOG,
@@ -47,8 +63,8 @@ def top_level_parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv=None) -> int:
-    """Entry point of the ``evtms`` console script."""
+def main(argv=None, *, process: bool = False) -> int:
+    """Entry point of the command line; returns the exit status (``process``: see :func:`console`)."""
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv in ([], ["-h"], ["--help"], ["--version"]):
         top_level_parser().parse_args(argv or ["--help"])  # prints; exits 0
@@ -56,12 +72,41 @@ def main(argv=None) -> int:
     try:  # the command's own errors are the command line's (evtms.app.cli.main)
         ensure_address_space(LIBRARIES_ADDRESS_SPACE_BYTES, "loading the model's libraries (NumPy, numba, FASTSim)")
         skip_numba_probes()
-        cli = importlib.import_module("evtms.app.cli")
+        if process:
+            gc.disable()
+        try:
+            cli = importlib.import_module("evtms.app.cli")
+        finally:
+            if process:
+                gc.freeze()
+                gc.enable()
     except MemoryError as exc:
         print(f"evtms: error: {str(exc) or 'out of memory while loading the libraries (ulimit -v)'}", file=sys.stderr)
         return 2
     return cli.main(argv)
 
 
+def console() -> None:
+    """The ``evtms`` process: :func:`main`, then :func:`end_process`."""
+    argv = sys.argv[1:]
+    end_process(main(argv, process=True), argv[0] if argv else None)
+
+
+def end_process(code: int, command: str | None) -> None:
+    """End the process with status ``code``: for a command of :data:`QUICK_EXIT_COMMANDS` run in one thread, run
+    the exit handlers, flush standard output and error and leave without the interpreter's teardown; otherwise
+    (or if the flush fails) as ``sys.exit`` does."""
+    if command in QUICK_EXIT_COMMANDS and threading.active_count() == 1:
+        atexit._run_exitfuncs()
+        try:
+            for stream in (sys.stdout, sys.stderr):
+                if stream is not None and not stream.closed:
+                    stream.flush()
+        except (OSError, ValueError):  # e.g. a closed pipe: the interpreter's own exit reports it as before
+            sys.exit(code)
+        os._exit(code)
+    sys.exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    console()

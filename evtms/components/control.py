@@ -44,7 +44,8 @@ from evtms.core.jit import njit
 from evtms.components.fluids import KELVIN
 from evtms.core.parameters import ParameterError, ParameterSet, param
 
-__all__ = ["ControlParameters", "ControlConstants", "PID", "PIDGains", "pid_gains", "pid_state", "pid_update",
+__all__ = ["ControlParameters", "ControlConstants", "PID", "PIDGains", "pid_gains", "pid_state", "pid_reset",
+           "PID_STATE_SIZE", "pid_update",
            "pid_limit_output", "pid_integral", "pid_hold_integral", "hysteresis", "BATTERY_POLICIES", "MODE_IDLE", "MODE_HEATING", "MODE_COOLING",
            "MODE_VENTILATION"]
 
@@ -74,16 +75,25 @@ def pid_gains(kp, ki=0.0, kd=0.0, output_min=-math.inf, output_max=math.inf, rev
                     -1.0 if reverse else 1.0, float(derivative_filter_seconds), float(bias))
 
 
-@njit
+#: Length of a PID state array (:func:`pid_state`).
+PID_STATE_SIZE = 4
+
+
 def pid_state(gains, integral=0.0, measurement=math.nan):
     """Fresh PID state: ``[integral, derivative, last measurement (NaN = none), output]``."""
-    out = min(max(gains.bias + integral, gains.output_min), gains.output_max)
-    state = np.empty(4)
+    state = np.empty(PID_STATE_SIZE)
+    pid_reset(gains, state, integral, measurement)
+    return state
+
+
+@njit
+def pid_reset(gains, state, integral=0.0, measurement=math.nan):
+    """Make ``state`` (:data:`PID_STATE_SIZE` floats, e.g. a row the caller allocated) a fresh PID state, as
+    :func:`pid_state` returns it; the time loop allocates nothing."""
     state[_INTEGRAL] = integral
     state[_DERIVATIVE] = 0.0
     state[_LAST] = measurement
-    state[_OUTPUT] = out
-    return state
+    state[_OUTPUT] = min(max(gains.bias + integral, gains.output_min), gains.output_max)
 
 
 @njit

@@ -46,6 +46,7 @@ import numba
 import numpy as np
 
 from evtms.core.jit import cache_dir, compiled_overload, njit
+from evtms.core.interpolation import search_sorted_right
 from evtms.components.fluids import KELVIN
 from evtms.core.parameters import ParameterError, check_range
 
@@ -303,7 +304,7 @@ def table_t_sat(tab, p_pa):
     lnp = math.log(p_pa)
     y = tab.sat_lnp
     t = tab.sat_t
-    k = np.searchsorted(y, lnp, side="right") - 1
+    k = search_sorted_right(y, lnp) - 1
     if k < 0:
         return t[0]
     if k >= y.shape[0] - 1:

@@ -4,12 +4,14 @@
 for a scalar ``x`` and strictly increasing ``xp``, bit for bit: the same bracket, the same slope and the same
 formula, clamped to ``fp[0]`` and ``fp[-1]`` outside the table.  ``numpy.interp`` in compiled code wraps the
 scalar in an array and allocates its result, which per time step costs more than the interpolation.
+:func:`search_sorted_right` is ``numpy.searchsorted(a, x, side="right")`` for a scalar: the compiled code then
+needs none of numba's NumPy implementations (whose module a process loading the cached code would import).
 """
 import math
 
 from evtms.core.jit import njit
 
-__all__ = ["interp_linear"]
+__all__ = ["interp_linear", "search_sorted_right"]
 
 
 @njit(reference_counts=False, fastmath=False)  # no fused multiply-add: NumPy's rounding
@@ -55,3 +57,25 @@ def interp_linear(x, xp, fp):
         if math.isnan(value) and fp[lo] == fp[lo + 1]:
             value = fp[lo]
     return value
+
+
+@njit(reference_counts=False)
+def search_sorted_right(a, x):
+    """``numpy.searchsorted(a, x, side="right")`` for a float ``x`` and a sorted ``a`` without NaN.
+
+    Returns
+    -------
+    int
+        How many elements of ``a`` are at most ``x`` (all of them for a NaN ``x``, which NumPy sorts last).
+    """
+    n = a.shape[0]
+    if math.isnan(x):
+        return n
+    lo, hi = 0, n
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if a[mid] <= x:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo

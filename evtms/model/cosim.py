@@ -53,9 +53,9 @@ from evtms.components.battery import (BatteryConstants, BatteryParameters, PackP
                                       battery_electrical, battery_step, coolant_loop_step)
 from evtms.components.cabin import (CabinConstants, CabinParameters, cabin_climate_command, cabin_step,
                                     climate_state_initial, economizer_question, supply_air_temperature)
-from evtms.components.control import (MODE_COOLING, MODE_HEATING, MODE_IDLE, MODE_VENTILATION, ControlConstants,
-                                      ControlParameters, pid_hold_integral, pid_integral, pid_limit_output, pid_state,
-                                      pid_update)
+from evtms.components.control import (MODE_COOLING, MODE_HEATING, MODE_IDLE, MODE_VENTILATION, PID_STATE_SIZE,
+                                      ControlConstants, ControlParameters, pid_hold_integral, pid_integral,
+                                      pid_limit_output, pid_reset, pid_update)
 from evtms.components.fluids import KELVIN, FluidParameters
 from evtms.components.heat_pump import (SOURCE_AIR, SOURCE_DUAL, SOURCE_MOTOR, CompressorParameters, HeatPumpCircuit,
                                         HeatPumpParameters, ThermalRequest, cabin_exchanger_step,
@@ -185,6 +185,7 @@ class ThermalResult:
     soc_no_tms: np.ndarray  # the same drive without thermal management (passive_battery_run)
     pwr_battery_chemical_no_tms_watts: np.ndarray
     integrals: dict[str, float] = dataclasses.field(default_factory=dict)  # time integral of each column (J for W)
+    totals: dict[str, float] = dataclasses.field(default_factory=dict)  # RUN_TOTALS with the TMS and chemical energy
 
 
 class ThermalConstants(NamedTuple):
@@ -340,6 +341,7 @@ NodeTemperatures = NamedTuple("NodeTemperatures", [(name, float) for name in COL
 _NODE_COLUMNS = tuple(COLUMNS.index(name) for name in NodeTemperatures._fields)
 _TEMP_EVAP, _TEMP_COND = (COLUMNS.index(name) for name in _REFRIGERANT_COLUMNS)
 _SOC, _VOLTAGE = COLUMNS.index("soc"), COLUMNS.index("voltage_battery_volts")
+_C_TMS = COLUMNS.index("pwr_tms_watts")
 _HUMIDITY, _FROST = (COLUMNS.index("humidity_ratio_cabin_kilograms_per_kilogram"),
                      COLUMNS.index("mass_frost_kilograms"))
 
@@ -367,7 +369,7 @@ def _store_initial(out, i, temps, soc, voltage_open_circuit_volts, humidity_rati
 
 
 @njit
-def _loop(drive, conditions, consts, out):
+def _loop(drive, conditions, consts, out, pid):
     """The coupled time loop (see the module docstring); fills ``out[column, step]``.
 
     Parameters
@@ -377,9 +379,11 @@ def _loop(drive, conditions, consts, out):
     consts : ThermalConstants
     out : numpy.ndarray
         ``(len(COLUMNS), steps)``.
+    pid : numpy.ndarray
+        ``(2, PID_STATE_SIZE)``: room for the cabin's and the pack's PID states (the loop allocates nothing).
     """
     # the arrays of the arguments outlive the call: views of them without reference counts
-    drive, consts, out = borrowed(drive), borrowed(consts), borrowed(out)
+    drive, consts, out, pid = borrowed(drive), borrowed(consts), borrowed(out), borrowed(pid)
     cc, bc, mc, ctl, circuit = consts.cabin, consts.battery, consts.motor, consts.control, consts.circuit
     hac = consts.humid_air
     hpc = circuit.heat_pump
@@ -401,8 +405,9 @@ def _loop(drive, conditions, consts, out):
     mass_air_cabin = cc.capacitance_air_joules_per_kelvin / cc.specific_heat_air_joules_per_kilogram_kelvin
     m_inf = (occupants * cc.conductance_vent_per_person_watts_per_kelvin
              / cc.specific_heat_air_joules_per_kilogram_kelvin) if occupants > 0 else 0.0
-    pid_cab = pid_state(ctl.pid_cabin)
-    pid_bat = pid_state(ctl.pid_battery)
+    pid_cab, pid_bat = pid[0], pid[1]
+    pid_reset(ctl.pid_cabin, pid_cab)
+    pid_reset(ctl.pid_battery, pid_bat)
     init = conditions.initial
     t_sh, t_m, t_cab = init.temp_shell_kelvin, init.temp_interior_kelvin, init.temp_cabin_kelvin
     t_bat, t_mot = init.temp_battery_kelvin, init.temp_motor_kelvin
@@ -632,7 +637,7 @@ def motor_heat_accepted_watts(q_motor_watts, pwr_demand_watts, pwr_terminal_watt
 
 
 @njit
-def passive_battery_run(drive, conditions, bc):
+def passive_battery_run(drive, conditions, bc, out):
     """The pack of a drive without thermal management: its temperature, state of charge and energies.
 
     The same equations as :func:`_loop` with thermal management off (equivalent
@@ -640,15 +645,17 @@ def passive_battery_run(drive, conditions, bc):
     run (``range_no_tms_miles``): the pack starts where the run starts
     (``conditions.initial``) and exchanges heat only with the ambient of each step and its own losses.
 
-    Returns
-    -------
-    numpy.ndarray
-        ``(2, steps)``: state of charge and chemical power (W) per step.
+    Parameters
+    ----------
+    drive : DriveInputs
+    conditions : RunConditions
+    bc : BatteryConstants
+    out : numpy.ndarray
+        ``(2, steps)``, filled with the state of charge and the chemical power (W) of each step.
     """
-    drive, bc = borrowed(drive), borrowed(bc)
+    drive, bc, out = borrowed(drive), borrowed(bc), borrowed(out)
     time_s = drive.time_seconds
     n = time_s.shape[0]
-    out = np.empty((2, n))
     t_bat = conditions.initial.temp_battery_kelvin
     soc = conditions.soc_initial
     for i in range(n):
@@ -749,20 +756,28 @@ def run(trace, scenario, thermal: ThermalConfig | dict | None = None, *, weather
     consts, drive, conditions = prepare(trace, scenario, cfg, weather=weather, initial=initial,
                                         soc_initial=soc_initial)
     time_s = drive.time_seconds
-    out = np.empty((len(COLUMNS), time_s.shape[0]))
-    _loop(drive, conditions, consts, out)
-    ts = dict(zip(COLUMNS, out))
-    integral = dict(zip(COLUMNS, time_integrals(out, time_s).tolist()))
+    out = np.empty((_N_COLUMNS, time_s.shape[0]))
+    passive = np.empty((2, time_s.shape[0]))
+    pid = np.empty((2, PID_STATE_SIZE))
+    integrals, red, totals = np.empty(_N_COLUMNS), np.empty(_N_REDUCTIONS), np.empty(len(RUN_TOTALS))
     ctl = cfg.control
-    red = np.empty(_N_REDUCTIONS)
-    _reductions(out, time_s, ctl.temp_cabin_setpoint_celsius, ctl.temp_cabin_comfort_band_kelvin,
-                ctl.time_comfort_grace_seconds, ctl.temp_battery_window_min_celsius,
-                ctl.temp_battery_window_max_celsius, red)
+    _run_one(drive, conditions, consts, float(trace.soc_min), ctl.temp_cabin_setpoint_celsius,
+             ctl.temp_cabin_comfort_band_kelvin, ctl.time_comfort_grace_seconds, ctl.temp_battery_window_min_celsius,
+             ctl.temp_battery_window_max_celsius, out, pid, passive, integrals, red, totals)
+    integral = dict(zip(COLUMNS, integrals.tolist()))
     summary = summary_from_reductions(dict(zip(REDUCTIONS, red.tolist())), integral, time_s,
                                       scenario.thermal_management_on, conditions.humid_air)
-    passive = passive_battery_run(drive, conditions, consts.battery)
-    return ThermalResult(pwr_tms_watts=ts["pwr_tms_watts"], summary=summary, timeseries=ts,
-                         soc_no_tms=passive[0], pwr_battery_chemical_no_tms_watts=passive[1], integrals=integral)
+    return ThermalResult(pwr_tms_watts=out[_C_TMS], summary=summary, timeseries=dict(zip(COLUMNS, out)),
+                         soc_no_tms=passive[0], pwr_battery_chemical_no_tms_watts=passive[1], integrals=integral,
+                         totals=_totals(totals, integral))
+
+
+def _totals(row: np.ndarray, integral: dict[str, float]) -> dict[str, float]:
+    """A run's :data:`RUN_TOTALS` with ``energy_tms_joules`` and ``energy_battery_chemical_joules``."""
+    totals = dict(zip(RUN_TOTALS, row.tolist()))
+    totals["energy_tms_joules"] = integral["pwr_tms_watts"]
+    totals["energy_battery_chemical_joules"] = integral["pwr_battery_chemical_watts"]
+    return totals
 
 
 def prepare(trace, scenario, cfg: ThermalConfig, *, weather: dict | None = None, initial: InitialState | None = None,
@@ -843,15 +858,44 @@ def time_integrals(values, time_s):
     """Time integral of each row of ``values`` over the sample times, ``sum_i v[i] (t[i] - t[i-1])``.
 
     The value at a sample holds over the step that ends there (the loop's
-    explicit steps); the first sample carries no time.
+    explicit steps); the first sample carries no time.  Each row is summed in
+    step order (four rows at a time, so that their sums do not wait on one another).
     """
     out = np.zeros(values.shape[0])
-    for k in range(values.shape[0]):
-        acc = 0.0
-        for i in range(1, time_s.shape[0]):
-            acc += values[k, i] * (time_s[i] - time_s[i - 1])
-        out[k] = acc
+    _integrate_rows(values, time_s, out)
     return out
+
+
+@njit
+def _time_integral(values, time_s):
+    """:func:`time_integrals` of one series (1-D ``values``), the same sum."""
+    acc = 0.0
+    for i in range(1, time_s.shape[0]):
+        acc += values[i] * (time_s[i] - time_s[i - 1])
+    return acc
+
+
+@njit
+def _integrate_rows(values, time_s, result):
+    """:func:`time_integrals` of ``values`` into ``result`` (no allocation)."""
+    rows, n = values.shape[0], time_s.shape[0]
+    k = 0
+    while k + 4 <= rows:
+        a0 = a1 = a2 = a3 = 0.0
+        for i in range(1, n):
+            dt = time_s[i] - time_s[i - 1]
+            a0 += values[k, i] * dt
+            a1 += values[k + 1, i] * dt
+            a2 += values[k + 2, i] * dt
+            a3 += values[k + 3, i] * dt
+        result[k], result[k + 1], result[k + 2], result[k + 3] = a0, a1, a2, a3
+        k += 4
+    while k < rows:
+        acc = 0.0
+        for i in range(1, n):
+            acc += values[k, i] * (time_s[i] - time_s[i - 1])
+        result[k] = acc
+        k += 1
 
 
 _MODES = {"idle": MODE_IDLE, "heating": MODE_HEATING, "cooling": MODE_COOLING, "ventilation": MODE_VENTILATION}
@@ -1040,7 +1084,7 @@ RUN_TOTALS = ("energy_traction_joules", "energy_battery_chemical_no_tms_joules",
 @njit(nogil=True)
 def _loop_many(runs, offsets, starts, time_s, speed, p_trac, q_mot, amb, sun_dir, sun_dif, w_amb, initial, flags, values, soc_min,
                setpoint_celsius, band_kelvin, grace_seconds, window_min_celsius, window_max_celsius, consts, out,
-               integrals, red, totals):
+               work, integrals, red, totals):
     """:func:`_loop` over the runs ``runs`` of a batch sharing ``consts``, without the interpreter lock (so
     threads run disjoint ``runs`` of one batch on several cores at once).
 
@@ -1050,7 +1094,9 @@ def _loop_many(runs, offsets, starts, time_s, speed, p_trac, q_mot, amb, sun_dir
     pack energy, initial state of charge).  Its time series go to ``out[starts[j] * C : starts[j + 1] * C]``
     (C-ordered ``(len(COLUMNS), steps)``) from sample ``offsets[j]`` of ``out`` (the run's own place in a buffer
     of the whole batch, or 0 in a thread's scratch buffer when the time series are not kept), its column integrals to ``integrals[j]``, its :data:`REDUCTIONS`
-    to ``red[j]`` and its :data:`RUN_TOTALS` to ``totals[j]``.
+    to ``red[j]`` and its :data:`RUN_TOTALS` to ``totals[j]``; ``work`` (the calling thread's, at least
+    ``2 * steps + 2 * PID_STATE_SIZE`` of the longest run) holds each run's reference without thermal management
+    and PID states.
     """
     for j in runs:
         a, b = starts[j], starts[j + 1]
@@ -1063,24 +1109,40 @@ def _loop_many(runs, offsets, starts, time_s, speed, p_trac, q_mot, amb, sun_dir
             values[j, 0], flags[j, 1], flags[j, 2] != 0, flags[j, 3], values[j, 1], values[j, 2], values[j, 3],
             values[j, 4], values[j, 5])
         o = out[offsets[j] * _N_COLUMNS:(offsets[j] + n) * _N_COLUMNS].reshape((_N_COLUMNS, n))
-        _loop(drive, conditions, consts, o)
-        integrals[j, :] = time_integrals(o, drive.time_seconds)
-        _reductions(o, drive.time_seconds, setpoint_celsius, band_kelvin, grace_seconds, window_min_celsius,
-                    window_max_celsius, red[j])
-        passive = passive_battery_run(drive, conditions, consts.battery)
-        totals[j, 0] = time_integrals(drive.pwr_battery_traction_watts.reshape((1, n)), drive.time_seconds)[0]
-        totals[j, 1] = time_integrals(passive[1:2], drive.time_seconds)[0]
-        totals[j, 2] = o[_SOC, n - 1]
-        totals[j, 3] = -1.0
-        totals[j, 4] = -1.0
-        for i in range(n):
-            if o[_SOC, i] < soc_min[j]:
-                totals[j, 3] = i
-                break
-        for i in range(n):
-            if passive[0, i] < soc_min[j]:
-                totals[j, 4] = i
-                break
+        pid = work[2 * n:2 * n + 2 * PID_STATE_SIZE].reshape((2, PID_STATE_SIZE))
+        _run_one(drive, conditions, consts, soc_min[j], setpoint_celsius, band_kelvin, grace_seconds,
+                 window_min_celsius, window_max_celsius, o, pid, work[:2 * n].reshape((2, n)), integrals[j], red[j],
+                 totals[j])
+
+
+@njit(nogil=True)
+def _run_one(drive, conditions, consts, soc_min, setpoint_celsius, band_kelvin, grace_seconds, window_min_celsius,
+             window_max_celsius, out, pid, passive, integrals, red, totals):
+    """One run in compiled code: :func:`_loop` into ``out`` (its PID states in ``pid``), its column integrals
+    into ``integrals``, its :data:`REDUCTIONS` into ``red``, the reference without thermal management
+    (:func:`passive_battery_run`) into ``passive`` and the run's :data:`RUN_TOTALS` into ``totals``
+    (``soc_min``: the bottom of the pack's window).  :func:`run` and :func:`_loop_many` call it; it allocates
+    nothing, so the cached code needs none of numba's NumPy implementations.
+    """
+    n = drive.time_seconds.shape[0]
+    _loop(drive, conditions, consts, out, pid)
+    _integrate_rows(out, drive.time_seconds, integrals)
+    _reductions(out, drive.time_seconds, setpoint_celsius, band_kelvin, grace_seconds, window_min_celsius,
+                window_max_celsius, red)
+    passive_battery_run(drive, conditions, consts.battery, passive)
+    totals[0] = _time_integral(drive.pwr_battery_traction_watts, drive.time_seconds)
+    totals[1] = _time_integral(passive[1], drive.time_seconds)
+    totals[2] = out[_SOC, n - 1]
+    totals[3] = -1.0
+    totals[4] = -1.0
+    for i in range(n):
+        if out[_SOC, i] < soc_min:
+            totals[3] = i
+            break
+    for i in range(n):
+        if passive[0, i] < soc_min:
+            totals[4] = i
+            break
 
 
 def _default_threads() -> int:
@@ -1142,13 +1204,16 @@ def run_many(runs, *, timeseries: bool = False, threads: int | None = None) -> l
     local = threading.local()
 
     def work(group: _BatchGroup, share: np.ndarray) -> None:
+        work = getattr(local, "work", None)
+        if work is None:
+            work = local.work = np.empty(2 * longest + 2 * PID_STATE_SIZE)
         if timeseries:
-            group.run(share, group.out)
+            group.run(share, group.out, work)
             return
         scratch = getattr(local, "scratch", None)
         if scratch is None:
             scratch = local.scratch = np.empty(_N_COLUMNS * longest)
-        group.run(share, scratch)
+        group.run(share, scratch, work)
 
     if n_threads == 1:
         for _, g, share in tasks:
@@ -1196,8 +1261,8 @@ class _BatchGroup:
             self.out = None
             self.offsets = np.zeros(len(items), dtype=np.int64)
 
-    def run(self, share: np.ndarray, out: np.ndarray) -> None:
-        _loop_many(share, self.offsets, self.starts, *self.head, out, self.integrals, self.red, self.totals)
+    def run(self, share: np.ndarray, out: np.ndarray, work: np.ndarray) -> None:
+        _loop_many(share, self.offsets, self.starts, *self.head, out, work, self.integrals, self.red, self.totals)
 
     def result(self, row: int) -> BatchRun:
         (_, drive, cond), scenario, _ = self.items[row]
@@ -1208,7 +1273,4 @@ class _BatchGroup:
         if self.out is not None:
             a, b = int(self.starts[row]), int(self.starts[row + 1])
             ts = dict(zip(COLUMNS, self.out[a * _N_COLUMNS:b * _N_COLUMNS].reshape((_N_COLUMNS, b - a))))
-        totals = dict(zip(RUN_TOTALS, self.totals[row].tolist()))
-        totals["energy_tms_joules"] = integral["pwr_tms_watts"]
-        totals["energy_battery_chemical_joules"] = integral["pwr_battery_chemical_watts"]
-        return BatchRun(summary=summary, totals=totals, timeseries=ts)
+        return BatchRun(summary=summary, totals=_totals(self.totals[row], integral), timeseries=ts)

@@ -240,18 +240,11 @@ def simulate(scenario: Scenario, *, thermal: Any = None) -> SimulationResult:
         raise ParameterError("simulate: expected an evtms.Scenario")
     config, tset, warning, trace = _setup(scenario, thermal)
     th = cosim.run(trace, scenario, config)
-    ts = th.timeseries
-    e_trac = cosim.time_integrals(trace.pwr_battery_watts[None, :], trace.time_seconds)[0]
-    e_tms, e_chem = th.integrals["pwr_tms_watts"], th.integrals["pwr_battery_chemical_watts"]
-    soc = ts["soc"]
-    # the drive empties the battery where the state of charge reaches the bottom of its window
-    empty = np.flatnonzero(soc < trace.soc_min)
-    empty_no = np.flatnonzero(th.soc_no_tms < trace.soc_min)
-    e_chem_no = float(cosim.time_integrals(th.pwr_battery_chemical_no_tms_watts[None, :], trace.time_seconds)[0])
-    summary = _summary(scenario, trace, tset, warning, th.summary, float(e_trac), float(e_tms), float(e_chem),
-                       e_chem_no, float(soc[-1]), int(empty[0]) if empty.size else -1,
-                       int(empty_no[0]) if empty_no.size else -1)
-    return SimulationResult(scenario=scenario, summary=summary, columns=_columns(trace, ts))
+    t = th.totals
+    summary = _summary(scenario, trace, tset, warning, th.summary, t["energy_traction_joules"], t["energy_tms_joules"],
+                       t["energy_battery_chemical_joules"], t["energy_battery_chemical_no_tms_joules"], t["soc_last"],
+                       int(t["index_empty"]), int(t["index_empty_no_tms"]))
+    return SimulationResult(scenario=scenario, summary=summary, columns=_columns(trace, th.timeseries))
 
 
 def _setup(scenario: Scenario, thermal: Any) -> tuple[cosim.ThermalConfig, ThermalSet, str | None, DriveTrace]:

@@ -53,7 +53,7 @@ def test_other_commands_go_to_the_full_command_line(capsys):
 
 def test_the_console_script_is_the_light_entry_point():
     scripts = tomllib.loads((REPO_ROOT / "pyproject.toml").read_text())["project"]["scripts"]
-    assert scripts == {"evtms": "evtms.__main__:main"}
+    assert scripts == {"evtms": "evtms.__main__:console"}
 
 
 def test_the_package_names_load_on_first_use():
@@ -100,6 +100,8 @@ def test_simulate_imports_the_model_only_and_computes_the_same(winter_run):
     report, proc = _reporting("simulate", "--season", "winter", "--json")
     assert "evtms.model.cosim" in report["modules"]  # the measurement sees the model
     assert _heavy(report["modules"]) == []
+    # the cached code allocates nothing and calls none of numba's NumPy implementations: their modules stay unloaded
+    assert _heavy(report["modules"], ("numba.np.arraymath", "numba.np.arrayobj", "numba.np.linalg")) == []
     assert report["have_blas"] in (None, False)  # numba's BLAS probe did not run, or ran without SciPy
     assert report["scipy_after"]  # and SciPy imports normally afterwards in the same process
     assert json.loads(proc.stdout) == json.loads(json.dumps(winter_run.summary))

@@ -1,4 +1,4 @@
-"""interp_linear: numpy.interp's value for one float, bit for bit; borrowed arrays: the same data, no owner;
+"""interp_linear: numpy.interp's value for one float, bit for bit; search_sorted_right: numpy.searchsorted's index; borrowed arrays: the same data, no owner;
 functions without reference counts: no allocation, no array returned."""
 import math
 from typing import NamedTuple
@@ -11,7 +11,7 @@ from numba.core import types as numba_types
 import evtms
 
 from evtms.components.battery import OCV_CELL_TABLE, RESISTANCE_SOC_FACTOR_TABLE
-from evtms.core.interpolation import interp_linear
+from evtms.core.interpolation import interp_linear, search_sorted_right
 from evtms.core.jit import UNCOUNTED, borrowed, njit
 
 TABLES = {"ocv": OCV_CELL_TABLE, "resistance factor": RESISTANCE_SOC_FACTOR_TABLE}
@@ -38,6 +38,16 @@ def test_any_increasing_table_and_point_gives_numpys_value(xs, ys, x):
     xp = np.array(sorted(xs))
     fp = np.array(ys[: len(xp)])
     assert _same(interp_linear(x, xp, fp), float(np.interp(x, xp, fp)))
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.floats(-1e6, 1e6, allow_nan=False), min_size=1, max_size=12),
+       st.one_of(st.floats(-2e6, 2e6, allow_nan=False), st.just(math.nan), st.just(math.inf), st.just(-math.inf)))
+def test_search_sorted_right_is_numpys_index_with_ties_and_outside(xs, x):
+    a = np.array(sorted(xs + xs[:2]))  # with repeated values
+    assert search_sorted_right(a, x) == int(np.searchsorted(a, x, side="right"))
+    for v in a:  # at every point of the table
+        assert search_sorted_right(a, float(v)) == int(np.searchsorted(a, v, side="right"))
 
 
 def test_a_point_of_the_table_gives_its_value_even_next_to_an_infinite_one():
@@ -89,13 +99,23 @@ def _holds_an_array(ty) -> bool:
     return isinstance(ty, numba_types.BaseTuple) and any(_holds_an_array(t) for t in ty.types)
 
 
+def _compiled_signatures(dispatcher) -> set:
+    """The signatures a dispatcher compiled in this process or, from its cache index, in an earlier one (a caller
+    loaded from the cache does not compile its callees here)."""
+    index = getattr(dispatcher._cache, "_cache_file", None)  # none for a function compiled without a cache
+    return set(dispatcher.signatures) | ({key[0] for key in index._load_index()} if index else set())
+
+
 def test_no_function_without_reference_counts_returns_an_array():
     """Such a function would hand its caller an array without counting the reference the caller then drops."""
     for season, extra in (("winter", {}), ("summer", {}), ("winter", {"relative_humidity_percent": 90.0,
                                                                       "temp_amb_celsius": 1.0})):
         evtms.simulate(evtms.Scenario(season=season, **extra))
-    compiled = [d for d in UNCOUNTED if d.signatures]
-    assert len(compiled) >= 10  # the loop's functions ran
-    for dispatcher in compiled:
-        for overload in dispatcher.overloads.values():
-            assert not _holds_an_array(overload.signature.return_type), dispatcher.py_func.__qualname__
+    compiled = {d: _compiled_signatures(d) for d in UNCOUNTED}
+    compiled = {d: sigs for d, sigs in compiled.items() if sigs}
+    assert len(compiled) >= 10  # the loop's functions ran, here or in the process that stored their code
+    for dispatcher, signatures in compiled.items():
+        for sig in signatures:
+            dispatcher.compile(sig)  # from the cache where it is there
+            return_type = dispatcher.overloads[tuple(sig)].signature.return_type
+            assert not _holds_an_array(return_type), dispatcher.py_func.__qualname__

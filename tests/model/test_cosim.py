@@ -559,9 +559,9 @@ def test_the_compiled_reductions_equal_the_numpy_reference(scenario):
     """The summary's reductions (compiled, step by step) against the NumPy formulation, on one run each."""
     trace = trace_for(scenario)
     cfg = cosim.ThermalConfig()
-    consts, drive, conditions = cosim.prepare(trace, scenario, cfg)
-    out = np.empty((len(cosim.COLUMNS), drive.time_seconds.shape[0]))
-    cosim._loop(drive, conditions, consts, out)
+    _, drive, _ = cosim.prepare(trace, scenario, cfg)
+    th = cosim.run(trace, scenario, cfg)
+    out = np.array([th.timeseries[c] for c in cosim.COLUMNS])
     red = np.empty(len(cosim.REDUCTIONS))
     ctl = cfg.control
     cosim._reductions(out, drive.time_seconds, ctl.temp_cabin_setpoint_celsius, ctl.temp_cabin_comfort_band_kelvin,
