@@ -16,8 +16,10 @@ Usage: ``make bench`` or ``.venv/bin/python benchmarks/bench_simulate.py [--runs
    built once, outside the timing, as evtms' trace is.
 3. **Per step**: the compiled time loop (``evtms.model.cosim._loop``) alone, on the very arguments
    ``simulate`` passes it, in microseconds per time step, against the whole ``simulate``; the rest
-   is the Python wrapper (trace lookup, argument preparation, the passive no-TMS reference, the
-   integrals and the summary), whose share is printed.
+   is the wrapper (trace lookup, argument preparation, the integrals, reductions and summary), whose
+   share is printed.  The run's reference without thermal management is cached (the same drive,
+   ambient and pack, as in a GA or a sweep of controls); ``simulate`` with it computed again (as for
+   a new drive, ambient or pack) is timed beside it.
 4. **Peak memory per process**: each measurement a fresh process that reads its own peak resident
    set at exit (``VmHWM``; not ``ru_maxrss``, which on Linux keeps the resident set of the large
    parent it was forked from, nor the parent's RUSAGE_CHILDREN, which includes it too),
@@ -68,6 +70,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _measure  # noqa: E402  (the benchmarks' own helpers, next to this file)
@@ -211,15 +215,21 @@ def per_step(runs: int) -> dict:
                          "time the compiled loop it calls")
     drive, conditions, consts = captured["run"][:3]
     out, pid, passive = captured["run"][9:12]
-    captured["passive"] = (drive, conditions, consts.battery, passive)
+    captured["passive"] = (drive, conditions, consts.battery, np.empty_like(passive))  # the cached one is read-only
     original_loop, original_passive = cosim._loop, cosim.passive_battery_run
     steps = int(drive.time_seconds.shape[0])
-    loop_t, passive_t, sim_t = [], [], []
-    for _ in range(runs):  # interleaved, so that the load affects all three alike
+    loop_t, passive_t, sim_t, fresh_t = [], [], [], []
+
+    def fresh():  # the reference without thermal management computed again, as for a new drive or ambient
+        cosim._REFERENCES.items.clear()
+        evtms.simulate(sc)
+
+    for _ in range(runs):  # interleaved, so that the load affects all alike
         loop_t.append(_time(lambda: original_loop(drive, conditions, consts, out, pid)))
         passive_t.append(_time(lambda: original_passive(*captured["passive"])))
         sim_t.append(_time(lambda: evtms.simulate(sc)))
-    lm, pm, sm = (statistics.median(_cpu(x)) for x in (loop_t, passive_t, sim_t))
+        fresh_t.append(_time(fresh))
+    lm, pm, sm, fm = (statistics.median(_cpu(x)) for x in (loop_t, passive_t, sim_t, fresh_t))
     return {
         "case": REFERENCE, "steps": steps, "columns": int(out.shape[0]),
         "loop": _stats(loop_t), "loop_us_per_step": 1e6 * lm / steps, "loop_min_us_per_step": 1e6 * min(_cpu(loop_t)) / steps,
@@ -227,7 +237,8 @@ def per_step(runs: int) -> dict:
         "simulate": _stats(sim_t), "simulate_us_per_step": 1e6 * sm / steps,
         "simulate_over_loop": sm / lm,
         "wrapper_share": 1.0 - lm / sm,
-        "wrapper_share_without_passive_reference": 1.0 - (lm + pm) / sm,
+        "simulate_reference_computed": _stats(fresh_t),
+        "simulate_reference_computed_over_loop": fm / lm,
     }
 
 
@@ -546,9 +557,10 @@ def report(res: dict) -> str:
                   f"{p['loop_us_per_step']:.2f} us/step (min {p['loop_min_us_per_step']:.2f})",
                   f"   passive no-TMS reference     {p['passive_reference']['median_ms']:7.2f} ms",
                   f"   whole evtms.simulate         {p['simulate']['median_ms']:7.2f} ms  "
-                  f"{p['simulate_us_per_step']:.2f} us/step",
-                  f"   simulate / loop = {p['simulate_over_loop']:.2f}; wrapper share {100 * p['wrapper_share']:.0f} % "
-                  f"({100 * p['wrapper_share_without_passive_reference']:.0f} % besides the passive reference)"]
+                  f"{p['simulate_us_per_step']:.2f} us/step (its no-TMS reference cached, as in a GA)",
+                  f"   simulate / loop = {p['simulate_over_loop']:.2f}; wrapper share {100 * p['wrapper_share']:.0f} %",
+                  f"   with the reference computed  {p['simulate_reference_computed']['median_ms']:7.2f} ms  "
+                  f"simulate / loop = {p['simulate_reference_computed_over_loop']:.2f} (a new drive, ambient or pack)"]
     if "memory" in res:
         lines += ["", "4. peak resident memory, one fresh process per figure (its own VmHWM at exit)"]
         lines += _table([(k, f"{v['self_peak_mb']:.0f}", "-" if v["gnu_time_peak_mb"] is None else

@@ -39,6 +39,7 @@ the time integral of the heat flows recorded for it.
 """
 from __future__ import annotations
 
+import collections
 import dataclasses
 import math
 import os
@@ -182,8 +183,8 @@ class ThermalResult:
     pwr_tms_watts: np.ndarray
     summary: dict[str, Any]
     timeseries: dict[str, np.ndarray]
-    soc_no_tms: np.ndarray  # the same drive without thermal management (passive_battery_run)
-    pwr_battery_chemical_no_tms_watts: np.ndarray
+    soc_no_tms: np.ndarray  # the same drive without thermal management (passive_battery_run); read-only, shared by
+    pwr_battery_chemical_no_tms_watts: np.ndarray  # the runs with the same reference (_reference_key)
     integrals: dict[str, float] = dataclasses.field(default_factory=dict)  # time integral of each column (J for W)
     totals: dict[str, float] = dataclasses.field(default_factory=dict)  # RUN_TOTALS with the TMS and chemical energy
 
@@ -757,19 +758,78 @@ def run(trace, scenario, thermal: ThermalConfig | dict | None = None, *, weather
                                         soc_initial=soc_initial)
     time_s = drive.time_seconds
     out = np.empty((_N_COLUMNS, time_s.shape[0]))
-    passive = np.empty((2, time_s.shape[0]))
     pid = np.empty((2, PID_STATE_SIZE))
     integrals, red, totals = np.empty(_N_COLUMNS), np.empty(_N_REDUCTIONS), np.empty(len(RUN_TOTALS))
+    key = _reference_key(trace, scenario, weather, consts, conditions)
+    known = _REFERENCES.get(key)
+    passive = np.empty((2, time_s.shape[0] if known is None else 0))  # with a known reference: not written
     ctl = cfg.control
     _run_one(drive, conditions, consts, float(trace.soc_min), ctl.temp_cabin_setpoint_celsius,
              ctl.temp_cabin_comfort_band_kelvin, ctl.time_comfort_grace_seconds, ctl.temp_battery_window_min_celsius,
-             ctl.temp_battery_window_max_celsius, out, pid, passive, integrals, red, totals)
+             ctl.temp_battery_window_max_celsius, out, pid, passive, integrals, red, totals, known is None)
+    if known is None:
+        passive.flags.writeable = False  # shared by the results of every run with this reference
+        _REFERENCES.put(key, _Reference(trace, consts.battery, passive, totals[1], totals[4]))
+    else:
+        passive = known.series
+        totals[1], totals[4] = known.energy_chemical_joules, known.index_empty
     integral = dict(zip(COLUMNS, integrals.tolist()))
     summary = summary_from_reductions(dict(zip(REDUCTIONS, red.tolist())), integral, time_s,
                                       scenario.thermal_management_on, conditions.humid_air)
     return ThermalResult(pwr_tms_watts=out[_C_TMS], summary=summary, timeseries=dict(zip(COLUMNS, out)),
                          soc_no_tms=passive[0], pwr_battery_chemical_no_tms_watts=passive[1], integrals=integral,
                          totals=_totals(totals, integral))
+
+
+class _Reference(NamedTuple):
+    """A drive's reference without thermal management (:func:`passive_battery_run`) and what it pins: the trace
+    and the battery constants whose identities its key holds."""
+
+    trace: Any
+    battery: Any
+    series: np.ndarray  # (2, steps): state of charge, chemical power (W); read-only
+    energy_chemical_joules: float
+    index_empty: float  # first step below the window's bottom, -1: none
+
+
+class _ReferenceCache:
+    """The last few references without thermal management, by :func:`_reference_key` (a GA's generations, a
+    sweep of controls and the S0 run beside an S1/S2 run share theirs: only the drive, the ambient, the pack and
+    its start set it)."""
+
+    def __init__(self, size: int = 16):
+        self.size, self.items, self.lock = size, collections.OrderedDict(), threading.Lock()
+
+    def get(self, key) -> _Reference | None:
+        if key is None:
+            return None
+        with self.lock:
+            found = self.items.get(key)
+            if found is not None:
+                self.items.move_to_end(key)
+            return found
+
+    def put(self, key, reference: _Reference) -> None:
+        if key is None:
+            return
+        with self.lock:
+            self.items[key] = reference
+            while len(self.items) > self.size:
+                self.items.popitem(last=False)
+
+
+_REFERENCES = _ReferenceCache()
+
+
+def _reference_key(trace, scenario, weather: dict | None, consts: ThermalConstants, conditions: RunConditions):
+    """What a run's reference without thermal management depends on (:func:`passive_battery_run`: the trace's
+    time, speed and traction power, the ambient, the battery constants, the pack's start temperature, state of
+    charge and energy), or None where the ambient varies per step (``weather``: not cached).  Identities stand
+    for the trace and the constants; the cache pins both, so an identity is not reused while its entry lives."""
+    if weather and "temp_amb_celsius" in weather:
+        return None
+    return (id(trace), float(scenario.temp_amb), id(consts.battery), conditions.initial.temp_battery_kelvin,
+            conditions.soc_initial, conditions.energy_capacity_joules)
 
 
 def _totals(row: np.ndarray, integral: dict[str, float]) -> dict[str, float]:
@@ -1082,7 +1142,8 @@ RUN_TOTALS = ("energy_traction_joules", "energy_battery_chemical_no_tms_joules",
 
 
 @njit(nogil=True)
-def _loop_many(runs, offsets, starts, time_s, speed, p_trac, q_mot, amb, sun_dir, sun_dif, w_amb, initial, flags, values, soc_min,
+def _loop_many(runs, offsets, starts, reference, time_s, speed, p_trac, q_mot, amb, sun_dir, sun_dif, w_amb, initial,
+               flags, values, soc_min,
                setpoint_celsius, band_kelvin, grace_seconds, window_min_celsius, window_max_celsius, consts, out,
                work, integrals, red, totals):
     """:func:`_loop` over the runs ``runs`` of a batch sharing ``consts``, without the interpreter lock (so
@@ -1094,7 +1155,8 @@ def _loop_many(runs, offsets, starts, time_s, speed, p_trac, q_mot, amb, sun_dir
     pack energy, initial state of charge).  Its time series go to ``out[starts[j] * C : starts[j + 1] * C]``
     (C-ordered ``(len(COLUMNS), steps)``) from sample ``offsets[j]`` of ``out`` (the run's own place in a buffer
     of the whole batch, or 0 in a thread's scratch buffer when the time series are not kept), its column integrals to ``integrals[j]``, its :data:`REDUCTIONS`
-    to ``red[j]`` and its :data:`RUN_TOTALS` to ``totals[j]``; ``work`` (the calling thread's, at least
+    to ``red[j]`` and its :data:`RUN_TOTALS` to ``totals[j]`` (the reference without thermal management only where
+    ``reference[j]``, see :func:`_run_one`); ``work`` (the calling thread's, at least
     ``2 * steps + 2 * PID_STATE_SIZE`` of the longest run) holds each run's reference without thermal management
     and PID states.
     """
@@ -1112,37 +1174,40 @@ def _loop_many(runs, offsets, starts, time_s, speed, p_trac, q_mot, amb, sun_dir
         pid = work[2 * n:2 * n + 2 * PID_STATE_SIZE].reshape((2, PID_STATE_SIZE))
         _run_one(drive, conditions, consts, soc_min[j], setpoint_celsius, band_kelvin, grace_seconds,
                  window_min_celsius, window_max_celsius, o, pid, work[:2 * n].reshape((2, n)), integrals[j], red[j],
-                 totals[j])
+                 totals[j], reference[j])
 
 
 @njit(nogil=True)
 def _run_one(drive, conditions, consts, soc_min, setpoint_celsius, band_kelvin, grace_seconds, window_min_celsius,
-             window_max_celsius, out, pid, passive, integrals, red, totals):
+             window_max_celsius, out, pid, passive, integrals, red, totals, reference):
     """One run in compiled code: :func:`_loop` into ``out`` (its PID states in ``pid``), its column integrals
-    into ``integrals``, its :data:`REDUCTIONS` into ``red``, the reference without thermal management
-    (:func:`passive_battery_run`) into ``passive`` and the run's :data:`RUN_TOTALS` into ``totals``
-    (``soc_min``: the bottom of the pack's window).  :func:`run` and :func:`_loop_many` call it; it allocates
-    nothing, so the cached code needs none of numba's NumPy implementations.
+    into ``integrals``, its :data:`REDUCTIONS` into ``red``, with ``reference`` the reference without thermal
+    management (:func:`passive_battery_run`) into ``passive``, and the run's :data:`RUN_TOTALS` into ``totals``
+    (``soc_min``: the bottom of the pack's window; without ``reference`` the caller has the reference's
+    ``totals[1]`` and ``totals[4]`` from an earlier run and they are left as they are).  :func:`run` and
+    :func:`_loop_many` call it; it allocates nothing, so the cached code needs none of numba's NumPy
+    implementations.
     """
     n = drive.time_seconds.shape[0]
     _loop(drive, conditions, consts, out, pid)
     _integrate_rows(out, drive.time_seconds, integrals)
     _reductions(out, drive.time_seconds, setpoint_celsius, band_kelvin, grace_seconds, window_min_celsius,
                 window_max_celsius, red)
-    passive_battery_run(drive, conditions, consts.battery, passive)
     totals[0] = _time_integral(drive.pwr_battery_traction_watts, drive.time_seconds)
-    totals[1] = _time_integral(passive[1], drive.time_seconds)
     totals[2] = out[_SOC, n - 1]
     totals[3] = -1.0
-    totals[4] = -1.0
     for i in range(n):
         if out[_SOC, i] < soc_min:
             totals[3] = i
             break
-    for i in range(n):
-        if passive[0, i] < soc_min:
-            totals[4] = i
-            break
+    if reference:
+        passive_battery_run(drive, conditions, consts.battery, passive)
+        totals[1] = _time_integral(passive[1], drive.time_seconds)
+        totals[4] = -1.0
+        for i in range(n):
+            if passive[0, i] < soc_min:
+                totals[4] = i
+                break
 
 
 def _default_threads() -> int:
@@ -1171,7 +1236,9 @@ def run_many(runs, *, timeseries: bool = False, threads: int | None = None) -> l
         As :func:`run` takes them (the scenario's weather, a cold-soaked start, the top of the trace's window).
         Runs that share constants (configuration, shell absorptivity, window transmittance, battery policy,
         humid air) form one group; each group is dealt out to the threads in shares, one compiled call
-        (:func:`_loop_many`) per share, and the threads take the shares of every group, longest first.
+        (:func:`_loop_many`) per share, and the threads take the shares of every group, longest first.  Runs
+        with the same reference without thermal management (the same drive, ambient, battery constants and pack
+        start, :func:`_reference_key`) compute it once, or not at all when an earlier run did.
     timeseries : bool
         Also return each run's time series (views of its group's buffer); without them every thread reuses
         one scratch buffer of the longest run.
@@ -1192,8 +1259,8 @@ def run_many(runs, *, timeseries: bool = False, threads: int | None = None) -> l
         members_of.setdefault(id(consts), []).append(k)  # one constants record per equal key (cached_constants)
     n_threads = max(1, min(int(threads or _default_threads()), len(prepared)))
     longest = max(p[0][1].time_seconds.shape[0] for p in prepared)
-    groups = [_BatchGroup(members, [prepared[k] for k in members], [runs[k][0].soc_min for k in members],
-                          timeseries) for members in members_of.values()]
+    groups = [_BatchGroup(members, [prepared[k] for k in members], [runs[k][0] for k in members],
+                          [runs[k][0].soc_min for k in members], timeseries) for members in members_of.values()]
     tasks = []  # (steps, group, share of the group's runs)
     for g in groups:
         order = np.argsort(-g.lengths, kind="stable")  # longest first, dealt round-robin
@@ -1224,6 +1291,7 @@ def run_many(runs, *, timeseries: bool = False, threads: int | None = None) -> l
                 f.result()
     results: list[BatchRun | None] = [None] * len(prepared)
     for g in groups:
+        g.share_references()
         for row, k in enumerate(g.members):
             results[k] = g.result(row)
     return results  # type: ignore[return-value]
@@ -1232,9 +1300,26 @@ def run_many(runs, *, timeseries: bool = False, threads: int | None = None) -> l
 class _BatchGroup:
     """The runs of a batch that share constants, packed as :func:`_loop_many` reads them."""
 
-    def __init__(self, members, items, soc_min, timeseries: bool):
+    def __init__(self, members, items, traces, soc_min, timeseries: bool):
         self.members = members
         self.items = items
+        # the reference without thermal management: computed once per distinct key (the first run with it), or
+        # known from an earlier run (_REFERENCES)
+        self.reference = np.ones(len(items), dtype=np.bool_)
+        self.source: dict[int, int] = {}
+        self.known: dict[int, _Reference] = {}
+        first: dict[Any, int] = {}
+        for row, (trace, ((consts_row, _, cond), scenario, _)) in enumerate(zip(traces, items)):
+            key = _reference_key(trace, scenario, None, consts_row, cond)
+            hit = _REFERENCES.get(key)
+            if hit is not None:
+                self.known[row] = hit
+            elif key in first:
+                self.source[row] = first[key]
+            else:
+                first[key] = row
+                continue
+            self.reference[row] = False
         consts = items[0][0][0]
         ctl = items[0][2].control
         self.lengths = np.array([p[0][1].time_seconds.shape[0] for p in items], dtype=np.int64)
@@ -1262,7 +1347,16 @@ class _BatchGroup:
             self.offsets = np.zeros(len(items), dtype=np.int64)
 
     def run(self, share: np.ndarray, out: np.ndarray, work: np.ndarray) -> None:
-        _loop_many(share, self.offsets, self.starts, *self.head, out, work, self.integrals, self.red, self.totals)
+        _loop_many(share, self.offsets, self.starts, self.reference, *self.head, out, work, self.integrals, self.red,
+                   self.totals)
+
+    def share_references(self) -> None:
+        """After every share ran: the runs that did not compute their reference take it from the run that did
+        or from the cache."""
+        for row, src in self.source.items():
+            self.totals[row, 1], self.totals[row, 4] = self.totals[src, 1], self.totals[src, 4]
+        for row, known in self.known.items():
+            self.totals[row, 1], self.totals[row, 4] = known.energy_chemical_joules, known.index_empty
 
     def result(self, row: int) -> BatchRun:
         (_, drive, cond), scenario, _ = self.items[row]

@@ -378,7 +378,8 @@ def _precondition(grid, state, t_start, config, scenario, trace_drive):
     n = times.shape[0]
     standing = _Standing(time_seconds=times, speed_meters_per_second=np.zeros(n),
                          pwr_battery_watts=np.zeros(n), pwr_motor_heat_watts=np.zeros(n),
-                         energy_capacity_joules=trace_drive.energy_capacity_joules, soc_max=trace_drive.soc_max)
+                         energy_capacity_joules=trace_drive.energy_capacity_joules, soc_max=trace_drive.soc_max,
+                         soc_min=trace_drive.soc_min)
     th = cosim.run(standing, scenario.replace(occupants=0, whr="S0", temp_whr_on_celsius=None,
                                               temp_whr_off_celsius=None, q_whr_watts=None),
                    config, weather=wx, initial=state)
@@ -396,6 +397,7 @@ class _Standing:
     pwr_motor_heat_watts: np.ndarray
     energy_capacity_joules: float
     soc_max: float
+    soc_min: float  # the bottom of the pack's window, as the drive's
 
 
 def _aggregate(group: pd.DataFrame) -> dict[str, float]:

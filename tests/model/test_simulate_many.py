@@ -7,6 +7,7 @@ import pytest
 import evtms
 from evtms import Scenario
 from evtms.model import cosim
+from evtms.model.simulation import trace_for
 
 RTOL = 1e-9
 
@@ -122,3 +123,47 @@ def test_rejects_non_scenarios():
 
 def test_empty_batch():
     assert evtms.simulate_many([]) == []
+
+
+def _summaries_without_cached_references(scenarios):
+    cosim._REFERENCES.items.clear()
+    out = []
+    for s in scenarios:
+        cosim._REFERENCES.items.clear()  # every run computes its own reference without thermal management
+        out.append(evtms.simulate(s).summary)
+    return out
+
+
+#: Runs sharing a drive, ambient and pack start (one reference without thermal management) and runs that do not.
+SHARED = [Scenario(season="winter", whr="S1", temp_whr_on_celsius=30.0 + 2.0 * i, temp_whr_off_celsius=5.0 + i,
+                   repeats=1) for i in range(3)] + [
+    Scenario(season="winter", whr="S2", q_whr_watts=300.0, repeats=1),
+    Scenario(season="winter", whr="S2", q_whr_watts=300.0, temp_amb_celsius=-12.0, repeats=1),
+    Scenario(season="winter", whr="S0", repeats=2)]
+
+
+def test_a_shared_reference_gives_the_summaries_of_runs_computing_their_own():
+    """The reference without thermal management is computed once per drive, ambient and pack start (in a batch, and
+    across simulate calls): the summaries equal those of runs that each computed it."""
+    reference = _summaries_without_cached_references(SHARED)
+    cosim._REFERENCES.items.clear()
+    batch = [r.summary for r in evtms.simulate_many(SHARED, threads=2)]  # computed once per key in the batch
+    cached = [evtms.simulate(s).summary for s in SHARED]  # from the cache
+    again = [r.summary for r in evtms.simulate_many(SHARED, threads=1)]  # the batch from the cache
+    for ref, *others in zip(reference, batch, cached, again):
+        for other in others:
+            assert other == ref
+    assert len({s["range_no_tms_miles"] for s in reference}) == 3  # three keys: the ambients and the repeats
+
+
+def test_the_cached_reference_is_read_only_and_shared_only_by_equal_keys():
+    trace = trace_for(SHARED[0])
+    cfg = cosim.ThermalConfig()
+    cosim._REFERENCES.items.clear()
+    a, b = (cosim.run(trace, s, cfg) for s in SHARED[:2])
+    assert np.shares_memory(a.soc_no_tms, b.soc_no_tms) and not a.soc_no_tms.flags.writeable
+    warm = cosim.run(trace, SHARED[0], cfg, initial=cosim.initial_state_soaked(-2.0, 0.0))  # another pack start
+    assert not np.shares_memory(warm.soc_no_tms, a.soc_no_tms)
+    weather = cosim.run(trace, SHARED[0], cfg, weather={"temp_amb_celsius": -5.0})  # per-step ambient: not cached
+    assert not np.shares_memory(weather.soc_no_tms, a.soc_no_tms)
+    np.testing.assert_array_equal(weather.soc_no_tms, a.soc_no_tms)  # the same ambient, given per step
