@@ -214,8 +214,9 @@ def per_step(runs: int) -> dict:
         raise SystemExit("bench: evtms.simulate no longer calls cosim._run_one from Python; update per_step() to "
                          "time the compiled loop it calls")
     drive, conditions, consts = captured["run"][:3]
-    out, pid, passive = captured["run"][9:12]
-    captured["passive"] = (drive, conditions, consts.battery, np.empty_like(passive))  # the cached one is read-only
+    out, pid = captured["run"][9:11]
+    # its own buffer: simulate passes an empty one when the reference is cached
+    captured["passive"] = (drive, conditions, consts.battery, np.empty((2, drive.time_seconds.shape[0])))
     original_loop, original_passive = cosim._loop, cosim.passive_battery_run
     steps = int(drive.time_seconds.shape[0])
     loop_t, passive_t, sim_t, fresh_t = [], [], [], []
