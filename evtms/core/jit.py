@@ -74,7 +74,8 @@ with numba_probes_skipped():  # the command line's processes: numba's SciPy vers
     import numba.extending
     import numpy
     from numba.core import cgutils, types
-    from numba.core.runtime import rtsys
+    from numba.core.compiler_lock import global_compiler_lock
+    from numba.core.runtime import _nrt_python, nrtdynmod, rtsys
 
 __all__ = ["njit", "compiled_overload", "cache_dir", "configured_cache_dir", "SOURCE_HASH", "COMPILE_KEY",
            "import_closure", "closure_hash", "borrowed", "UNCOUNTED",
@@ -466,7 +467,7 @@ class _ContentCache(numba.core.caching.FunctionCache):
                              " (once compiled, later runs load the code from the cache and need less)")
 
     def _load_checked(self, sig, target_context):
-        rtsys.initialize(target_context)  # the runtime (NRT) cached code links against; numba's registries wait
+        _initialize_runtime(target_context)  # the runtime (NRT) cached code links against; numba's registries wait
         if not self._enabled or not os.path.isdir(self._cache_path):
             return None
         try:
@@ -497,6 +498,57 @@ class _ContentCache(numba.core.caching.FunctionCache):
                 self._cache_file.save(self._index_key(sig, data.codegen), self._impl.reduce(data))
         except OSError as exc:  # a full disk or a folder turned read-only: no half-written entry is left
             _warn(f"compiled code not cached: {exc.strerror or exc}")
+
+
+def _initialize_runtime(target_context) -> None:
+    """numba's runtime (NRT), as ``rtsys.initialize`` sets it up, with its compiled library from the cache.
+
+    ``rtsys.initialize`` compiles the runtime's LLVM functions in every process (about 0.05 s of a 1.2 s
+    ``evtms simulate``); here the library is compiled once per cache folder (:func:`numba_cache_dir`: numba,
+    llvmlite, the CPU) with object caching, kept as ``runtime-nrt.bin`` (verified like every entry) and loaded
+    as numba loads a cached function's library.  The C helpers are registered with LLVM as numba registers them.
+    With numba's ``NRT_STATS`` on, or if anything here fails, numba's own ``rtsys.initialize`` runs.
+    """
+    if rtsys._init:
+        return
+    with global_compiler_lock:
+        if rtsys._init:
+            return
+        if numba.config.NRT_STATS:
+            rtsys.initialize(target_context)
+            return
+        try:
+            library = _runtime_library(target_context)
+        except Exception:  # noqa: BLE001 - numba's own way, which compiles it
+            rtsys.initialize(target_context)
+            return
+        rtsys._library = library
+        rtsys._init = True
+
+
+def _runtime_library(target_context):
+    for py_name, address in _nrt_python.c_helpers.items():  # what rtsys.initialize registers
+        llvmlite.binding.add_symbol(py_name if py_name.startswith("_") else "NRT_" + py_name, address)
+    path = numba_cache_dir() / "runtime-nrt.bin"
+    with contextlib.suppress(FileNotFoundError):
+        try:
+            return target_context.codegen().unserialize_library(pickle.loads(_read_verified(str(path))))
+        except FileNotFoundError:
+            raise
+        except Exception:  # noqa: BLE001 - an unreadable entry is rebuilt
+            with contextlib.suppress(OSError):
+                path.unlink()
+    ir_module, library = nrtdynmod.create_nrt_module(target_context)
+    library.add_ir_module(ir_module)
+    library.enable_object_caching()
+    library.finalize()
+    if str(configured_cache_dir()) not in _READ_ONLY:
+        try:
+            path.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
+            _write_verified(str(path), pickle.dumps(library.serialize_using_object_code()))
+        except Exception:  # noqa: BLE001 - not kept: the next process compiles it again
+            pass
+    return library
 
 
 def _ready_to_compile(target_context) -> None:

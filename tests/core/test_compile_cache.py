@@ -326,3 +326,48 @@ def test_cache_command_reports_and_prunes(fresh_cache, capsys):
     assert sorted(p.name for p in fresh_cache.iterdir()) == [f"numba-{jit.COMPILE_KEY}", "table.npz"]
     assert cli.main(["cache", "--clear", "--all"]) == 0
     assert not list(fresh_cache.iterdir())
+
+
+#: Report whether numba's runtime was set up from the cached library, then compile and run a function that
+#: allocates, counts references and returns an array (numba's runtime at work).
+RUNTIME_PROBE = textwrap.dedent("""
+    import json, sys
+    import numpy as np
+    from evtms.components import humid_air
+    from evtms.core import jit
+    stored = (jit.numba_cache_dir() / "runtime-nrt.bin").exists()
+    value = humid_air.pressure_saturation_water_pascals(20.0)
+    from numba.core.runtime import rtsys
+
+    @jit.njit(cache=False)
+    def grow(n):
+        a = np.zeros(n)
+        for i in range(n):
+            a[i] = i * 0.5
+        return a, [a[i] for i in range(n)][-1]
+
+    a, last = grow(5)
+    print(json.dumps({"stored_before": stored, "value": value, "initialized": rtsys._init,
+                      "grow": a.tolist(), "last": last, "runtime": rtsys.library.name}))
+""")
+
+
+def test_numbas_runtime_library_is_compiled_once_then_loaded_from_the_cache(tmp_path):
+    env = {**{k: v for k, v in os.environ.items() if not k.startswith(("EVTMS_", "NUMBA_"))},
+           "EVTMS_CACHE_DIR": str(tmp_path / "cache")}
+
+    def run() -> dict:
+        proc = subprocess.run([sys.executable, "-c", RUNTIME_PROBE], env=env, capture_output=True, text=True,
+                              timeout=300)
+        assert proc.returncode == 0 and "warning" not in proc.stderr, proc.stderr
+        return json.loads(proc.stdout.splitlines()[-1])
+
+    first, second = run(), run()
+    assert not first["stored_before"] and second["stored_before"]  # compiled and kept by the first process
+    for r in (first, second):
+        assert r["initialized"] and r["grow"] == [0.0, 0.5, 1.0, 1.5, 2.0] and r["last"] == 2.0
+    assert first["value"] == second["value"] == humid_air.pressure_saturation_water_pascals(20.0)
+    stored = tmp_path / "cache" / f"numba-{jit.COMPILE_KEY}" / "runtime-nrt.bin"
+    stored.write_bytes(b"damaged")  # an unreadable entry: rebuilt, the process unaffected
+    third = run()
+    assert third["stored_before"] and third["grow"] == first["grow"] and stored.read_bytes().startswith(b"evtms")
