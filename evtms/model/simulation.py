@@ -10,6 +10,7 @@ import contextlib
 import dataclasses
 import functools
 import hashlib
+import importlib.util
 import os
 import tempfile
 import warnings
@@ -179,6 +180,15 @@ def _cached_trace(vehicle: str, ident: str, cycle: str, repeats: int, duration: 
 
 
 def _version(package: str) -> str:
+    """The installed version of ``package``: from the one ``<package>-<version>.dist-info`` folder beside it (the
+    name pip gives it), else from its metadata (``importlib.metadata`` scans every distribution on the path and
+    parses the file, 10-20 ms of a warm ``evtms simulate``).  Part of the drive-trace key only: a differently
+    spelled version would only mean one FASTSim run more."""
+    spec = importlib.util.find_spec(package)
+    if spec is not None and spec.origin:
+        found = list(Path(spec.origin).parent.parent.glob(f"{package}-*.dist-info"))
+        if len(found) == 1:
+            return found[0].name[len(package) + 1:-len(".dist-info")]
     try:
         return metadata.version(package)
     except metadata.PackageNotFoundError:  # pragma: no cover

@@ -128,3 +128,12 @@ def test_corrupt_trace_cache_entry_is_rebuilt(monkeypatch, tmp_path, content):
     again = simulation._cached_trace.__wrapped__(*args)
     np.testing.assert_array_equal(again.pwr_battery_watts, good.pwr_battery_watts)
     assert sorted(p.name for p in (tmp_path / "traces").iterdir()) == [file.name]  # rewritten, no temporary left
+
+
+@pytest.mark.parametrize("package", ["fastsim", "numpy", "numba", "CoolProp"])
+def test_the_version_in_the_trace_key_is_the_installed_version(package):
+    """Read from the package's dist-info folder name, it is what importlib.metadata reads from the file."""
+    from importlib import metadata
+
+    from evtms.model import simulation
+    assert simulation._version(package) == metadata.version(package)
