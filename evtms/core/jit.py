@@ -500,6 +500,26 @@ class _ContentCache(numba.core.caching.FunctionCache):
             _warn(f"compiled code not cached: {exc.strerror or exc}")
 
 
+class _DeferredCache:
+    """A dispatcher's :class:`_ContentCache`, made when the dispatcher first uses it.
+
+    Making one (its folder, the source stamp) costs about 0.4 ms per function at import, and a process whose
+    calls load their code from the cache uses the caches of those called from Python only (their callees'
+    code comes with theirs): two of the model's hundred in ``evtms simulate``.
+    """
+
+    __slots__ = ("_py_func", "_made")
+
+    def __init__(self, py_func):
+        self._py_func = py_func
+        self._made = None
+
+    def __getattr__(self, name):
+        if self._made is None:
+            self._made = _ContentCache(self._py_func)
+        return getattr(self._made, name)
+
+
 def _initialize_runtime(target_context) -> None:
     """numba's runtime (NRT), as ``rtsys.initialize`` sets it up, with its compiled library from the cache.
 
@@ -591,7 +611,7 @@ def njit(fn=None, *, reference_counts: bool = True, **kw):
     def decorate(f):
         dispatcher = numba.njit(**opts)(f)
         if cache:
-            dispatcher._cache = _ContentCache(dispatcher.py_func)  # what Dispatcher.enable_caching does
+            dispatcher._cache = _DeferredCache(dispatcher.py_func)  # what Dispatcher.enable_caching does
         if not reference_counts:
             UNCOUNTED.append(dispatcher)
         return dispatcher
