@@ -951,10 +951,7 @@ def _integrate_rows(values, time_s, result):
         result[k], result[k + 1], result[k + 2], result[k + 3] = a0, a1, a2, a3
         k += 4
     while k < rows:
-        acc = 0.0
-        for i in range(1, n):
-            acc += values[k, i] * (time_s[i] - time_s[i - 1])
-        result[k] = acc
+        result[k] = _time_integral(values[k], time_s)
         k += 1
 
 
@@ -1259,8 +1256,8 @@ def run_many(runs, *, timeseries: bool = False, threads: int | None = None) -> l
         members_of.setdefault(id(consts), []).append(k)  # one constants record per equal key (cached_constants)
     n_threads = max(1, min(int(threads or _default_threads()), len(prepared)))
     longest = max(p[0][1].time_seconds.shape[0] for p in prepared)
-    groups = [_BatchGroup(members, [prepared[k] for k in members], [runs[k][0] for k in members],
-                          [runs[k][0].soc_min for k in members], timeseries) for members in members_of.values()]
+    groups = [_BatchGroup(members, [prepared[k] for k in members], [runs[k][0] for k in members], timeseries)
+              for members in members_of.values()]
     tasks = []  # (steps, group, share of the group's runs)
     for g in groups:
         order = np.argsort(-g.lengths, kind="stable")  # longest first, dealt round-robin
@@ -1271,16 +1268,11 @@ def run_many(runs, *, timeseries: bool = False, threads: int | None = None) -> l
     local = threading.local()
 
     def work(group: _BatchGroup, share: np.ndarray) -> None:
-        work = getattr(local, "work", None)
-        if work is None:
-            work = local.work = np.empty(2 * longest + 2 * PID_STATE_SIZE)
-        if timeseries:
-            group.run(share, group.out, work)
-            return
-        scratch = getattr(local, "scratch", None)
-        if scratch is None:
-            scratch = local.scratch = np.empty(_N_COLUMNS * longest)
-        group.run(share, scratch, work)
+        buffers = getattr(local, "buffers", None)
+        if buffers is None:  # this thread's: its runs' references and PID states, and time series not kept
+            buffers = local.buffers = (np.empty(2 * longest + 2 * PID_STATE_SIZE),
+                                       None if timeseries else np.empty(_N_COLUMNS * longest))
+        group.run(share, group.out if timeseries else buffers[1], buffers[0])
 
     if n_threads == 1:
         for _, g, share in tasks:
@@ -1300,7 +1292,7 @@ def run_many(runs, *, timeseries: bool = False, threads: int | None = None) -> l
 class _BatchGroup:
     """The runs of a batch that share constants, packed as :func:`_loop_many` reads them."""
 
-    def __init__(self, members, items, traces, soc_min, timeseries: bool):
+    def __init__(self, members, items, traces, timeseries: bool):
         self.members = members
         self.items = items
         # the reference without thermal management: computed once per distinct key (the first run with it), or
@@ -1332,7 +1324,7 @@ class _BatchGroup:
                           for c in conds], dtype=np.int64)
         values = np.array([(c.pressure_pascals, c.temp_whr_on_kelvin, c.temp_whr_off_kelvin, c.q_whr_set_watts,
                             c.energy_capacity_joules, c.soc_initial) for c in conds], dtype=float)
-        self.head = (*cat, initial, flags, values, np.array(soc_min, dtype=float),
+        self.head = (*cat, initial, flags, values, np.array([t.soc_min for t in traces], dtype=float),
                      float(ctl.temp_cabin_setpoint_celsius), float(ctl.temp_cabin_comfort_band_kelvin),
                      float(ctl.time_comfort_grace_seconds), float(ctl.temp_battery_window_min_celsius),
                      float(ctl.temp_battery_window_max_celsius), consts)
