@@ -514,10 +514,22 @@ class _DeferredCache:
         self._py_func = py_func
         self._made = None
 
-    def __getattr__(self, name):
+    def _cache(self) -> _ContentCache:
         if self._made is None:
             self._made = _ContentCache(self._py_func)
-        return getattr(self._made, name)
+        return self._made
+
+    def __getattr__(self, name):
+        return getattr(self._cache(), name)
+
+    def __setattr__(self, name, value):  # e.g. a test patching load_overload: on the cache itself
+        if name in _DeferredCache.__slots__:
+            object.__setattr__(self, name, value)
+        else:
+            setattr(self._cache(), name, value)
+
+    def __delattr__(self, name):
+        delattr(self._cache(), name)
 
 
 def _initialize_runtime(target_context) -> None:
