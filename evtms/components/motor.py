@@ -219,7 +219,8 @@ def motor_step(temp_motor_k, q_motor_watts, temp_amb_k, mass_flow_coolant_kgps,
         jacket (the WHR exchanger inlet).  ``q_to_coolant = q_whr +
         q_radiator`` and ``C (T_new - T) = (q_motor - q_to_coolant) dt``.
     """
-    (cap, g_jacket, ua_rad, cp_c, cp_a, _, _, _, _, _) = const
+    cap, g_jacket, ua_rad = const.capacitance, const.conductance_jacket, const.conductance_radiator
+    cp_c, cp_a = const.specific_heat_coolant, const.specific_heat_air
     if mass_flow_coolant_kgps <= 0.0:
         t_new = temp_motor_k + q_motor_watts * dt_s / cap
         return MotorStep(t_new, 0.0, 0.0, 0.0, temp_motor_k)

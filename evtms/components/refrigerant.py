@@ -45,7 +45,7 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-from evtms.core.jit import cache_dir, compiled_overload, njit
+from evtms.core.jit import cache_dir, compiled_overload, njit, referenced_type
 from evtms.core.interpolation import search_sorted_right
 from evtms.components.fluids import KELVIN
 from evtms.core.parameters import ParameterError, check_range
@@ -379,7 +379,7 @@ def saturation_temperature(tab, path, p_pa):
 
 
 def _is_exact(path) -> bool | None:
-    cls = getattr(path, "instance_class", None)
+    cls = getattr(referenced_type(path), "instance_class", None)
     return True if cls is ExactProperties else False if cls is TableProperties else None
 
 

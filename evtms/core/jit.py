@@ -71,6 +71,9 @@ with numba_probes_skipped():  # the command line's processes: numba's SciPy vers
     import llvmlite.binding
     import numba
     import numba.core.caching
+    import numba.core.datamodel.models
+    import numba.core.imputils
+    import numba.core.typing.templates
     import numba.extending
     import numpy
     from numba.core import cgutils, types
@@ -78,7 +81,7 @@ with numba_probes_skipped():  # the command line's processes: numba's SciPy vers
     from numba.core.runtime import _nrt_python, nrtdynmod, rtsys
 
 __all__ = ["njit", "compiled_overload", "cache_dir", "configured_cache_dir", "SOURCE_HASH", "COMPILE_KEY",
-           "import_closure", "closure_hash", "borrowed", "UNCOUNTED",
+           "import_closure", "closure_hash", "borrowed", "by_reference", "Reference", "referenced_type", "UNCOUNTED",
            "numba_cache_dir", "cache_info", "clear_cache"]
 
 #: Variable naming the cache folder (also set for child processes when a private temporary one is in use).
@@ -670,6 +673,86 @@ def borrowed(typingctx, value):
         return _without_reference_counts(context, builder, signature.args[0], args[0])
 
     return value(value), codegen
+
+
+# --------------------------------------------------------------------------------------------- references
+class Reference(types.Type):
+    """Compiled type of :func:`by_reference`: the address of a (named) tuple of ``value_type`` in a caller's frame.
+
+    A call passes it as one pointer; numba passes a tuple as every scalar and array field it holds, each
+    copied on every call (the heat pump's circuit is about 140 machine words).  Its fields are read as
+    those of the tuple (``ref.field``); a field that is itself a named tuple is read as a reference to it.
+    """
+
+    def __init__(self, value_type):
+        self.value_type = value_type
+        super().__init__(name=f"Reference({value_type})")
+
+    @property
+    def key(self):
+        return self.value_type
+
+
+@numba.extending.register_model(Reference)
+class _ReferenceModel(numba.core.datamodel.models.PrimitiveModel):
+    def __init__(self, dmm, fe_type):
+        super().__init__(dmm, fe_type, dmm.lookup(fe_type.value_type).get_data_type().as_pointer())
+
+
+def _field_type(ty: types.Type) -> types.Type:
+    """What reading a field of type ``ty`` through a reference gives: a reference to a named tuple, else ``ty``."""
+    return Reference(ty) if isinstance(ty, types.BaseNamedTuple) else ty
+
+
+def referenced_type(ty: types.Type) -> types.Type:
+    """The type a :class:`Reference` refers to (``ty`` itself when it is not a reference), for overloads that
+    choose an implementation by type."""
+    return ty.value_type if isinstance(ty, Reference) else ty
+
+
+@numba.extending.infer_getattr
+class _ReferenceAttributes(numba.core.typing.templates.AttributeTemplate):
+    key = Reference
+
+    def generic_resolve(self, ty, attr):
+        fields = getattr(ty.value_type, "fields", ())
+        if attr in fields:
+            return _field_type(ty.value_type.types[fields.index(attr)])
+        return None
+
+
+@numba.extending.lower_getattr_generic(Reference)
+def _reference_getattr(context, builder, ty, value, attr):
+    index = ty.value_type.fields.index(attr)
+    member = ty.value_type.types[index]
+    pointer = cgutils.gep_inbounds(builder, value, 0, index)
+    if isinstance(member, types.BaseNamedTuple):
+        return pointer
+    loaded = context.data_model_manager.lookup(member).load_from_data_pointer(builder, pointer)
+    return numba.core.imputils.impl_ret_borrowed(context, builder, member, loaded)
+
+
+@numba.extending.intrinsic
+def by_reference(typingctx, value):
+    """A reference to ``value`` (a named tuple of constants), passed on to the functions it is given to as one
+    pointer instead of a copy of every field; a reference is returned as it is.
+
+    The tuple is stored once in the frame of the function that calls ``by_reference``: use the reference only
+    within that call (it must not be returned or stored), like :func:`borrowed`.  The fields read the same
+    through the reference as from the tuple, so the functions that receive it are written as for the tuple.
+    """
+    if isinstance(value, Reference):
+        return value(value), lambda context, builder, signature, args: args[0]
+    if not isinstance(value, types.BaseNamedTuple):
+        return None
+
+    def codegen(context, builder, signature, args):
+        model = context.data_model_manager.lookup(signature.args[0])
+        slot = cgutils.alloca_once(builder, model.get_data_type())
+        builder.store(model.as_data(builder, args[0]), slot)
+        return slot
+
+    return Reference(value)(value), codegen
 
 
 # --------------------------------------------------------------------------------------------- evtms cache

@@ -49,7 +49,7 @@ from typing import Any, Callable, NamedTuple
 
 import numpy as np
 
-from evtms.core.jit import borrowed, njit
+from evtms.core.jit import borrowed, by_reference, njit
 from evtms.components.battery import (BatteryConstants, BatteryParameters, PackParameters, battery_coolant_command,
                                       battery_electrical, battery_step, coolant_loop_step)
 from evtms.components.cabin import (CabinConstants, CabinParameters, cabin_climate_command, cabin_step,
@@ -385,6 +385,7 @@ def _loop(drive, conditions, consts, out, pid):
     """
     # the arrays of the arguments outlive the call: views of them without reference counts
     drive, consts, out, pid = borrowed(drive), borrowed(consts), borrowed(out), borrowed(pid)
+    consts = by_reference(consts)  # the constants go to every component as one pointer, not copied per call
     cc, bc, mc, ctl, circuit = consts.cabin, consts.battery, consts.motor, consts.control, consts.circuit
     hac = consts.humid_air
     hpc = circuit.heat_pump

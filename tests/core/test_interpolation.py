@@ -1,5 +1,6 @@
 """interp_linear: numpy.interp's value for one float, bit for bit; search_sorted_right: numpy.searchsorted's index; borrowed arrays: the same data, no owner;
-functions without reference counts: no allocation, no array returned."""
+references: the fields of the tuple they refer to, passed as one pointer; functions without reference counts: no
+allocation, no array or reference returned."""
 import math
 from typing import NamedTuple
 
@@ -12,7 +13,7 @@ import evtms
 
 from evtms.components.battery import OCV_CELL_TABLE, RESISTANCE_SOC_FACTOR_TABLE
 from evtms.core.interpolation import interp_linear, search_sorted_right
-from evtms.core.jit import UNCOUNTED, borrowed, njit
+from evtms.core.jit import UNCOUNTED, Reference, borrowed, by_reference, njit, referenced_type
 
 TABLES = {"ocv": OCV_CELL_TABLE, "resistance factor": RESISTANCE_SOC_FACTOR_TABLE}
 
@@ -84,6 +85,33 @@ def test_borrowed_views_read_and_write_the_arrays_they_borrow_and_keep_the_other
     assert offsets[0] == -1.0 and offsets[1] == 1.0
 
 
+@njit(cache=False)
+def _reference_sum(r):
+    total = 0.0
+    for k in range(r.inner.values.shape[0]):
+        total += r.inner.scale * r.inner.values[k] + r.offsets[k]
+    r.offsets[1] = -2.0  # an array field is the tuple's array
+    return total + r.count
+
+
+@njit(cache=False)
+def _by_reference(o):
+    r = by_reference(o)
+    return _reference_sum(by_reference(r)), r.inner.scale, r.count  # a reference of a reference is itself
+
+
+def test_a_reference_reads_the_fields_of_its_tuple_nested_ones_included():
+    values, offsets = np.arange(4.0), np.full(4, 0.5)
+    o = _Outer(_Inner(1.5, values), offsets, 7)
+    total, scale, count = _by_reference(o)
+    assert total == 1.5 * values.sum() + 2.0 + 7 and (scale, count) == (1.5, 7)
+    assert offsets[1] == -2.0 and offsets[0] == 0.5
+    (ty,) = _by_reference.signatures[0]
+    (arg,) = _reference_sum.signatures[0]
+    assert arg == Reference(ty) and arg != ty  # one pointer, its type distinct from the tuple's
+    assert referenced_type(arg) == ty and referenced_type(ty) == ty
+
+
 def test_a_function_without_reference_counts_may_not_allocate():
     @njit(reference_counts=False, cache=False)
     def allocates(n):
@@ -97,6 +125,12 @@ def _holds_an_array(ty) -> bool:
     if isinstance(ty, numba_types.Array):
         return True
     return isinstance(ty, numba_types.BaseTuple) and any(_holds_an_array(t) for t in ty.types)
+
+
+def _holds_a_reference(ty) -> bool:
+    if isinstance(ty, Reference):
+        return True
+    return isinstance(ty, numba_types.BaseTuple) and any(_holds_a_reference(t) for t in ty.types)
 
 
 def _compiled_signatures(dispatcher) -> set:
@@ -119,3 +153,4 @@ def test_no_function_without_reference_counts_returns_an_array():
             dispatcher.compile(sig)  # from the cache where it is there
             return_type = dispatcher.overloads[tuple(sig)].signature.return_type
             assert not _holds_an_array(return_type), dispatcher.py_func.__qualname__
+            assert not _holds_a_reference(return_type), dispatcher.py_func.__qualname__  # it would outlive its frame
