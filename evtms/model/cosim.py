@@ -722,6 +722,10 @@ def park(initial, time_seconds, temp_amb_celsius, solar_direct, solar_diffuse, h
 
 
 def _series(value, n: int, name: str) -> np.ndarray:
+    if isinstance(value, float):  # the scenario's constant
+        if not math.isfinite(value):
+            raise ParameterError(f"weather: {name} has values that are not finite")
+        return np.full(n, value)
     a = np.ascontiguousarray(np.broadcast_to(np.asarray(value, dtype=float), (n,)), dtype=float)
     if not np.all(np.isfinite(a)):
         raise ParameterError(f"weather: {name} has values that are not finite")
@@ -1140,27 +1144,31 @@ RUN_TOTALS = ("energy_traction_joules", "energy_battery_chemical_no_tms_joules",
 
 
 @njit(nogil=True)
-def _loop_many(runs, offsets, starts, reference, time_s, speed, p_trac, q_mot, amb, sun_dir, sun_dif, w_amb, initial,
+def _loop_many(runs, offsets, lengths, drive_at, reference, time_s, speed, p_trac, q_mot, amb, sun_dir, sun_dif, w_amb,
+               initial,
                flags, values, soc_min,
                setpoint_celsius, band_kelvin, grace_seconds, window_min_celsius, window_max_celsius, consts, out,
                work, integrals, red, totals):
     """:func:`_loop` over the runs ``runs`` of a batch sharing ``consts``, without the interpreter lock (so
     threads run disjoint ``runs`` of one batch on several cores at once).
 
-    Run ``j`` covers samples ``starts[j]:starts[j + 1]`` of the concatenated drive arrays; its
+    Run ``j`` has ``lengths[j]`` steps, its drive samples ``drive_at[j]:drive_at[j] + lengths[j]`` of the
+    concatenated drive arrays (runs with the same drive share them); its
     :class:`RunConditions` are ``initial[j]`` (:class:`InitialState`), ``flags[j]`` (humid, occupants,
     thermal management, WHR strategy) and ``values[j]`` (pressure, WHR on/off temperatures, S2 set point,
-    pack energy, initial state of charge).  Its time series go to ``out[starts[j] * C : starts[j + 1] * C]``
-    (C-ordered ``(len(COLUMNS), steps)``) from sample ``offsets[j]`` of ``out`` (the run's own place in a buffer
-    of the whole batch, or 0 in a thread's scratch buffer when the time series are not kept), its column integrals to ``integrals[j]``, its :data:`REDUCTIONS`
+    pack energy, initial state of charge).  Its time series go to ``out[offsets[j] * C : (offsets[j] + lengths[j])
+    * C]`` (C-ordered ``(len(COLUMNS), steps)``; the run's own place in a buffer of the whole batch, or 0 in a
+    thread's scratch buffer when the time series are not kept), its column integrals to ``integrals[j]``, its
+    :data:`REDUCTIONS`
     to ``red[j]`` and its :data:`RUN_TOTALS` to ``totals[j]`` (the reference without thermal management only where
     ``reference[j]``, see :func:`_run_one`); ``work`` (the calling thread's, at least
     ``2 * steps + 2 * PID_STATE_SIZE`` of the longest run) holds each run's reference without thermal management
     and PID states.
     """
     for j in runs:
-        a, b = starts[j], starts[j + 1]
-        n = b - a
+        n = lengths[j]
+        a = drive_at[j]
+        b = a + n
         drive = DriveInputs(time_s[a:b], speed[a:b], p_trac[a:b], q_mot[a:b], amb[a:b], sun_dir[a:b], sun_dif[a:b],
                             w_amb[a:b])
         ini = initial[j]
@@ -1206,6 +1214,23 @@ def _run_one(drive, conditions, consts, soc_min, setpoint_celsius, band_kelvin, 
             if passive[0, i] < soc_min:
                 totals[4] = i
                 break
+
+
+_HELPERS: list[ThreadPoolExecutor] = []
+
+
+def _helper_pool(workers: int) -> ThreadPoolExecutor:
+    """The threads that help the calling thread through a batch's shares: kept between batches (a thread
+    started while another computes may wait milliseconds for a core on a small machine), grown on demand."""
+    if _HELPERS and _HELPERS[0]._max_workers >= workers:
+        return _HELPERS[0]
+    if _HELPERS:
+        _HELPERS.pop().shutdown(wait=False)
+    _HELPERS.append(ThreadPoolExecutor(max_workers=max(1, workers), thread_name_prefix="evtms-batch"))
+    return _HELPERS[0]
+
+
+os.register_at_fork(after_in_child=_HELPERS.clear)  # a forked worker has none of its parent's threads
 
 
 def _default_threads() -> int:
@@ -1275,19 +1300,51 @@ def run_many(runs, *, timeseries: bool = False, threads: int | None = None) -> l
                                        None if timeseries else np.empty(_N_COLUMNS * longest))
         group.run(share, group.out if timeseries else buffers[1], buffers[0])
 
-    if n_threads == 1:
-        for _, g, share in tasks:
+    pending = collections.deque(tasks)
+
+    def drain() -> None:  # take the longest share left until none is
+        while True:
+            try:
+                _, g, share = pending.popleft()
+            except IndexError:
+                return
             work(g, share)
-    else:
-        with ThreadPoolExecutor(max_workers=n_threads) as pool:
-            for f in [pool.submit(work, g, share) for _, g, share in tasks]:
-                f.result()
+
+    helpers = [_helper_pool(n_threads - 1).submit(drain) for _ in range(n_threads - 1)]
+    drain()  # the calling thread takes shares too
+    for f in helpers:
+        f.result()
     results: list[BatchRun | None] = [None] * len(prepared)
     for g in groups:
         g.share_references()
         for row, k in enumerate(g.members):
             results[k] = g.result(row)
     return results  # type: ignore[return-value]
+
+
+def _series_key(a: np.ndarray):
+    """What tells a drive series from another: its value and length when it is constant (the weather of a
+    scenario without a weather series), else the array itself."""
+    if a.shape[0] and a[0] == a[-1] and bool(np.all(a == a[0])):
+        return float(a[0]), a.shape[0]
+    return id(a)
+
+
+def _distinct_drives(drives: list[DriveInputs]) -> tuple[np.ndarray, list[np.ndarray]]:
+    """Each distinct drive of a batch once (a GA's runs share one): the start of each run's drive in the
+    concatenated arrays, and the arrays (one per :class:`DriveInputs` field)."""
+    at = np.empty(len(drives), dtype=np.int64)
+    first: dict[tuple, int] = {}
+    kept: list[DriveInputs] = []
+    end = 0
+    for j, drive in enumerate(drives):
+        key = tuple(_series_key(a) for a in drive)
+        if key not in first:
+            first[key] = end
+            kept.append(drive)
+            end += drive.time_seconds.shape[0]
+        at[j] = first[key]
+    return at, [np.concatenate([d[f] for d in kept]) for f in range(len(DriveInputs._fields))]
 
 
 class _BatchGroup:
@@ -1318,7 +1375,7 @@ class _BatchGroup:
         self.lengths = np.array([p[0][1].time_seconds.shape[0] for p in items], dtype=np.int64)
         self.starts = np.zeros(len(items) + 1, dtype=np.int64)
         np.cumsum(self.lengths, out=self.starts[1:])
-        cat = [np.concatenate([p[0][1][f] for p in items]) for f in range(len(DriveInputs._fields))]
+        self.drive_at, cat = _distinct_drives([p[0][1] for p in items])
         conds = [p[0][2] for p in items]
         initial = np.array([tuple(c.initial) for c in conds], dtype=float)
         flags = np.array([(int(c.humid_air), c.occupants, int(c.thermal_management_on), c.whr_strategy)
@@ -1340,8 +1397,8 @@ class _BatchGroup:
             self.offsets = np.zeros(len(items), dtype=np.int64)
 
     def run(self, share: np.ndarray, out: np.ndarray, work: np.ndarray) -> None:
-        _loop_many(share, self.offsets, self.starts, self.reference, *self.head, out, work, self.integrals, self.red,
-                   self.totals)
+        _loop_many(share, self.offsets, self.lengths, self.drive_at, self.reference, *self.head, out, work,
+                   self.integrals, self.red, self.totals)
 
     def share_references(self) -> None:
         """After every share ran: the runs that did not compute their reference take it from the run that did

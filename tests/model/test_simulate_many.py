@@ -167,3 +167,18 @@ def test_the_cached_reference_is_read_only_and_shared_only_by_equal_keys():
     weather = cosim.run(trace, SHARED[0], cfg, weather={"temp_amb_celsius": -5.0})  # per-step ambient: not cached
     assert not np.shares_memory(weather.soc_no_tms, a.soc_no_tms)
     np.testing.assert_array_equal(weather.soc_no_tms, a.soc_no_tms)  # the same ambient, given per step
+
+
+def test_a_batch_holds_each_distinct_drive_once_and_every_run_reads_its_own():
+    cfg = cosim.ThermalConfig()
+    weather = {"temp_amb_celsius": np.linspace(-8.0, -2.0, trace_for(SHARED[0]).time_seconds.shape[0])}
+    drives = [cosim.prepare(trace_for(s), s, cfg)[1] for s in SHARED]
+    drives.append(cosim.prepare(trace_for(SHARED[0]), SHARED[0], cfg, weather=weather)[1])  # a weather series
+    at, arrays = cosim._distinct_drives(drives)
+    # the first four share a drive (-5 degC), then -12 degC, two repeats and the series: four distinct
+    assert len(set(at.tolist())) == 4 and len(set(at[:4].tolist())) == 1
+    assert arrays[0].shape[0] == sum(drives[k].time_seconds.shape[0] for k in (0, 4, 5, 6))
+    for j, drive in enumerate(drives):
+        n = drive.time_seconds.shape[0]
+        for field, a in zip(drive, arrays):
+            np.testing.assert_array_equal(a[at[j]:at[j] + n], field)
