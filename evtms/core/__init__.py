@@ -10,6 +10,7 @@ __all__ = [
     "imports",     # lazy_module(): imports deferred to first use; numba's optional probes kept out of the CLI
     "jit",         # the one numba compilation setting and the on-disk cache folders
     "interpolation",  # linear table interpolation for compiled code, numpy.interp's result without allocating
+    "buffers",     # RecycledArrays: arrays handed out again once nothing outside the pool holds them
     "paper",       # every number the paper states, once, with its place in the paper
     "campaign",    # campaign files: append-only CSV log under an exclusive lock, files replaced whole
 ]

@@ -49,6 +49,7 @@ from typing import Any, Callable, NamedTuple
 
 import numpy as np
 
+from evtms.core.buffers import RecycledArrays
 from evtms.core.jit import borrowed, by_reference, njit
 from evtms.components.battery import (BatteryConstants, BatteryParameters, PackParameters, battery_coolant_command,
                                       battery_electrical, battery_step, coolant_loop_step)
@@ -721,6 +722,11 @@ def park(initial, time_seconds, temp_amb_celsius, solar_direct, solar_diffuse, h
     return InitialState(t_cab, t_sh, t_m, t_bat, t_mot, t_loop, w_cab, initial.mass_frost_kilograms)
 
 
+#: The arrays of the runs' time series, handed out again once the result that held one is gone (a fresh one
+#: would first be paged in again): up to 8 arrays, 64 MiB (a 2 x WLTC run's is 1.9 MB).
+_OUTPUTS = RecycledArrays(max_bytes=64 * 2**20, max_arrays=8)
+
+
 def _series(value, n: int, name: str) -> np.ndarray:
     if isinstance(value, float):  # the scenario's constant
         if not math.isfinite(value):
@@ -762,7 +768,7 @@ def run(trace, scenario, thermal: ThermalConfig | dict | None = None, *, weather
     consts, drive, conditions = prepare(trace, scenario, cfg, weather=weather, initial=initial,
                                         soc_initial=soc_initial)
     time_s = drive.time_seconds
-    out = np.empty((_N_COLUMNS, time_s.shape[0]))
+    out = _OUTPUTS.empty((_N_COLUMNS, time_s.shape[0]))
     pid = np.empty((2, PID_STATE_SIZE))
     integrals, red, totals = np.empty(_N_COLUMNS), np.empty(_N_REDUCTIONS), np.empty(len(RUN_TOTALS))
     key = _reference_key(trace, scenario, weather, consts, conditions)
