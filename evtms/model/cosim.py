@@ -50,7 +50,7 @@ from typing import Any, Callable, NamedTuple
 import numpy as np
 
 from evtms.core.buffers import RecycledArrays
-from evtms.core.jit import borrowed, by_reference, njit
+from evtms.core.jit import borrowed, by_reference, njit, store_column
 from evtms.components.battery import (BatteryConstants, BatteryParameters, PackParameters, battery_coolant_command,
                                       battery_electrical, battery_step, coolant_loop_step)
 from evtms.components.cabin import (CabinConstants, CabinParameters, cabin_climate_command, cabin_step,
@@ -351,8 +351,7 @@ _HUMIDITY, _FROST = (COLUMNS.index("humidity_ratio_cabin_kilograms_per_kilogram"
 @njit
 def _store(out, i, rec):
     """Write the :class:`StepRecord` ``rec`` into step ``i`` of ``out`` (its fields are the columns, in order)."""
-    for k in range(len(rec)):
-        out[k, i] = rec[k]
+    store_column(out, i, rec)
 
 
 @njit
