@@ -35,11 +35,11 @@ import _measure  # noqa: E402  (the benchmarks' own helpers, next to this file)
 
 #: What README and the Makefile state for each measured command (checked by hand against the text).
 STATED = {
-    "first process (compile, trace, table)": "README: 103 s at load 2-3.6",
-    "second process (loads the compiled code)": "README: 4-7 s at load 3-4",
-    "evtms --version": "README: 0.16 s at load 1.0",
-    "evtms optimize --whr S1 --t-amb -5": "README: 48-49 s at load 3.9-6.4",
-    "evtms reproduce --quick": "README: 157 s on two quiet cores, 251-439 s at load 2.0-7.6; Makefile: the same",
+    "first process (compile, trace, table)": "README: 14.3 s at load 0.6 (103 s at load 2-3.6 on an earlier machine)",
+    "second process (loads the compiled code)": "README: 0.2 s at load 0.7 (7 s at load 3-4 earlier)",
+    "evtms --version": "README: 0.03 s (0.1-0.2 s earlier)",
+    "evtms optimize --whr S1 --t-amb -5": "README: 0.9 s at load 0.7 (48-49 s at load 3.9-6.4 earlier)",
+    "evtms reproduce --quick": "README: 38 s at load 0.7; 157 s on two quiet cores of an earlier machine, 251-439 s at load 2.0-7.6",
     "evtms reproduce (make reproduce)": "README and Makefile: about 25-35 min at load 2-5",
     "install (make install)": "README: 2.4 min on a fresh clone; Makefile: typically 2 minutes",
     "make test": "README: 19 min (21.6 min with the install) on two quiet cores; Makefile: 19 min quiet, 25-35 loaded",
