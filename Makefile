@@ -28,7 +28,7 @@ $(STAMP): $(PY) requirements.lock pyproject.toml
 install: $(STAMP)
 
 test: $(STAMP)
-	@echo "[test] pytest, including every notebook in quick mode (19 minutes on two quiet cores, 25-35 under load)"
+	@echo "[test] pytest, including every notebook in quick mode (3-4 minutes on two quiet cores with the compiled model cached; 19-35 minutes on a slower machine)"
 	$(PY) -m pytest -q
 
 test-fast: $(STAMP)
@@ -38,7 +38,7 @@ reproduce: $(STAMP)
 	@echo "[reproduce] every numbered notebook at the paper's budgets (about 25-35 minutes on two cores shared with other work)"
 	$(VENV)/bin/evtms reproduce
 
-# small budgets, draft figures, two notebooks at once: 157 s on two quiet cores, 4-7.5 minutes shared with other work
+# small budgets, draft figures, two notebooks at once: 38 s on two quiet cores, 2.5-7.5 minutes on a slower machine
 reproduce-quick: $(STAMP)
 	$(VENV)/bin/evtms reproduce --quick --out /tmp/evtms-quick
 

@@ -64,6 +64,7 @@ import contextlib
 import json
 import os
 import random
+import resource
 import statistics
 import subprocess
 import sys
@@ -155,11 +156,14 @@ def against_fastsim(pairs: int, seed: int = 0) -> dict:
         fn()
     rng = random.Random(seed)
     t = {k: [] for k in jobs}
+    faults = {k: [] for k in jobs}  # minor page faults of each run (memory the run touches afresh)
     for _ in range(pairs):
         order = list(jobs)
         rng.shuffle(order)
         for k in order:
+            f0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
             t[k].append(_time(jobs[k]))
+            faults[k].append(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - f0)
     inc = [(a[0] - b[0], a[1] - b[1]) for a, b in zip(t["fastsim_on"], t["fastsim_off"])]
     ev, on = _cpu(t["evtms"]), _cpu(t["fastsim_on"])
     ratio_inc = [e / d[0] if d[0] > 0 else float("inf") for e, d in zip(ev, inc)]
@@ -184,6 +188,7 @@ def against_fastsim(pairs: int, seed: int = 0) -> dict:
         if m_inc > 0 else None,
         "ratio_evtms_to_full_fastsim_thermal_run": statistics.median(ratio_full),
         "increment_share_of_full_run": m_inc / statistics.median(on),
+        "page_faults_median": {k: statistics.median(v) for k, v in faults.items()},
     }
 
 
@@ -550,7 +555,9 @@ def report(res: dict) -> str:
                   "   like with like: the median increment is not above the noise (ratio not defined)",
                   f"   evtms / full FASTSim thermal run (powertrain + thermal, unlike work) = "
                   f"{f['ratio_evtms_to_full_fastsim_thermal_run']:.3f}",
-                  f"   the thermal increment is {100 * f['increment_share_of_full_run']:.0f} % of FASTSim's full run"]
+                  f"   the thermal increment is {100 * f['increment_share_of_full_run']:.0f} % of FASTSim's full run",
+                  "   page faults per run (median): " + ", ".join(
+                      f"{k.replace('_', ' ')} {v:.0f}" for k, v in f["page_faults_median"].items())]
     if "per_step" in res:
         p = res["per_step"]
         lines += ["", f"3. per step ({p['case']}, {p['steps']} steps, {p['columns']} stored columns)",
