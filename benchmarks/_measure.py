@@ -110,3 +110,29 @@ def gnu_time_peak_mb(cmd: list[str], env: dict | None = None) -> float | None:
         if "Maximum resident set size" in line:
             return int(line.rsplit(":", 1)[1]) / 1024.0
     return None
+
+
+def loop_arguments(scenario) -> tuple:
+    """``(drive, conditions, constants, out, pid)``: the arguments ``evtms.simulate(scenario)`` passes the compiled
+    loop ``cosim._loop``, taken from its call of ``cosim._run_one``."""
+    from evtms import simulate
+    from evtms.model import cosim
+
+    captured = {}
+    original_run = cosim._run_one
+
+    def capture_run(*args):
+        captured["run"] = args
+        return original_run(*args)
+
+    cosim._run_one = capture_run
+    try:
+        simulate(scenario)
+    finally:
+        cosim._run_one = original_run
+    if set(captured) != {"run"}:
+        raise SystemExit("bench: evtms.simulate no longer calls cosim._run_one from Python; update "
+                         "loop_arguments() to take the arguments of the compiled loop it calls")
+    drive, conditions, consts = captured["run"][:3]
+    out, pid = captured["run"][9:11]
+    return drive, conditions, consts, out, pid

@@ -203,25 +203,9 @@ def _median_interval(x: list[float]) -> tuple[float, float]:
 def per_step(runs: int) -> dict:
     """The compiled loop alone (on the arguments simulate gives it) against the whole simulate."""
     sc = CASES[REFERENCE]
-    captured = {}
-    original_run = cosim._run_one
-
-    def capture_run(*args):
-        captured["run"] = args
-        return original_run(*args)
-
-    cosim._run_one = capture_run
-    try:
-        evtms.simulate(sc)
-    finally:
-        cosim._run_one = original_run
-    if set(captured) != {"run"}:
-        raise SystemExit("bench: evtms.simulate no longer calls cosim._run_one from Python; update per_step() to "
-                         "time the compiled loop it calls")
-    drive, conditions, consts = captured["run"][:3]
-    out, pid = captured["run"][9:11]
+    drive, conditions, consts, out, pid = _measure.loop_arguments(sc)
     # its own buffer: simulate passes an empty one when the reference is cached
-    captured["passive"] = (drive, conditions, consts.battery, np.empty((2, drive.time_seconds.shape[0])))
+    passive_args = (drive, conditions, consts.battery, np.empty((2, drive.time_seconds.shape[0])))
     original_loop, original_passive = cosim._loop, cosim.passive_battery_run
     steps = int(drive.time_seconds.shape[0])
     loop_t, passive_t, sim_t, fresh_t = [], [], [], []
@@ -232,7 +216,7 @@ def per_step(runs: int) -> dict:
 
     for _ in range(runs):  # interleaved, so that the load affects all alike
         loop_t.append(_time(lambda: original_loop(drive, conditions, consts, out, pid)))
-        passive_t.append(_time(lambda: original_passive(*captured["passive"])))
+        passive_t.append(_time(lambda: original_passive(*passive_args)))
         sim_t.append(_time(lambda: evtms.simulate(sc)))
         fresh_t.append(_time(fresh))
     lm, pm, sm, fm = (statistics.median(_cpu(x)) for x in (loop_t, passive_t, sim_t, fresh_t))

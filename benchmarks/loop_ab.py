@@ -27,19 +27,12 @@ import _measure  # noqa: E402  (the benchmarks' own helpers, next to this file)
 #: What each process runs: the loop on simulate's own arguments, in blocks.
 _CHILD = r"""
 import json, statistics, sys, time
+sys.path.insert(0, sys.argv[2])
+import _measure
 import evtms
 from evtms.model import cosim
 blocks = int(sys.argv[1])
-captured = {}
-original = cosim._run_one
-def capture(*args):
-    captured["args"] = args
-    return original(*args)
-cosim._run_one = capture
-evtms.simulate(evtms.Scenario(season="winter"))
-cosim._run_one = original
-drive, conditions, consts = captured["args"][:3]
-out, pid = captured["args"][9:11]
+drive, conditions, consts, out, pid = _measure.loop_arguments(evtms.Scenario(season="winter"))
 steps = drive.time_seconds.shape[0]
 cosim._loop(drive, conditions, consts, out, pid)
 per_step = []
@@ -56,7 +49,8 @@ def _run(tree: Path, blocks: int) -> dict:
     key = hashlib.sha256(str(tree).encode()).hexdigest()[:12]
     env = _measure.child_env(PYTHONPATH=str(tree),
                              EVTMS_CACHE_DIR=str(Path(tempfile.gettempdir()) / f"evtms-loop-ab-{key}"))
-    done = subprocess.run([sys.executable, "-c", _CHILD, str(blocks)], env=env, cwd=tree, capture_output=True,
+    here = str(Path(__file__).resolve().parent)
+    done = subprocess.run([sys.executable, "-c", _CHILD, str(blocks), here], env=env, cwd=tree, capture_output=True,
                           text=True, check=True)  # cwd: "-c" puts the working folder first on the path
     result = json.loads(done.stdout.strip().splitlines()[-1])
     if Path(result["evtms"]).resolve().parent.parent != tree:
