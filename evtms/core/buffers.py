@@ -18,6 +18,16 @@ import numpy as np
 __all__ = ["RecycledArrays"]
 
 
+def _unheld_count() -> int:
+    """What ``sys.getrefcount(kept[k])`` reads for an array only the list ``kept`` holds (2 on CPython 3.11-3.13:
+    the list and the call's argument), measured the way :meth:`RecycledArrays.empty` reads it."""
+    kept = [np.empty(1)]
+    return sys.getrefcount(kept[0])
+
+
+_UNHELD = _unheld_count()
+
+
 class RecycledArrays:
     """A pool of uninitialised float arrays, like :func:`numpy.empty`, that reuses those no one holds.
 
@@ -42,8 +52,7 @@ class RecycledArrays:
         with self._lock:
             spare = -1
             for k in range(len(self._kept)):
-                # no one else holds it: the only references are the pool's list and getrefcount's argument
-                if sys.getrefcount(self._kept[k]) == 2:
+                if sys.getrefcount(self._kept[k]) == _UNHELD:  # no one but the pool's list holds it
                     if self._kept[k].shape == shape:
                         return self._kept[k]
                     spare = k
