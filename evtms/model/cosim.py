@@ -44,7 +44,7 @@ import dataclasses
 import math
 import os
 import threading
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor, wait
 from typing import Any, Callable, NamedTuple
 
 import numpy as np
@@ -1316,7 +1316,10 @@ def run_many(runs, *, timeseries: bool = False, threads: int | None = None) -> l
             work(g, share)
 
     helpers = [_helper_pool(n_threads - 1).submit(drain) for _ in range(n_threads - 1)]
-    drain()  # the calling thread takes shares too
+    try:
+        drain()  # the calling thread takes shares too
+    finally:
+        wait(helpers)  # no helper still writes into the batch's buffers when this returns or raises
     for f in helpers:
         f.result()
     results: list[BatchRun | None] = [None] * len(prepared)
