@@ -35,7 +35,7 @@ test-fast: $(STAMP)
 	$(PY) -m pytest -q -m "not slow"
 
 reproduce: $(STAMP)
-	@echo "[reproduce] every numbered notebook at the paper's budgets (about 25-35 minutes on two cores shared with other work)"
+	@echo "[reproduce] every numbered notebook at the paper's budgets (1.5 minutes on two quiet cores; 25-35 minutes on a slower machine under load)"
 	$(VENV)/bin/evtms reproduce
 
 # small budgets, draft figures, two notebooks at once: 38 s on two quiet cores, 2.5-7.5 minutes on a slower machine
