@@ -13,7 +13,9 @@ Usage: ``make bench`` or ``.venv/bin/python benchmarks/bench_simulate.py [--runs
    lumped pack) on minus off, paired (on, off and evtms in one round, the order shuffled per round)
    and interleaved, the median of the paired differences.  The ratio to the full FASTSim thermal run
    (powertrain and thermal together) is given too, labelled as such.  Vehicle and cycle objects are
-   built once, outside the timing, as evtms' trace is.
+   built once, outside the timing, as evtms' trace is.  Each program's page faults per run are counted, and
+   the ratio is measured again in fresh processes (``--fastsim-processes``, default 3): it moves with a
+   process's memory layout, FASTSim's increment most.
 3. **Per step**: the compiled time loop (``evtms.model.cosim._loop``) alone, on the very arguments
    ``simulate`` passes it, in microseconds per time step, against the whole ``simulate``; the rest
    is the wrapper (trace lookup, argument preparation, the integrals, reductions and summary), whose
@@ -190,6 +192,20 @@ def against_fastsim(pairs: int, seed: int = 0) -> dict:
         "increment_share_of_full_run": m_inc / statistics.median(on),
         "page_faults_median": {k: statistics.median(v) for k, v in faults.items()},
     }
+
+
+def against_fastsim_processes(pairs: int, processes: int) -> dict:
+    """:func:`against_fastsim` here and in ``processes - 1`` fresh processes: the ratio moves with each process's
+    memory layout (FASTSim's increment most), so it is stated over several."""
+    res = against_fastsim(pairs)
+    ratios = [res["ratio_evtms_to_fastsim_thermal_increment"]]
+    for _ in range(processes - 1):
+        done = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--only", "fastsim", "--json",
+                               "--pairs", str(pairs), "--fastsim-processes", "1"], env=_measure.child_env(),
+                              capture_output=True, text=True, check=True)
+        ratios.append(json.loads(done.stdout)["fastsim"]["ratio_evtms_to_fastsim_thermal_increment"])
+    res["ratio_per_process"] = ratios
+    return res
 
 
 def _median_interval(x: list[float]) -> tuple[float, float]:
@@ -542,6 +558,10 @@ def report(res: dict) -> str:
                   f"   the thermal increment is {100 * f['increment_share_of_full_run']:.0f} % of FASTSim's full run",
                   "   page faults per run (median): " + ", ".join(
                       f"{k.replace('_', ' ')} {v:.0f}" for k, v in f["page_faults_median"].items())]
+        per = [r for r in f.get("ratio_per_process", []) if r]
+        if len(per) > 1:
+            lines += [f"   the ratio in {len(per)} processes (each its own memory layout): "
+                      + ", ".join(f"{r:.3f}" for r in per) + f"; median {statistics.median(per):.3f}"]
     if "per_step" in res:
         p = res["per_step"]
         lines += ["", f"3. per step ({p['case']}, {p['steps']} steps, {p['columns']} stored columns)",
@@ -612,6 +632,8 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=30, help="timed warm runs per case and for the loop (default 30)")
     ap.add_argument("--pairs", type=int, default=40, help="interleaved rounds against FASTSim (default 40)")
     ap.add_argument("--processes", type=int, default=5, help="processes per start-up figure (default 5)")
+    ap.add_argument("--fastsim-processes", type=int, default=3,
+                    help="processes that each measure the ratio to FASTSim's thermal increment (default 3)")
     ap.add_argument("--ga", type=int, nargs=2, default=(10, 3), metavar=("POPULATION", "GENERATIONS"),
                     help="GA budget of the throughput figures (default 10 3)")
     ap.add_argument("--gsa-points", type=int, default=8, help="Monte Carlo points (default 8: 32 simulations)")
@@ -632,7 +654,7 @@ def main() -> None:
     t0 = time.perf_counter()
     steps = {
         "warm": lambda: warm_runs(args.runs),
-        "fastsim": lambda: against_fastsim(args.pairs),
+        "fastsim": lambda: against_fastsim_processes(args.pairs, args.fastsim_processes),
         "per_step": lambda: per_step(args.runs),
         "memory": memory,
         "campaigns": lambda: campaigns(args.ga[0], args.ga[1], args.gsa_points, args.map_cells, args.workers,
