@@ -547,7 +547,7 @@ class _Options(NamedTuple):
     may_start: bool  # the compressor has been off for its minimum off time (or runs)
 
 
-@njit
+@njit(inline="always")  # into both callers: its arguments are not copied twice a step
 def _options(state, demand_watts, temp_cabin_k, temp_amb_k, ctl, const, temp_exchanger_excess_k):
     cp = const.specific_heat_air_joules_per_kilogram_kelvin
     direction = _demand_direction(state.direction, demand_watts, ctl.pwr_cabin_mode_on_watts)
