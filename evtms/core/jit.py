@@ -81,7 +81,8 @@ with numba_probes_skipped():  # the command line's processes: numba's SciPy vers
     from numba.core.runtime import _nrt_python, nrtdynmod, rtsys
 
 __all__ = ["njit", "compiled_overload", "cache_dir", "configured_cache_dir", "SOURCE_HASH", "COMPILE_KEY",
-           "import_closure", "closure_hash", "borrowed", "by_reference", "store_column", "Reference", "referenced_type", "UNCOUNTED",
+           "import_closure", "closure_hash", "borrowed", "by_reference", "store_column", "Reference", "referenced_type",
+           "UNCOUNTED",
            "numba_cache_dir", "cache_info", "clear_cache"]
 
 #: Variable naming the cache folder (also set for child processes when a private temporary one is in use).

@@ -349,12 +349,6 @@ _HUMIDITY, _FROST = (COLUMNS.index("humidity_ratio_cabin_kilograms_per_kilogram"
 
 
 @njit
-def _store(out, i, rec):
-    """Write the :class:`StepRecord` ``rec`` into step ``i`` of ``out`` (its fields are the columns, in order)."""
-    store_column(out, i, rec)
-
-
-@njit
 def _store_initial(out, i, temps, soc, voltage_open_circuit_volts, humidity_ratio_cabin, mass_frost):
     """The state of a step without time advance: node temperatures (:class:`NodeTemperatures`), state of
     charge, open-circuit voltage, cabin humidity and coil frost, no flows, heat pump off."""
@@ -585,7 +579,7 @@ def _loop(drive, conditions, consts, out, pid):
         whr_active = 1.0 if source != SOURCE_AIR else 0.0
         hp_limited = 1.0 if hs.limited else 0.0
         cap_limited = 1.0 if capacity_limited else 0.0
-        _store(out, i, StepRecord(
+        store_column(out, i, StepRecord(  # the record's fields are the columns, in order
             temp_amb_celsius=t_amb_c, temp_cabin_celsius=t_cab - KELVIN, temp_shell_celsius=t_sh - KELVIN,
             temp_interior_celsius=t_m - KELVIN, temp_battery_celsius=t_bat - KELVIN,
             temp_motor_celsius=t_mot - KELVIN,
@@ -727,12 +721,12 @@ _OUTPUTS = RecycledArrays(max_bytes=64 * 2**20, max_arrays=8)
 
 
 def _series(value, n: int, name: str) -> np.ndarray:
-    if isinstance(value, float):  # the scenario's constant
-        if not math.isfinite(value):
-            raise ParameterError(f"weather: {name} has values that are not finite")
-        return np.full(n, value)
-    a = np.ascontiguousarray(np.broadcast_to(np.asarray(value, dtype=float), (n,)), dtype=float)
-    if not np.all(np.isfinite(a)):
+    if isinstance(value, float):  # the scenario's constant: filled, checked once
+        a, finite = np.full(n, value), math.isfinite(value)
+    else:
+        a = np.ascontiguousarray(np.broadcast_to(np.asarray(value, dtype=float), (n,)), dtype=float)
+        finite = bool(np.all(np.isfinite(a)))
+    if not finite:
         raise ParameterError(f"weather: {name} has values that are not finite")
     return a
 
@@ -1150,8 +1144,7 @@ RUN_TOTALS = ("energy_traction_joules", "energy_battery_chemical_no_tms_joules",
 
 @njit(nogil=True)
 def _loop_many(runs, offsets, lengths, drive_at, reference, time_s, speed, p_trac, q_mot, amb, sun_dir, sun_dif, w_amb,
-               initial,
-               flags, values, soc_min,
+               initial, flags, values, soc_min,
                setpoint_celsius, band_kelvin, grace_seconds, window_min_celsius, window_max_celsius, consts, out,
                work, integrals, red, totals):
     """:func:`_loop` over the runs ``runs`` of a batch sharing ``consts``, without the interpreter lock (so
@@ -1164,9 +1157,8 @@ def _loop_many(runs, offsets, lengths, drive_at, reference, time_s, speed, p_tra
     pack energy, initial state of charge).  Its time series go to ``out[offsets[j] * C : (offsets[j] + lengths[j])
     * C]`` (C-ordered ``(len(COLUMNS), steps)``; the run's own place in a buffer of the whole batch, or 0 in a
     thread's scratch buffer when the time series are not kept), its column integrals to ``integrals[j]``, its
-    :data:`REDUCTIONS`
-    to ``red[j]`` and its :data:`RUN_TOTALS` to ``totals[j]`` (the reference without thermal management only where
-    ``reference[j]``, see :func:`_run_one`); ``work`` (the calling thread's, at least
+    :data:`REDUCTIONS` to ``red[j]`` and its :data:`RUN_TOTALS` to ``totals[j]`` (the reference without thermal
+    management only where ``reference[j]``, see :func:`_run_one`); ``work`` (the calling thread's, at least
     ``2 * steps + 2 * PID_STATE_SIZE`` of the longest run) holds each run's reference without thermal management
     and PID states.
     """
@@ -1221,18 +1213,18 @@ def _run_one(drive, conditions, consts, soc_min, setpoint_celsius, band_kelvin, 
                 break
 
 
-_HELPERS: list[ThreadPoolExecutor] = []
+_HELPERS: list[tuple[int, ThreadPoolExecutor]] = []  # (its threads, the pool): one at most
 
 
 def _helper_pool(workers: int) -> ThreadPoolExecutor:
     """The threads that help the calling thread through a batch's shares: kept between batches (a thread
     started while another computes may wait milliseconds for a core on a small machine), grown on demand."""
-    if _HELPERS and _HELPERS[0]._max_workers >= workers:
-        return _HELPERS[0]
+    if _HELPERS and _HELPERS[0][0] >= workers:
+        return _HELPERS[0][1]
     if _HELPERS:
-        _HELPERS.pop().shutdown(wait=False)
-    _HELPERS.append(ThreadPoolExecutor(max_workers=max(1, workers), thread_name_prefix="evtms-batch"))
-    return _HELPERS[0]
+        _HELPERS.pop()[1].shutdown(wait=False)
+    _HELPERS.append((workers, ThreadPoolExecutor(max_workers=max(1, workers), thread_name_prefix="evtms-batch")))
+    return _HELPERS[0][1]
 
 
 os.register_at_fork(after_in_child=_HELPERS.clear)  # a forked worker has none of its parent's threads
