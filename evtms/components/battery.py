@@ -99,7 +99,9 @@ __all__ = [
     "OCV_CELL_TABLE",
     "RESISTANCE_SOC_FACTOR_TABLE",
     "conductance_air_watts_per_kelvin",
+    "conductance_air_series",
     "battery_step",
+    "battery_step_at_conductance",
     "coolant_loop_step",
     "CoolantCommand",
     "battery_coolant_command",
@@ -556,6 +558,17 @@ def conductance_air_watts_per_kelvin(speed_meters_per_second, const):
 
 
 @njit
+def conductance_air_series(speed_meters_per_second, const, out):
+    """:func:`conductance_air_watts_per_kelvin` of each sample of ``speed_meters_per_second`` into ``out``, W/K.
+
+    A drive's series for a pack's constants does not change between runs (the co-simulation computes it once
+    per drive and pack and keeps it).
+    """
+    for i in range(speed_meters_per_second.shape[0]):
+        out[i] = conductance_air_watts_per_kelvin(speed_meters_per_second[i], const)
+
+
+@njit
 def battery_step(temp_battery_k, current_cell_amps, resistance_cell_ohms, temp_amb_k, speed_meters_per_second,
                  mass_flow_coolant_kgps, temp_coolant_in_k, dt_s, const):
     """Advance the pack temperature by one step, Eq. (12) (forward Euler).
@@ -588,8 +601,22 @@ def battery_step(temp_battery_k, current_cell_amps, resistance_cell_ohms, temp_a
         New temperature and the heat flows of the step;
         ``C (T_new - T) = (q_gen + q_air + q_cool) dt``.
     """
+    return battery_step_at_conductance(temp_battery_k, current_cell_amps, resistance_cell_ohms, temp_amb_k,
+                                       conductance_air_watts_per_kelvin(speed_meters_per_second, const),
+                                       mass_flow_coolant_kgps, temp_coolant_in_k, dt_s, const)
+
+
+@njit
+def battery_step_at_conductance(temp_battery_k, current_cell_amps, resistance_cell_ohms, temp_amb_k,
+                                conductance_air_watts_per_kelvin, mass_flow_coolant_kgps, temp_coolant_in_k, dt_s,
+                                const):
+    """:func:`battery_step` with the underbody conductance of Eq. (15) given, W/K, instead of the speed.
+
+    The co-simulation takes each step's conductance from a series computed once per drive and pack
+    (:func:`conductance_air_series`): it depends on the speed and the pack's constants only.
+    """
     q_gen = battery_heat_generation_watts(current_cell_amps, resistance_cell_ohms, temp_battery_k, const)
-    q_air = conductance_air_watts_per_kelvin(speed_meters_per_second, const) * (temp_amb_k - temp_battery_k)
+    q_air = conductance_air_watts_per_kelvin * (temp_amb_k - temp_battery_k)
     if mass_flow_coolant_kgps > 0.0:
         c_dot = mass_flow_coolant_kgps * const.specific_heat_coolant
         q_cool = effectiveness(const.conductance_coolant, c_dot) * c_dot * (temp_coolant_in_k - temp_battery_k)

@@ -52,7 +52,8 @@ import numpy as np
 from evtms.core.buffers import RecycledArrays
 from evtms.core.jit import borrowed, by_reference, njit, store_column
 from evtms.components.battery import (BatteryConstants, BatteryParameters, PackParameters, battery_coolant_command,
-                                      battery_electrical, battery_step, coolant_loop_step)
+                                      battery_electrical, battery_step, battery_step_at_conductance,
+                                      conductance_air_series, coolant_loop_step)
 from evtms.components.cabin import (CabinConstants, CabinParameters, cabin_climate_command, cabin_step,
                                     climate_state_initial, economizer_question, supply_air_temperature)
 from evtms.components.control import (MODE_COOLING, MODE_HEATING, MODE_IDLE, MODE_VENTILATION, PID_STATE_SIZE,
@@ -212,6 +213,7 @@ class DriveInputs(NamedTuple):
     solar_direct_watts_per_square_meter: np.ndarray  # on the horizontal (Eqs. 2 and 8)
     solar_diffuse_watts_per_square_meter: np.ndarray
     humidity_ratio_amb_kilograms_per_kilogram: np.ndarray  # read only when RunConditions.humid_air
+    conductance_battery_air_watts_per_kelvin: np.ndarray  # pack to underbody air, Eq. (15): from the speed
 
 
 #: Weather arrays :func:`run` takes per step (``weather=``), the :class:`DriveInputs` fields of the same names.
@@ -391,6 +393,7 @@ def _loop(drive, conditions, consts, out, pid):
     sun_dir = drive.solar_direct_watts_per_square_meter
     sun_dif = drive.solar_diffuse_watts_per_square_meter
     w_amb_series = drive.humidity_ratio_amb_kilograms_per_kilogram
+    g_bat_air = drive.conductance_battery_air_watts_per_kelvin
     occupants = conditions.occupants
     active = conditions.thermal_management_on
     whr = conditions.whr_strategy
@@ -540,8 +543,8 @@ def _loop(drive, conditions, consts, out, pid):
         #    that current heats the pack (Eqs. 13-14)
         be = battery_electrical(p_bat_trac[i] + p_tms_prev, t_bat, soc, bc)
         q_mot = motor_heat_accepted_watts(q_mot_gen[i], p_bat_trac[i] + p_tms_prev, be.pwr_terminal_watts)
-        rb = battery_step(t_bat, be.current_cell_amps, be.resistance_cell_ohms, t_amb, speed[i], m_bat, t_loop, dt,
-                          bc)
+        rb = battery_step_at_conductance(t_bat, be.current_cell_amps, be.resistance_cell_ohms, t_amb, g_bat_air[i],
+                                         m_bat, t_loop, dt, bc)
         soc -= be.pwr_chemical_watts * dt / e_cap
         t_loop = coolant_loop_step(t_loop, q_bat_del, rb.q_coolant_watts, dt, bc)
         rm = motor_step(t_mot, q_mot, t_amb, m_mot, air.mass_flow_radiator_air_kilograms_per_second,
@@ -662,8 +665,8 @@ def passive_battery_run(drive, conditions, bc, out):
             out[1, i] = 0.0
             continue
         be = battery_electrical(drive.pwr_battery_traction_watts[i], t_bat, soc, bc)
-        rb = battery_step(t_bat, be.current_cell_amps, be.resistance_cell_ohms, t_amb,
-                          drive.speed_meters_per_second[i], 0.0, t_bat, dt, bc)
+        rb = battery_step_at_conductance(t_bat, be.current_cell_amps, be.resistance_cell_ohms, t_amb,
+                                         drive.conductance_battery_air_watts_per_kelvin[i], 0.0, t_bat, dt, bc)
         soc -= be.pwr_chemical_watts * dt / conditions.energy_capacity_joules
         t_bat = rb.temp_battery_kelvin
         out[0, i] = soc
@@ -796,10 +799,11 @@ class _Reference(NamedTuple):
     index_empty: float  # first step below the window's bottom, -1: none
 
 
-class _ReferenceCache:
-    """The last few references without thermal management, by :func:`_reference_key` (a GA's generations, a
-    sweep of controls and the S0 run beside an S1/S2 run share theirs: only the drive, the ambient, the pack and
-    its start set it)."""
+class _LastFew:
+    """The last few entries put, by key (thread-safe): the references without thermal management by
+    :func:`_reference_key` (a GA's generations, a sweep of controls and the S0 run beside an S1/S2 run share
+    theirs: only the drive, the ambient, the pack and its start set it), and the drives' underbody conductances
+    (:func:`_battery_air_conductances`)."""
 
     def __init__(self, size: int = 16):
         self.size, self.items, self.lock = size, collections.OrderedDict(), threading.Lock()
@@ -822,7 +826,23 @@ class _ReferenceCache:
                 self.items.popitem(last=False)
 
 
-_REFERENCES = _ReferenceCache()
+_REFERENCES = _LastFew()
+_CONDUCTANCES = _LastFew()
+
+
+def _battery_air_conductances(trace, speed: np.ndarray, battery: BatteryConstants) -> np.ndarray:
+    """The pack's underbody conductance of each step of ``trace`` (read-only, W/K;
+    :func:`evtms.components.battery.conductance_air_series`), computed once per trace and pack constants and kept
+    (:data:`_CONDUCTANCES` pins both, so their identities in its key are not reused while an entry lives)."""
+    key = (id(trace), id(battery))
+    hit = _CONDUCTANCES.get(key)
+    if hit is not None and hit[2].shape == speed.shape:
+        return hit[2]
+    series = np.empty(speed.shape[0])
+    conductance_air_series(speed, battery, series)
+    series.flags.writeable = False
+    _CONDUCTANCES.put(key, (trace, battery, series))
+    return series
 
 
 def _reference_key(trace, scenario, weather: dict | None, consts: ThermalConstants, conditions: RunConditions):
@@ -867,9 +887,10 @@ def prepare(trace, scenario, cfg: ThermalConfig, *, weather: dict | None = None,
         w_amb = humidity_ratio_series(temp_amb, float(scenario.relative_humidity_percent), pressure)
     else:
         w_amb = np.zeros(n)
+    speed = np.ascontiguousarray(trace.speed_meters_per_second, dtype=float)
     drive = DriveInputs(
         time_seconds=time_s,
-        speed_meters_per_second=np.ascontiguousarray(trace.speed_meters_per_second, dtype=float),
+        speed_meters_per_second=speed,
         pwr_battery_traction_watts=np.ascontiguousarray(trace.pwr_battery_watts, dtype=float),
         pwr_motor_heat_watts=np.ascontiguousarray(trace.pwr_motor_heat_watts, dtype=float),
         temp_amb_celsius=temp_amb,
@@ -879,7 +900,8 @@ def prepare(trace, scenario, cfg: ThermalConfig, *, weather: dict | None = None,
         solar_diffuse_watts_per_square_meter=_series(
             weather.get("solar_diffuse_watts_per_square_meter", float(scenario.solar_diffuse)), n,
             "solar_diffuse_watts_per_square_meter"),
-        humidity_ratio_amb_kilograms_per_kilogram=w_amb)
+        humidity_ratio_amb_kilograms_per_kilogram=w_amb,
+        conductance_battery_air_watts_per_kelvin=_battery_air_conductances(trace, speed, consts.battery))
     if initial is None:
         initial = initial_state_soaked(temp_amb[0], w_amb[0])
     conditions = RunConditions(
@@ -1144,7 +1166,7 @@ RUN_TOTALS = ("energy_traction_joules", "energy_battery_chemical_no_tms_joules",
 
 @njit(nogil=True)
 def _loop_many(runs, offsets, lengths, drive_at, reference, time_s, speed, p_trac, q_mot, amb, sun_dir, sun_dif, w_amb,
-               initial, flags, values, soc_min,
+               g_bat_air, initial, flags, values, soc_min,
                setpoint_celsius, band_kelvin, grace_seconds, window_min_celsius, window_max_celsius, consts, out,
                work, integrals, red, totals):
     """:func:`_loop` over the runs ``runs`` of a batch sharing ``consts``, without the interpreter lock (so
@@ -1167,7 +1189,7 @@ def _loop_many(runs, offsets, lengths, drive_at, reference, time_s, speed, p_tra
         a = drive_at[j]
         b = a + n
         drive = DriveInputs(time_s[a:b], speed[a:b], p_trac[a:b], q_mot[a:b], amb[a:b], sun_dir[a:b], sun_dif[a:b],
-                            w_amb[a:b])
+                            w_amb[a:b], g_bat_air[a:b])
         ini = initial[j]
         conditions = RunConditions(
             InitialState(ini[0], ini[1], ini[2], ini[3], ini[4], ini[5], ini[6], ini[7]), flags[j, 0] != 0,

@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 
 from evtms.components.battery import (BatteryParameters, PackParameters, battery_heat_generation_watts, battery_step,
+                                      battery_step_at_conductance, conductance_air_series,
                                       conductance_air_watts_per_kelvin)
 from evtms.components.fluids import KELVIN as K
 
@@ -101,6 +102,22 @@ def test_underbody_conductance_hand_value_without_enclosure():
     assert 30.0 < h_f < 70.0  # ~2e6 Reynolds over 2.1 m of underbody air
     h = (p.h_air_watts_per_square_meter_kelvin ** 3 + h_f ** 3) ** (1 / 3)
     assert conductance_air_watts_per_kelvin(v, p.constants()) == pytest.approx(h * AREA, rel=1e-12)
+
+
+def test_a_series_of_underbody_conductances_is_the_conductance_of_each_speed_and_steps_the_pack_the_same():
+    """The co-simulation's per-drive series (:func:`conductance_air_series`) and the step that takes a conductance
+    give the numbers of the speed-based calls (to round-off: each compiled caller may fuse its multiply-adds
+    differently, 1 ulp)."""
+    speeds = np.array([0.0, -3.0, 0.4, 7.5, 19.0, 36.1, 0.0])
+    series = np.full(speeds.shape[0], np.nan)
+    conductance_air_series(speeds, CONST, series)
+    assert series.tolist() == pytest.approx([conductance_air_watts_per_kelvin(v, CONST) for v in speeds], rel=1e-15)
+    assert series[0] == series[-1] == CONST.conductance_air and series[3] > series[2] > series[0]
+    for v, g in zip(speeds, series):
+        by_speed = battery_step(K + 10.0, _amps(20e3), R_CELL, K - 7.0, v, 0.1, K + 15.0, 1.0, CONST)
+        by_conductance = battery_step_at_conductance(K + 10.0, _amps(20e3), R_CELL, K - 7.0, g, 0.1, K + 15.0, 1.0,
+                                                     CONST)
+        assert by_conductance == pytest.approx(by_speed, rel=1e-14, abs=1e-12)
 
 
 def test_underbody_conductance_degenerate_cases():

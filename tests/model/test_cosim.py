@@ -573,3 +573,25 @@ def test_the_compiled_reductions_equal_the_numpy_reference(scenario):
         assert value == pytest.approx(reference[name], rel=1e-12, abs=1e-9), name
     if scenario.relative_humidity_percent:
         assert reference["defrost_cycles"] > 0  # the case exercises the defrost count
+
+
+def test_a_drive_carries_its_packs_underbody_conductance_computed_once_per_trace_and_pack():
+    """The loop reads the pack's underbody conductance (Eq. 15) from the drive: each step's value is the conductance
+    at the step's speed (to the round-off of a fused multiply-add); runs of one trace and pack share one read-only
+    series, another pack gets its own."""
+    from evtms.components.battery import conductance_air_watts_per_kelvin
+    scenario = evtms.Scenario(season="winter")
+    trace = trace_for(scenario)
+    cfg = cosim.ThermalConfig()
+    consts, drive, _ = cosim.prepare(trace, scenario, cfg)
+    g = drive.conductance_battery_air_watts_per_kelvin
+    speed = drive.speed_meters_per_second
+    assert g.shape == speed.shape and not g.flags.writeable
+    picks = np.flatnonzero(speed > 0.0)[::97].tolist() + [int(np.argmin(speed))]
+    assert [float(g[i]) for i in picks] == pytest.approx(
+        [conductance_air_watts_per_kelvin(float(speed[i]), consts.battery) for i in picks], rel=1e-15)
+    colder = scenario.replace(temp_amb_celsius=3.0)
+    assert cosim.prepare(trace, colder, cfg)[1].conductance_battery_air_watts_per_kelvin is g
+    other = cfg.with_overrides({"battery": {"ratio_underbody_air_speed": 0.1}})
+    g_other = cosim.prepare(trace, scenario, other)[1].conductance_battery_air_watts_per_kelvin
+    assert g_other is not g and np.all(g_other[speed > 1.0] < g[speed > 1.0])
