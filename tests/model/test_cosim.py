@@ -595,3 +595,16 @@ def test_a_drive_carries_its_packs_underbody_conductance_computed_once_per_trace
     other = cfg.with_overrides({"battery": {"ratio_underbody_air_speed": 0.1}})
     g_other = cosim.prepare(trace, scenario, other)[1].conductance_battery_air_watts_per_kelvin
     assert g_other is not g and np.all(g_other[speed > 1.0] < g[speed > 1.0])
+
+
+@pytest.mark.parametrize("rows", [1, 7, 8, 9, 17, len(cosim.COLUMNS)])
+def test_time_integrals_of_every_row_are_the_step_sums_whatever_the_row_count(rows):
+    """``sum_i v[i] (t[i] - t[i-1])`` per row (the blocks of eight rows and the rows left over alike), on uneven
+    steps; one row summed alone gives the same number as in a block."""
+    rng = np.random.default_rng(rows)
+    time_s = np.cumsum(rng.uniform(0.5, 2.0, 301))
+    values = rng.normal(0.0, 1e3, (rows, time_s.shape[0]))
+    got = cosim.time_integrals(values, time_s)
+    want = (values[:, 1:] * np.diff(time_s)).sum(axis=1)
+    assert got == pytest.approx(want, rel=1e-11, abs=1e-9)
+    assert [float(cosim.time_integrals(values[k:k + 1], time_s)[0]) for k in range(rows)] == got.tolist()
