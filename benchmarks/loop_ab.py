@@ -1,14 +1,15 @@
 """The compiled loop of two or more source trees against each other, in interleaved processes.
 
-Usage: ``.venv/bin/python benchmarks/loop_ab.py TREE [TREE ...] [--rounds 5] [--blocks 40]``
+Usage: ``.venv/bin/python benchmarks/loop_ab.py TREE [TREE ...] [--rounds 5] [--blocks 40] [--season winter]``
 
 Each TREE is a folder holding an ``evtms`` package (this checkout, or ``git worktree add /tmp/before <commit>``).
 Every round starts one fresh process per tree, in turn, each with the tree first on ``sys.path`` and a compiled
 cache of its own (``EVTMS_CACHE_DIR`` under the system's temporary folder, kept between runs so that only the
-first round compiles); the process times ``cosim._loop`` on the arguments ``evtms.simulate`` passes it (winter
-S0, 2 x WLTC) in blocks of 20 calls and reports the fastest and the median block in microseconds per step (CPU
-time).  A process's memory layout moves its figure by a few per cent, so compare the fastest blocks over several
-rounds, not one process.  The first round's processes, which compile, are not counted.
+first round compiles); the process times ``cosim._loop`` on the arguments ``evtms.simulate`` passes it (S0,
+2 x WLTC, the season's default weather: winter unless ``--season summer``) in blocks of 20 calls and reports the
+fastest and the median block in microseconds per step (CPU time).  A process's memory layout moves its figure by
+a few per cent, so compare the fastest blocks over several rounds, not one process.  The first round's
+processes, which compile, are not counted.
 """
 from __future__ import annotations
 
@@ -32,7 +33,7 @@ import _measure
 import evtms
 from evtms.model import cosim
 blocks = int(sys.argv[1])
-drive, conditions, consts, out, pid = _measure.loop_arguments(evtms.Scenario(season="winter"))
+drive, conditions, consts, out, pid = _measure.loop_arguments(evtms.Scenario(season=sys.argv[3]))
 steps = drive.time_seconds.shape[0]
 cosim._loop(drive, conditions, consts, out, pid)
 per_step = []
@@ -45,13 +46,13 @@ print(json.dumps({"evtms": evtms.__file__, "min": min(per_step), "median": stati
 """
 
 
-def _run(tree: Path, blocks: int) -> dict:
+def _run(tree: Path, blocks: int, season: str) -> dict:
     key = hashlib.sha256(str(tree).encode()).hexdigest()[:12]
     env = _measure.child_env(PYTHONPATH=str(tree),
                              EVTMS_CACHE_DIR=str(Path(tempfile.gettempdir()) / f"evtms-loop-ab-{key}"))
     here = str(Path(__file__).resolve().parent)
-    done = subprocess.run([sys.executable, "-c", _CHILD, str(blocks), here], env=env, cwd=tree, capture_output=True,
-                          text=True, check=True)  # cwd: "-c" puts the working folder first on the path
+    done = subprocess.run([sys.executable, "-c", _CHILD, str(blocks), here, season], env=env, cwd=tree,
+                          capture_output=True, text=True, check=True)  # cwd: "-c" puts the working folder first on the path
     result = json.loads(done.stdout.strip().splitlines()[-1])
     if Path(result["evtms"]).resolve().parent.parent != tree:
         raise SystemExit(f"loop_ab: {tree} did not provide the evtms that ran ({result['evtms']})")
@@ -63,6 +64,8 @@ def main() -> None:
     ap.add_argument("trees", nargs="+", type=Path, help="folders each holding an evtms package")
     ap.add_argument("--rounds", type=int, default=5, help="counted rounds of one process per tree (default 5)")
     ap.add_argument("--blocks", type=int, default=40, help="blocks of 20 loop calls per process (default 40)")
+    ap.add_argument("--season", choices=("winter", "summer"), default="winter",
+                    help="the scenario whose loop is timed (default winter)")
     args = ap.parse_args()
     trees = [t.resolve() for t in args.trees]
     for t in trees:
@@ -70,13 +73,13 @@ def main() -> None:
             raise SystemExit(f"loop_ab: {t} holds no evtms package")
     print(f"[loop_ab] compiling or loading each tree once (load {_measure.load()[0]})", file=sys.stderr, flush=True)
     for t in trees:
-        _run(t, 1)
+        _run(t, 1, args.season)
     found: dict[Path, list[dict]] = {t: [] for t in trees}
     load0 = _measure.load()
     for r in range(args.rounds):
         print(f"[loop_ab] round {r + 1} of {args.rounds} (load {_measure.load()[0]})", file=sys.stderr, flush=True)
         for t in trees:
-            found[t].append(_run(t, args.blocks))
+            found[t].append(_run(t, args.blocks, args.season))
     print(f"load average (1, 5, 15 min): start {load0}, end {_measure.load()}")
     print(f"{'tree':<50}  fastest block us/step per process  median of the fastest  median block")
     for t, rows in found.items():

@@ -1226,7 +1226,7 @@ def _warm(guess):
     return guess.pwr_compressor_watts, guess.speed_rpm
 
 
-@njit(reference_counts=False)
+@njit(reference_counts=False, inline="always")
 def heating_state(request, guess, speed_limit_rpm, circuit):
     """Compiled heating step (no argument validation): see :func:`heating_step`.
 
@@ -1325,7 +1325,7 @@ def heating_state(request, guess, speed_limit_rpm, circuit):
         time_in_state_seconds=math.inf, energy_banked_joules=0.0, q_cycling_loss_watts=0.0, cycling=0.0)
 
 
-@njit(reference_counts=False)
+@njit(reference_counts=False, inline="always")
 def cooling_state(request, guess, speed_limit_rpm, circuit):
     """Compiled cooling step (no argument validation): see :func:`cooling_step`.
 
@@ -1652,7 +1652,7 @@ class ThermalSystemStep(NamedTuple):
     q_cabin_credited_watts: float  # q_cabin_watts plus the banked heat of on/off cycling that covers this step
 
 
-@njit(reference_counts=False)
+@njit(reference_counts=False, inline="always")
 def thermal_system_step(request, previous, dt_s, circuit, pwr_backup_heater_rated_watts):
     """The heat pump, the chiller and the cabin backup heater for one step (Eqs. 21-26).
 
@@ -1748,17 +1748,26 @@ def thermal_system_step(request, previous, dt_s, circuit, pwr_backup_heater_rate
             mass_flow_outdoor_air_kilograms_per_second=request.mass_flow_outdoor_air_kilograms_per_second,
             energy_exchanger_joules=request.energy_cabin_exchanger_joules, dt_s=dt_s)
         demand = q_cool + request.q_chiller_request_watts
-        full = cooling_state(creq, previous, n_limit, circuit)
-        if full.speed_rpm > 0.0 and full.speed_rpm < n_min:
+        # the duty asked for, then, below the minimum speed, 1.5 x the minimum speed's share of it (cycling):
+        # one call of the solver, so that the compiled step, into which it is inlined, holds it once
+        speed_cap = n_limit
+        for attempt in range(2):
+            state = cooling_state(creq, previous, speed_cap, circuit)
+            if attempt == 1:
+                at_min = state
+                break
+            full = state
+            if not (full.speed_rpm > 0.0 and full.speed_rpm < n_min):
+                break
             k = 1.5 * n_min / full.speed_rpm
-            creq_min = CoolingRequest(
+            creq = CoolingRequest(
                 q_cabin_watts=q_cool * k, temp_air_in_celsius=creq.temp_air_in_celsius,
                 mass_flow_air_kilograms_per_second=m_air, q_chiller_watts=request.q_chiller_request_watts * k,
                 temp_battery_coolant_celsius=creq.temp_battery_coolant_celsius,
                 mass_flow_battery_coolant_kilograms_per_second=m_coolant, temp_amb_celsius=creq.temp_amb_celsius,
                 mass_flow_outdoor_air_kilograms_per_second=creq.mass_flow_outdoor_air_kilograms_per_second,
                 energy_exchanger_joules=creq.energy_exchanger_joules, dt_s=dt_s)
-            at_min = cooling_state(creq_min, previous, n_min + 3.0, circuit)
+            speed_cap = n_min + 3.0
     elif heating:
         m_air = m_air if m_air > 0.0 else 1e-3
         if request.temp_amb_celsius < hpc.temp_amb_heat_pump_min_celsius:
@@ -1781,10 +1790,17 @@ def thermal_system_step(request, previous, dt_s, circuit, pwr_backup_heater_rate
                 energy_exchanger_joules=request.energy_cabin_exchanger_joules, dt_s=dt_s,
                 q_air_max_watts=request.q_supply_air_max_watts,
                 factor_outdoor_conductance=request.factor_outdoor_conductance)
-            full = heating_state(hreq, previous, n_limit, circuit)
-            if full.speed_rpm > 0.0 and full.speed_rpm < n_min:
+            speed_cap = n_limit
+            for attempt in range(2):  # as for cooling: the duty, then 1.5 x the minimum speed's (one call site)
+                state = heating_state(hreq, previous, speed_cap, circuit)
+                if attempt == 1:
+                    at_min = state
+                    break
+                full = state
+                if not (full.speed_rpm > 0.0 and full.speed_rpm < n_min):
+                    break
                 k = 1.5 * n_min / full.speed_rpm
-                hreq_min = HeatingRequest(
+                hreq = HeatingRequest(
                     q_supply_watts=q_request * k, temp_air_in_celsius=hreq.temp_air_in_celsius,
                     mass_flow_air_kilograms_per_second=m_air, temp_amb_celsius=hreq.temp_amb_celsius,
                     source=source, temp_motor_coolant_celsius=hreq.temp_motor_coolant_celsius,
@@ -1793,7 +1809,7 @@ def thermal_system_step(request, previous, dt_s, circuit, pwr_backup_heater_rate
                     mass_flow_outdoor_air_kilograms_per_second=hreq.mass_flow_outdoor_air_kilograms_per_second,
                     energy_exchanger_joules=hreq.energy_exchanger_joules, dt_s=dt_s,
                     q_air_max_watts=hreq.q_air_max_watts, factor_outdoor_conductance=hreq.factor_outdoor_conductance)
-                at_min = heating_state(hreq_min, previous, n_min + 3.0, circuit)
+                speed_cap = n_min + 3.0
     # which cycle can run: continuous at >= minimum speed, cycling at the minimum speed, or none (envelope)
     continuous = full.speed_rpm >= n_min
     cycling = (not continuous) and at_min.speed_rpm >= n_min
