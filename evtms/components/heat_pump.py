@@ -58,7 +58,8 @@ from evtms.components.fluids import FluidParameters, affinity_power_watts, effec
 from evtms.core.parameters import ParameterError, ParameterSet, cached_constants, check_range, param
 from evtms.components.refrigerant import (CycleTable, ExactProperties, TableArrays, TableProperties, default_table,
                                           discharge_temperature, property_path, raw_properties,
-                                          saturation_temperature)
+                                          saturation_temperature, saturation_temperature_at_least,
+                                          saturation_temperature_at_most)
 
 __all__ = [
     "CompressorParameters",
@@ -1009,13 +1010,18 @@ def _heating_core(q, prob, circuit):
         point = _compressor(circuit, te, tc, q, math.nan, n)
         n = point.speed_rpm
         if first:
-            # minimum pressure ratio caps the evaporating pressure, the maximum one floors it
-            t_pr = saturation_temperature(circuit.table, circuit.exact, point.p_cond_pa / cc.pressure_ratio_min)
-            if t_pr < t_max:
-                t_max = t_pr
-            t_pr = saturation_temperature(circuit.table, circuit.exact, point.p_cond_pa / cc.pressure_ratio_max)
-            if t_pr > t_min:
-                t_min = t_pr
+            # minimum pressure ratio caps the evaporating pressure, the maximum one floors it (each saturation
+            # temperature looked up only where it may bind)
+            p_pr = point.p_cond_pa / cc.pressure_ratio_min
+            if not saturation_temperature_at_least(circuit.table, circuit.exact, p_pr, t_max):
+                t_pr = saturation_temperature(circuit.table, circuit.exact, p_pr)
+                if t_pr < t_max:
+                    t_max = t_pr
+            p_pr = point.p_cond_pa / cc.pressure_ratio_max
+            if not saturation_temperature_at_most(circuit.table, circuit.exact, p_pr, t_min):
+                t_pr = saturation_temperature(circuit.table, circuit.exact, p_pr)
+                if t_pr > t_min:
+                    t_min = t_pr
             first = False
         te_new = _source_temperature(prob, point.q_evap_watts)
         floor_short = te_new < t_min
@@ -1080,16 +1086,20 @@ def _cooling_core(s, prob, circuit):
         point = _compressor(circuit, te, tc, math.nan, q_e, n)
         n = point.speed_rpm
         if first:
-            # minimum pressure ratio keeps the condensing pressure up
+            # minimum pressure ratio keeps the condensing pressure up (looked up only where it may bind)
             first = False
-            t_pr = saturation_temperature(circuit.table, circuit.exact, point.p_evap_pa * cc.pressure_ratio_max)
-            if t_pr < tc_max:
-                tc_max = t_pr
-            t_pr = saturation_temperature(circuit.table, circuit.exact, point.p_evap_pa * cc.pressure_ratio_min)
-            if t_pr > tc_min:
-                tc_min = t_pr
-                if tc < tc_min:
-                    continue
+            p_pr = point.p_evap_pa * cc.pressure_ratio_max
+            if not saturation_temperature_at_least(circuit.table, circuit.exact, p_pr, tc_max):
+                t_pr = saturation_temperature(circuit.table, circuit.exact, p_pr)
+                if t_pr < tc_max:
+                    tc_max = t_pr
+            p_pr = point.p_evap_pa * cc.pressure_ratio_min
+            if not saturation_temperature_at_most(circuit.table, circuit.exact, p_pr, tc_min):
+                t_pr = saturation_temperature(circuit.table, circuit.exact, p_pr)
+                if t_pr > tc_min:
+                    tc_min = t_pr
+                    if tc < tc_min:
+                        continue
         tc_new = t_amb + (q_e + point.pwr_compressor_watts) / k_out    # Eq. (25), outdoor condenser
         over = tc_new > tc_max
         tc_new = tc_min if tc_new < tc_min else (tc_max if tc_new > tc_max else tc_new)

@@ -66,8 +66,12 @@ __all__ = [
     "property_path",
     "raw_properties",
     "saturation_temperature",
+    "saturation_temperature_at_least",
+    "saturation_temperature_at_most",
     "table_raw",
     "table_t_sat",
+    "table_t_sat_at_least",
+    "table_t_sat_at_most",
     "table_discharge_temperature",
     "discharge_temperature",
 ]
@@ -242,7 +246,8 @@ class TableArrays(NamedTuple):
     state on the evaporating grid, liquid state on the condensing grid);
     ``dh_isentropic[i, j]`` is the isentropic enthalpy rise of Eq. (22) from
     suction state ``i`` to condensing pressure ``j``; ``sat_lnp`` is
-    ``ln p_sat`` on ``sat_t`` (degC) for the inverse saturation lookup;
+    ``ln p_sat`` on ``sat_t`` (degC, uniform with spacing ``1 / inv_step``) for the inverse saturation lookup
+    and ``sat_p`` its ``p_sat`` (:func:`table_t_sat_at_least`);
     ``t_discharge_isentropic[i, j]`` and ``t_discharge_half[i, j]`` (degC)
     are the discharge temperatures at the condensing pressure for
     ``eta_is = 1`` and ``eta_is = 0.5`` (:func:`table_discharge_temperature`).
@@ -259,6 +264,7 @@ class TableArrays(NamedTuple):
     dh_isentropic: np.ndarray
     sat_t: np.ndarray
     sat_lnp: np.ndarray
+    sat_p: np.ndarray
     t_discharge_isentropic: np.ndarray
     t_discharge_half: np.ndarray
 
@@ -310,6 +316,53 @@ def table_t_sat(tab, p_pa):
     if k >= y.shape[0] - 1:
         return t[-1]
     return t[k] + (lnp - y[k]) * (t[k + 1] - t[k]) / (y[k + 1] - y[k])
+
+
+#: Relative margin of :func:`table_t_sat_at_least` / :func:`table_t_sat_at_most` on a pressure: far above the
+#: round-off of the bounds and of the lookup's logarithm (1e-16), far below any pressure difference that matters.
+_PRESSURE_MARGIN = 1e-12
+
+
+@njit
+def table_t_sat_at_least(tab, p_pa, t_c):
+    """True if :func:`table_t_sat` of ``p_pa`` is certainly at least ``t_c`` (degC), found without its logarithm
+    and search; False if not known.
+
+    On the cell ``k`` of the (uniform) saturation grid that holds ``t_c``, the lookup interpolates ``ln p``
+    linearly, so the pressure whose lookup is exactly ``t_c`` is the weighted geometric mean of the cell's end
+    pressures; their arithmetic mean (the chord) is at least that.  ``p_pa`` at or above the chord (with a
+    relative margin for round-off) therefore looks up at or above ``t_c``.  Below the grid every lookup is (its
+    lowest temperature is above ``t_c``); above it none is.
+    """
+    x = (t_c - tab.sat_t[0]) * tab.inv_step
+    if x < 0.0:
+        return True
+    if not x < tab.sat_p.shape[0] - 1.0:
+        return False
+    k = int(x)
+    u = x - k
+    chord = tab.sat_p[k] + u * (tab.sat_p[k + 1] - tab.sat_p[k])
+    return p_pa >= chord * (1.0 + _PRESSURE_MARGIN)
+
+
+@njit
+def table_t_sat_at_most(tab, p_pa, t_c):
+    """True if :func:`table_t_sat` of ``p_pa`` is certainly at most ``t_c`` (degC), found without its logarithm
+    and search; False if not known.
+
+    The mirror of :func:`table_t_sat_at_least`: the harmonic mean of the cell's end pressures is at most their
+    geometric mean, so ``p_pa`` at or below it (less a relative margin) looks up at or below ``t_c``.  Above the
+    grid every lookup is; below it none is.
+    """
+    x = (t_c - tab.sat_t[0]) * tab.inv_step
+    if not x >= 0.0:
+        return False
+    if x >= tab.sat_p.shape[0] - 1.0:
+        return True
+    k = int(x)
+    u = x - k
+    harmonic = 1.0 / ((1.0 - u) / tab.sat_p[k] + u / tab.sat_p[k + 1])
+    return p_pa <= harmonic * (1.0 - _PRESSURE_MARGIN)
 
 
 @njit
@@ -378,6 +431,23 @@ def saturation_temperature(tab, path, p_pa):
     return table_t_sat(tab, p_pa)
 
 
+def saturation_temperature_at_least(tab, path, p_pa, t_c):
+    """True if the solver's saturation temperature at ``p_pa`` (:func:`saturation_temperature`) is certainly at
+    least ``t_c`` (degC) without computing it: :func:`table_t_sat_at_least` on the table path, never on the exact
+    path (False: compute it)."""
+    if path.exact:
+        return False
+    return table_t_sat_at_least(tab, p_pa, t_c)
+
+
+def saturation_temperature_at_most(tab, path, p_pa, t_c):
+    """True if the solver's saturation temperature at ``p_pa`` is certainly at most ``t_c`` (degC) without
+    computing it: :func:`table_t_sat_at_most` on the table path, never on the exact path."""
+    if path.exact:
+        return False
+    return table_t_sat_at_most(tab, p_pa, t_c)
+
+
 def _is_exact(path) -> bool | None:
     cls = getattr(referenced_type(path), "instance_class", None)
     return True if cls is ExactProperties else False if cls is TableProperties else None
@@ -414,6 +484,26 @@ def _saturation_temperature_compiled(tab, path, p_pa):
     if exact:
         return lambda tab, path, p_pa: _t_sat_objmode(p_pa)
     return lambda tab, path, p_pa: table_t_sat(tab, p_pa)
+
+
+@compiled_overload(saturation_temperature_at_least)
+def _saturation_temperature_at_least_compiled(tab, path, p_pa, t_c):
+    exact = _is_exact(path)
+    if exact is None:
+        return None
+    if exact:
+        return lambda tab, path, p_pa, t_c: False
+    return lambda tab, path, p_pa, t_c: table_t_sat_at_least(tab, p_pa, t_c)
+
+
+@compiled_overload(saturation_temperature_at_most)
+def _saturation_temperature_at_most_compiled(tab, path, p_pa, t_c):
+    exact = _is_exact(path)
+    if exact is None:
+        return None
+    if exact:
+        return lambda tab, path, p_pa, t_c: False
+    return lambda tab, path, p_pa, t_c: table_t_sat_at_most(tab, p_pa, t_c)
 
 
 @njit
@@ -515,7 +605,8 @@ class CycleTable:
          self.t_dis_is, self.t_dis_half) = data
         self.arrays = TableArrays(float(self.t_evap_min_c), float(self.t_cond_min_c), 1.0 / self.step_k,
                                   self.p_evap, self.h_suc, self.rho_suc, self.p_cond, self.h_liq, self.dh_is,
-                                  np.asarray(self._sat_t, dtype=float), self._sat_lnp, self.t_dis_is, self.t_dis_half)
+                                  np.asarray(self._sat_t, dtype=float), self._sat_lnp, np.exp(self._sat_lnp),
+                                  self.t_dis_is, self.t_dis_half)
 
     _NAMES = ("p_evap", "h_suction", "rho_suction", "p_cond", "h_liquid", "dh_isentropic", "sat_lnp",
               "t_discharge_isentropic", "t_discharge_half")

@@ -7,10 +7,12 @@ import sys
 
 import numpy as np
 import pytest
+from hypothesis import given, settings, strategies as st
 
 import evtms
 from evtms.components.motor import MotorParameters, motor_cooling_command
-from evtms.components.refrigerant import CycleTable, cycle_point, default_table
+from evtms.components.refrigerant import (CycleTable, cycle_point, default_table, table_t_sat, table_t_sat_at_least,
+                                          table_t_sat_at_most)
 from evtms.core.paths import PACKAGE_DIR
 
 
@@ -35,6 +37,40 @@ def test_table_against_coolprop():
         assert p.q_evap_j_per_kg == pytest.approx(c["q_evap_j_per_kg"], rel=2e-3)
         assert p.w_comp_j_per_kg == pytest.approx(c["w_comp_j_per_kg"], rel=2e-3)
         assert p.p_cond_pa == pytest.approx(c["p_cond_pa"], rel=2e-3)
+
+
+_TAB = default_table().arrays
+
+
+@settings(max_examples=3000, deadline=None)
+@given(p=st.floats(1e3, 6e6), t=st.floats(-80.0, 110.0), near=st.booleans())
+def test_a_saturation_bound_says_yes_only_where_the_lookup_agrees(p, t, near):
+    """``table_t_sat_at_least`` / ``_at_most`` (the solver skips the lookup where they hold) never claim what the
+    lookup itself contradicts, on and off the grid and right at the boundary (``near``: the pressure whose
+    lookup is ``t``, moved by a few units in the last place)."""
+    if near:
+        t = float(np.clip(t, _TAB.sat_t[0], _TAB.sat_t[-1]))
+        x = (t - _TAB.sat_t[0]) * _TAB.inv_step
+        k = min(int(x), _TAB.sat_t.shape[0] - 2)
+        lnp = _TAB.sat_lnp[k] + (x - k) * (_TAB.sat_lnp[k + 1] - _TAB.sat_lnp[k])
+        p = float(np.exp(lnp)) * (1.0 + (p % 7.0 - 3.0) * 2.2e-16)
+    got = table_t_sat(_TAB, p)
+    if table_t_sat_at_least(_TAB, p, t):
+        assert got >= t
+    if table_t_sat_at_most(_TAB, p, t):
+        assert got <= t
+
+
+def test_the_saturation_bounds_hold_for_most_pressures_away_from_the_boundary():
+    """The bounds are not vacuous: a pressure 0.1 % beside the one that looks up ``t`` is decided inside the grid,
+    and beyond the grid the clamped lookup decides it."""
+    for t in np.linspace(_TAB.sat_t[0] + 0.3, _TAB.sat_t[-1] - 0.3, 97):
+        p = 10.0 ** np.interp(t, _TAB.sat_t, _TAB.sat_lnp / np.log(10.0))
+        assert table_t_sat_at_least(_TAB, p * 1.001, t) and not table_t_sat_at_least(_TAB, p * 0.999, t)
+        assert table_t_sat_at_most(_TAB, p * 0.999, t) and not table_t_sat_at_most(_TAB, p * 1.001, t)
+    assert table_t_sat_at_least(_TAB, 1.0, _TAB.sat_t[0] - 1.0) and not table_t_sat_at_most(_TAB, 1.0, -200.0)
+    assert table_t_sat_at_most(_TAB, 1e9, _TAB.sat_t[-1] + 1.0) and not table_t_sat_at_least(_TAB, 1e9, 200.0)
+    assert not table_t_sat_at_least(_TAB, np.nan, 0.0) and not table_t_sat_at_most(_TAB, 1e5, np.nan)
 
 
 def test_fast_path_does_not_import_coolprop():
