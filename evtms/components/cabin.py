@@ -629,7 +629,7 @@ def economizer_question(state, demand_watts, temp_cabin_k, temp_amb_k, ctl, cons
     return EconomizerQuestion(True, o.direction * q, m, o.mass_flow_ventilation_kgps)
 
 
-@njit(reference_counts=False)
+@njit(reference_counts=False, inline="always")
 def cabin_climate_command(state, demand_watts, temp_cabin_k, temp_amb_k, pwr_heat_pump_watts, pwr_ventilation_watts,
                           dt_s, ctl, const, temp_exchanger_excess_k=0.0):
     """Cabin climate mode, supply-air flow and temperature from the heat demand (Eq. 10).
