@@ -566,6 +566,8 @@ class HeatingRequest(NamedTuple):
     dt_s: float = math.inf  # time step of the exchanger mass (inf: steady state)
     q_air_max_watts: float = math.inf  # most heat the supply air may take from the exchanger (supply limit)
     factor_outdoor_conductance: float = 1.0  # UA of the outdoor exchanger over its clean value (frost)
+    #: the air side of the cabin condenser at this flow (air_side_conductance), W/K, if the caller has it; NaN: computed
+    conductance_exchanger_air_watts_per_kelvin: float = math.nan
 
 
 class CoolingRequest(NamedTuple):
@@ -581,6 +583,7 @@ class CoolingRequest(NamedTuple):
     mass_flow_outdoor_air_kilograms_per_second: float  # fan and ram air through it
     energy_exchanger_joules: float = 0.0  # as in HeatingRequest (negative when the mass is cold)
     dt_s: float = math.inf
+    conductance_exchanger_air_watts_per_kelvin: float = math.nan  # as in HeatingRequest, of the cabin evaporator
 
 
 class HeatingProblem(NamedTuple):
@@ -718,7 +721,8 @@ def _exchanger_line(energy_joules, g, c, dt_s):
 
 @njit
 def cabin_exchanger_step(energy_stored_joules, q_source_watts, pwr_backup_heater_watts, mass_flow_air_kgps, dt_s,
-                         ua_overall_watts_per_kelvin, q_air_max_watts, hpc):
+                         ua_overall_watts_per_kelvin, q_air_max_watts, hpc,
+                         conductance_exchanger_air_watts_per_kelvin=math.nan):
     """Thermal mass of the cabin-side exchangers between the refrigerant and the supply air.
 
     The refrigerant puts ``q_source`` into the exchanger mass ``C`` (the
@@ -751,6 +755,9 @@ def cabin_exchanger_step(energy_stored_joules, q_source_watts, pwr_backup_heater
     q_air_max_watts : float
         Most heat the supply air may take (``inf``: no limit).
     hpc : HeatPumpConstants
+    conductance_exchanger_air_watts_per_kelvin : float
+        ``g`` of this core at this flow if the caller has it (the co-simulation computes it once a step for the
+        heat pump's solver and this step); NaN (default): computed here.
 
     Returns
     -------
@@ -759,8 +766,10 @@ def cabin_exchanger_step(energy_stored_joules, q_source_watts, pwr_backup_heater
     c = hpc.capacitance_cabin_exchanger_joules_per_kelvin
     if not mass_flow_air_kgps > 0.0:
         return ExchangerStep(energy_stored_joules + q_source_watts * dt_s, 0.0, 0.0)
-    c_air = mass_flow_air_kgps * hpc.specific_heat_air_joules_per_kilogram_kelvin
-    g = air_side_conductance(ua_overall_watts_per_kelvin, hpc.ua_cabin_refrigerant_film_watts_per_kelvin, c_air)
+    g = conductance_exchanger_air_watts_per_kelvin
+    if math.isnan(g):
+        c_air = mass_flow_air_kgps * hpc.specific_heat_air_joules_per_kilogram_kelvin
+        g = air_side_conductance(ua_overall_watts_per_kelvin, hpc.ua_cabin_refrigerant_film_watts_per_kelvin, c_air)
     e_new = (energy_stored_joules + q_source_watts * dt_s) / (1.0 + g * dt_s / c)
     q_air = g * e_new / c
     cap = q_air_max_watts if q_air_max_watts > 0.0 else 0.0
@@ -1278,8 +1287,10 @@ def heating_state(request, guess, speed_limit_rpm, circuit):
         q_cap = request.q_whr_watts if source == SOURCE_DUAL else math.inf
     w0, n0 = _warm(guess)
     c_hx = hpc.capacitance_cabin_exchanger_joules_per_kelvin
-    g = air_side_conductance(hpc.ua_cabin_condenser_watts_per_kelvin, hpc.ua_cabin_refrigerant_film_watts_per_kelvin,
-                             c_air)
+    g = request.conductance_exchanger_air_watts_per_kelvin
+    if math.isnan(g):
+        g = air_side_conductance(hpc.ua_cabin_condenser_watts_per_kelvin,
+                                 hpc.ua_cabin_refrigerant_film_watts_per_kelvin, c_air)
     e_hx = request.energy_exchanger_joules
     dt = request.dt_s
     b, r = _exchanger_line(e_hx, g, c_hx, dt)
@@ -1360,8 +1371,10 @@ def cooling_state(request, guess, speed_limit_rpm, circuit):
     if q_cabin > 0.0:
         m_air = request.mass_flow_air_kilograms_per_second
         k_cab_c = m_air * hpc.specific_heat_air_joules_per_kilogram_kelvin
-        g = air_side_conductance(hpc.ua_cabin_evaporator_watts_per_kelvin,
-                                 hpc.ua_cabin_refrigerant_film_watts_per_kelvin, k_cab_c)
+        g = request.conductance_exchanger_air_watts_per_kelvin
+        if math.isnan(g):
+            g = air_side_conductance(hpc.ua_cabin_evaporator_watts_per_kelvin,
+                                     hpc.ua_cabin_refrigerant_film_watts_per_kelvin, k_cab_c)
         b_cab, r_cab = _exchanger_line(request.energy_exchanger_joules, g,
                                        hpc.capacitance_cabin_exchanger_joules_per_kelvin, request.dt_s)
     k_bat_c = 1.0
@@ -1648,6 +1661,9 @@ class ThermalRequest(NamedTuple):
     energy_cabin_exchanger_joules: float  # heat stored in the cabin-side exchanger mass, C (T_hx - T_cabin)
     q_supply_air_max_watts: float  # most heat the supply air may carry (supply-temperature limit; inf: none)
     factor_outdoor_conductance: float = 1.0  # outdoor exchanger's UA over its clean value (frost, humid air)
+    #: the air side of the cabin-side core the mode uses (condenser heating, evaporator cooling) at the supply flow,
+    #: W/K (air_side_conductance), if the caller has it; NaN: the solvers compute it
+    conductance_exchanger_air_watts_per_kelvin: float = math.nan
 
 
 class ThermalSystemStep(NamedTuple):
@@ -1756,7 +1772,8 @@ def thermal_system_step(request, previous, dt_s, circuit, pwr_backup_heater_rate
             mass_flow_battery_coolant_kilograms_per_second=m_coolant,
             temp_amb_celsius=request.temp_amb_celsius,
             mass_flow_outdoor_air_kilograms_per_second=request.mass_flow_outdoor_air_kilograms_per_second,
-            energy_exchanger_joules=request.energy_cabin_exchanger_joules, dt_s=dt_s)
+            energy_exchanger_joules=request.energy_cabin_exchanger_joules, dt_s=dt_s,
+            conductance_exchanger_air_watts_per_kelvin=request.conductance_exchanger_air_watts_per_kelvin)
         demand = q_cool + request.q_chiller_request_watts
         # the duty asked for, then, below the minimum speed, 1.5 x the minimum speed's share of it (cycling):
         # one call of the solver, so that the compiled step, into which it is inlined, holds it once
@@ -1776,7 +1793,8 @@ def thermal_system_step(request, previous, dt_s, circuit, pwr_backup_heater_rate
                 temp_battery_coolant_celsius=creq.temp_battery_coolant_celsius,
                 mass_flow_battery_coolant_kilograms_per_second=m_coolant, temp_amb_celsius=creq.temp_amb_celsius,
                 mass_flow_outdoor_air_kilograms_per_second=creq.mass_flow_outdoor_air_kilograms_per_second,
-                energy_exchanger_joules=creq.energy_exchanger_joules, dt_s=dt_s)
+                energy_exchanger_joules=creq.energy_exchanger_joules, dt_s=dt_s,
+                conductance_exchanger_air_watts_per_kelvin=creq.conductance_exchanger_air_watts_per_kelvin)
             speed_cap = n_min + 3.0
     elif heating:
         m_air = m_air if m_air > 0.0 else 1e-3
@@ -1799,7 +1817,8 @@ def thermal_system_step(request, previous, dt_s, circuit, pwr_backup_heater_rate
                 mass_flow_outdoor_air_kilograms_per_second=request.mass_flow_outdoor_air_kilograms_per_second,
                 energy_exchanger_joules=request.energy_cabin_exchanger_joules, dt_s=dt_s,
                 q_air_max_watts=request.q_supply_air_max_watts,
-                factor_outdoor_conductance=request.factor_outdoor_conductance)
+                factor_outdoor_conductance=request.factor_outdoor_conductance,
+                conductance_exchanger_air_watts_per_kelvin=request.conductance_exchanger_air_watts_per_kelvin)
             speed_cap = n_limit
             for attempt in range(2):  # as for cooling: the duty, then 1.5 x the minimum speed's (one call site)
                 state = heating_state(hreq, previous, speed_cap, circuit)
@@ -1818,7 +1837,8 @@ def thermal_system_step(request, previous, dt_s, circuit, pwr_backup_heater_rate
                     q_whr_watts=hreq.q_whr_watts,
                     mass_flow_outdoor_air_kilograms_per_second=hreq.mass_flow_outdoor_air_kilograms_per_second,
                     energy_exchanger_joules=hreq.energy_exchanger_joules, dt_s=dt_s,
-                    q_air_max_watts=hreq.q_air_max_watts, factor_outdoor_conductance=hreq.factor_outdoor_conductance)
+                    q_air_max_watts=hreq.q_air_max_watts, factor_outdoor_conductance=hreq.factor_outdoor_conductance,
+                    conductance_exchanger_air_watts_per_kelvin=hreq.conductance_exchanger_air_watts_per_kelvin)
                 speed_cap = n_min + 3.0
     # which cycle can run: continuous at >= minimum speed, cycling at the minimum speed, or none (envelope)
     continuous = full.speed_rpm >= n_min
@@ -2059,14 +2079,16 @@ def conditioning_power_estimate(q_cabin_watts, temp_cabin_celsius, mass_flow_sup
             source=SOURCE_AIR, temp_motor_coolant_celsius=temp_amb_celsius,
             mass_flow_motor_coolant_kilograms_per_second=0.0, q_whr_watts=0.0,
             mass_flow_outdoor_air_kilograms_per_second=mass_flow_outdoor_air_kgps, energy_exchanger_joules=0.0,
-            dt_s=math.inf, q_air_max_watts=math.inf, factor_outdoor_conductance=1.0), guess, n_max, circuit)
+            dt_s=math.inf, q_air_max_watts=math.inf, factor_outdoor_conductance=1.0,
+            conductance_exchanger_air_watts_per_kelvin=math.nan), guess, n_max, circuit)
     else:
         hs = cooling_state(CoolingRequest(
             q_cabin_watts=-q_cabin_watts, temp_air_in_celsius=temp_cabin_celsius,
             mass_flow_air_kilograms_per_second=mass_flow_supply_heat_pump_kgps, q_chiller_watts=0.0,
             temp_battery_coolant_celsius=temp_cabin_celsius, mass_flow_battery_coolant_kilograms_per_second=0.0,
             temp_amb_celsius=temp_amb_celsius, mass_flow_outdoor_air_kilograms_per_second=mass_flow_outdoor_air_kgps,
-            energy_exchanger_joules=0.0, dt_s=math.inf), guess, n_max, circuit)
+            energy_exchanger_joules=0.0, dt_s=math.inf, conductance_exchanger_air_watts_per_kelvin=math.nan), guess,
+            n_max, circuit)
     fans_hp, _ = fan_and_pump_power_watts(hpc, mass_flow_supply_heat_pump_kgps, mass_flow_outdoor_fan_kgps,
                                           0.0, 0.0, 0.0)
     fans_vent, _ = fan_and_pump_power_watts(hpc, mass_flow_supply_ventilation_kgps, 0.0, 0.0, 0.0, 0.0)

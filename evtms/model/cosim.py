@@ -61,7 +61,7 @@ from evtms.components.control import (MODE_COOLING, MODE_HEATING, MODE_IDLE, MOD
                                       pid_limit_output, pid_reset, pid_update)
 from evtms.components.fluids import KELVIN, FluidParameters
 from evtms.components.heat_pump import (SOURCE_AIR, SOURCE_DUAL, SOURCE_MOTOR, CompressorParameters, HeatPumpCircuit,
-                                        HeatPumpParameters, ThermalRequest, cabin_exchanger_step,
+                                        HeatPumpParameters, ThermalRequest, air_side_conductance, cabin_exchanger_step,
                                         conditioning_power_estimate, fan_and_pump_power_watts, front_end_air_flows,
                                         off_state, thermal_system_step)
 from evtms.components.motor import (MotorConstants, MotorParameters, motor_cooling_command, motor_parked_step,
@@ -492,8 +492,15 @@ def _loop(drive, conditions, consts, out, pid):
             whr_on, m_mot, t_cool_whr = wcmd.whr_on, wcmd.mass_flow_coolant_kgps, wcmd.temp_coolant_whr_k
             if wcmd.recovering:
                 source = SOURCE_MOTOR if whr == 1 else SOURCE_DUAL
-        # 4. heat pump (speed ramp), chiller and backup heater; front-end air from ram air and fans
+        # 4. heat pump (speed ramp), chiller and backup heater; front-end air from ram air and fans; the air side of
+        #    the cabin-side core in use (its own UA), which the solver and the exchanger mass of step 5 share
         air = front_end_air_flows(speed[i], m_rad_cmd, hpc)
+        ua_core = hpc.ua_cabin_evaporator_watts_per_kelvin if mode == MODE_COOLING else \
+            hpc.ua_cabin_condenser_watts_per_kelvin
+        g_core = math.nan
+        if m_sup > 0.0:
+            g_core = air_side_conductance(ua_core, hpc.ua_cabin_refrigerant_film_watts_per_kelvin,
+                                          m_sup * hpc.specific_heat_air_joules_per_kilogram_kelvin)
         request = ThermalRequest(
             mode=mode, q_cabin_request_watts=q_req, temp_cabin_celsius=t_cab - KELVIN,
             mass_flow_supply_air_kilograms_per_second=m_sup, q_chiller_request_watts=q_chiller_req,
@@ -503,14 +510,12 @@ def _loop(drive, conditions, consts, out, pid):
             mass_flow_motor_coolant_kilograms_per_second=m_mot, q_whr_set_watts=conditions.q_whr_set_watts,
             mass_flow_outdoor_air_kilograms_per_second=air.mass_flow_outdoor_air_kilograms_per_second,
             energy_cabin_exchanger_joules=e_hx, q_supply_air_max_watts=q_sup_max,
-            factor_outdoor_conductance=frost_factor)
+            factor_outdoor_conductance=frost_factor, conductance_exchanger_air_watts_per_kelvin=g_core)
         ts_ = thermal_system_step(request, hs, dt, circuit, ctl.pwr_backup_heater_rated_watts)
         hs, q_bat_del = ts_.state, ts_.q_battery_loop_watts
         m_outdoor_fan = air.mass_flow_outdoor_fan_kilograms_per_second if ts_.uses_outdoor_exchanger else 0.0
-        # 5. nodes: exchanger mass (the core in use, its own UA) -> supply air (backup heater downstream, within the
+        # 5. nodes: exchanger mass (the core in use) -> supply air (backup heater downstream, within the
         #    supply limit) -> cabin, pack and its coolant loop, motor
-        ua_core = hpc.ua_cabin_evaporator_watts_per_kelvin if mode == MODE_COOLING else \
-            hpc.ua_cabin_condenser_watts_per_kelvin
         q_refrigerant = ts_.q_cabin_watts - ts_.pwr_backup_heater_watts
         #    humid air: the cabin evaporator, below the return air's dew point, condenses water; the heat of
         #    condensation goes into the exchanger mass (the refrigerant then has to take it too)
@@ -521,7 +526,7 @@ def _loop(drive, conditions, consts, out, pid):
             q_latent, m_cond = ev.q_latent_watts, ev.mass_flow_condensate_kilograms_per_second
             q_condensation = ev.q_coil_watts - ev.q_sensible_watts  # latent heat less the condensate's enthalpy
         rx = cabin_exchanger_step(e_hx, q_refrigerant + q_condensation, ts_.pwr_backup_heater_watts, m_sup, dt,
-                                  ua_core, q_sup_max, hpc)
+                                  ua_core, q_sup_max, hpc, g_core)
         p_backup = rx.pwr_backup_heater_watts
         q_cab_del = q_refrigerant + p_backup
         capacity_limited = supply_limited or ts_.capacity_limited

@@ -290,3 +290,18 @@ def test_solver_constants_carry_every_parameter_by_name():
                               motor_heat_recovery="none").constants().heating_by_heat_pump == 0.0
     fl = FluidParameters()
     assert hpc.specific_heat_air_joules_per_kilogram_kelvin == fl.specific_heat_air_joules_per_kilogram_kelvin
+
+
+def test_the_cabin_exchanger_step_given_its_air_side_conductance_is_the_step_that_computes_it():
+    """The co-simulation computes the core's air side ``g`` once a step, for the solver and the exchanger mass: the
+    step given ``g`` is the step that computes it, and a different ``g`` moves it (the argument is used)."""
+    from evtms.components.heat_pump import air_side_conductance, cabin_exchanger_step
+    from evtms.core.parameters import cached_constants
+    hpc = cached_constants(HeatPumpParameters())
+    ua = hpc.ua_cabin_condenser_watts_per_kelvin
+    for m_air, q_src, cap in [(0.05, 2500.0, 2000.0), (0.12, 800.0, float("inf")), (0.2, -1500.0, float("inf"))]:
+        g = air_side_conductance(ua, hpc.ua_cabin_refrigerant_film_watts_per_kelvin,
+                                 m_air * hpc.specific_heat_air_joules_per_kilogram_kelvin)
+        computed = cabin_exchanger_step(3e4, q_src, 500.0, m_air, 1.0, ua, cap, hpc)
+        assert cabin_exchanger_step(3e4, q_src, 500.0, m_air, 1.0, ua, cap, hpc, g) == computed
+        assert cabin_exchanger_step(3e4, q_src, 500.0, m_air, 1.0, ua, cap, hpc, 0.5 * g) != computed
