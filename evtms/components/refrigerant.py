@@ -281,7 +281,7 @@ def _locate(t, t0, inv, n):
     return i, x - i
 
 
-@njit
+@njit(inline="always")
 def table_raw(tab, t_evap_c, t_cond_c):
     """(p_evap, p_cond, h_suction, h_liquid, rho_suction, dh_isentropic) from the table, SI.
 
@@ -365,7 +365,7 @@ def table_t_sat_at_most(tab, p_pa, t_c):
     return p_pa <= harmonic * (1.0 - _PRESSURE_MARGIN)
 
 
-@njit
+@njit(inline="always")
 def table_discharge_temperature(tab, t_evap_c, t_cond_c, eta_is):
     """Compressor discharge temperature (degC) for isentropic efficiency ``eta_is``, from the table.
 
