@@ -832,12 +832,6 @@ def _efficiencies(cc, pressure_ratio, speed_rpm):
 
 
 @njit
-def _speed(rpm_per_volume_flow, rho_suction, mass_flow, eta_vol):
-    """Shaft speed, Eq. (21): ``N = 60 m / (rho eta_vol V_disp)`` in rpm."""
-    return rpm_per_volume_flow / rho_suction * mass_flow / eta_vol
-
-
-@njit
 def _power(mass_flow, dh_isentropic, eta_is):
     """Compressor power, Eq. (22): ``m (h_out,s - h_in) / eta_is``."""
     return mass_flow * dh_isentropic / eta_is
@@ -876,20 +870,25 @@ def _compressor(circuit, te, tc, q_cond, q_evap, n):
     pr = p_c / p_e
     given_cond = not math.isnan(q_cond)
     dq = h_suc - h_liq
-    m = q_cond / (dq + dh / 0.65) if given_cond else 0.0
-    if not math.isnan(q_evap):
-        m = q_evap / dq
+    m = 0.0 if given_cond else q_evap / dq  # the evaporator's heat sets the flow; the condenser's: below
     e = 0.0
     v = 0.0
+    k = cc.rpm_per_volume_flow / rho  # shaft speed, Eq. (21): N = 60 m / (rho eta_vol V_disp) = k m / eta_vol
+    kq = k * q_cond
     for _ in range(8):
         e, v = _efficiencies(cc, pr, n)
         if given_cond:
-            m = q_cond / (dq + dh / e)
-        n_new = _speed(cc.rpm_per_volume_flow, rho, m, v)
+            # the condenser's heat sets the flow, m = q_cond / (dq + dh / e) = q_cond e / (dq e + dh), and with
+            # it N: one division on the iteration's path instead of three (each waits on the one before)
+            n_new = kq * e / (v * (dq * e + dh))
+        else:
+            n_new = k * m / v
         if -0.5 < n_new - n < 0.5:
             n = n_new
             break
         n = n_new
+    if given_cond:
+        m = q_cond * e / (dq * e + dh)
     return CompressorPoint(p_evap_pa=p_e, p_cond_pa=p_c, mass_flow_kilograms_per_second=m, speed_rpm=n, eta_is=e,
                            eta_vol=v, pwr_compressor_watts=_power(m, dh, e), q_evap_watts=m * dq)
 
