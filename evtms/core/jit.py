@@ -81,7 +81,7 @@ with numba_probes_skipped():  # the command line's processes: numba's SciPy vers
     from numba.core.runtime import _nrt_python, nrtdynmod, rtsys
 
 __all__ = ["njit", "compiled_overload", "cache_dir", "configured_cache_dir", "SOURCE_HASH", "COMPILE_KEY",
-           "import_closure", "closure_hash", "borrowed", "by_reference", "store_column", "Reference", "referenced_type",
+           "import_closure", "closure_hash", "borrowed", "by_reference", "store_row", "Reference", "referenced_type",
            "UNCOUNTED",
            "numba_cache_dir", "cache_info", "clear_cache"]
 
@@ -757,10 +757,10 @@ def by_reference(typingctx, value):
 
 
 @numba.extending.intrinsic
-def store_column(typingctx, out, i, record):
-    """``out[k, i] = record[k]`` for every field ``k`` of the (named) tuple of floats ``record``, as one
+def store_row(typingctx, out, i, record):
+    """``out[i, k] = record[k]`` for every field ``k`` of the (named) tuple of floats ``record``, as one
     straight run of stores (a loop over the fields indexes the tuple through a jump table).  ``out`` is a
-    2-D float64 array with at least ``len(record)`` rows; ``i`` is not checked against its columns."""
+    2-D float64 array with at least ``len(record)`` columns; ``i`` is not checked against its rows."""
     if not (isinstance(out, types.Array) and out.ndim == 2 and out.dtype == types.float64
             and isinstance(i, types.Integer) and isinstance(record, types.BaseTuple)
             and all(t == types.float64 for t in record.types)):
@@ -771,10 +771,10 @@ def store_column(typingctx, out, i, record):
         array = context.make_array(array_type)(context, builder, args[0])
         shape = cgutils.unpack_tuple(builder, array.shape)
         strides = cgutils.unpack_tuple(builder, array.strides)
-        column = context.cast(builder, args[1], signature.args[1], types.intp)
+        row = context.cast(builder, args[1], signature.args[1], types.intp)
         for k in range(len(signature.args[2])):
             pointer = cgutils.get_item_pointer2(context, builder, array.data, shape, strides, array_type.layout,
-                                                [context.get_constant(types.intp, k), column])
+                                                [row, context.get_constant(types.intp, k)])
             builder.store(builder.extract_value(args[2], k), pointer)
         return context.get_dummy_value()
 

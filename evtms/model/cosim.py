@@ -50,7 +50,7 @@ from typing import Any, Callable, NamedTuple
 import numpy as np
 
 from evtms.core.buffers import RecycledArrays
-from evtms.core.jit import borrowed, by_reference, njit, store_column
+from evtms.core.jit import borrowed, by_reference, njit, store_row
 from evtms.components.battery import (BatteryConstants, BatteryParameters, PackParameters, battery_coolant_command,
                                       battery_electrical, battery_step, battery_step_at_conductance,
                                       conductance_air_series, coolant_loop_step)
@@ -354,20 +354,20 @@ _HUMIDITY, _FROST = (COLUMNS.index("humidity_ratio_cabin_kilograms_per_kilogram"
 def _store_initial(out, i, temps, soc, voltage_open_circuit_volts, humidity_ratio_cabin, mass_frost):
     """The state of a step without time advance: node temperatures (:class:`NodeTemperatures`), state of
     charge, open-circuit voltage, cabin humidity and coil frost, no flows, heat pump off."""
-    out[:, i] = 0.0
+    out[i, :] = 0.0
     for k in range(len(temps)):
-        out[_NODE_COLUMNS[k], i] = temps[k]
-    out[_TEMP_EVAP, i] = math.nan
-    out[_TEMP_COND, i] = math.nan
-    out[_SOC, i] = soc
-    out[_VOLTAGE, i] = voltage_open_circuit_volts
-    out[_HUMIDITY, i] = humidity_ratio_cabin
-    out[_FROST, i] = mass_frost
+        out[i, _NODE_COLUMNS[k]] = temps[k]
+    out[i, _TEMP_EVAP] = math.nan
+    out[i, _TEMP_COND] = math.nan
+    out[i, _SOC] = soc
+    out[i, _VOLTAGE] = voltage_open_circuit_volts
+    out[i, _HUMIDITY] = humidity_ratio_cabin
+    out[i, _FROST] = mass_frost
 
 
 @njit
 def _loop(drive, conditions, consts, out, pid):
-    """The coupled time loop (see the module docstring); fills ``out[column, step]``.
+    """The coupled time loop (see the module docstring); fills ``out[step, column]``.
 
     Parameters
     ----------
@@ -375,7 +375,7 @@ def _loop(drive, conditions, consts, out, pid):
     conditions : RunConditions
     consts : ThermalConstants
     out : numpy.ndarray
-        ``(len(COLUMNS), steps)``.
+        ``(steps, len(COLUMNS))``, C-ordered: a step's record is one contiguous row.
     pid : numpy.ndarray
         ``(2, PID_STATE_SIZE)``: room for the cabin's and the pack's PID states (the loop allocates nothing).
     """
@@ -587,7 +587,7 @@ def _loop(drive, conditions, consts, out, pid):
         whr_active = 1.0 if source != SOURCE_AIR else 0.0
         hp_limited = 1.0 if hs.limited else 0.0
         cap_limited = 1.0 if capacity_limited else 0.0
-        store_column(out, i, StepRecord(  # the record's fields are the columns, in order
+        store_row(out, i, StepRecord(  # the record's fields are the columns, in order
             temp_amb_celsius=t_amb_c, temp_cabin_celsius=t_cab - KELVIN, temp_shell_celsius=t_sh - KELVIN,
             temp_interior_celsius=t_m - KELVIN, temp_battery_celsius=t_bat - KELVIN,
             temp_motor_celsius=t_mot - KELVIN,
@@ -769,7 +769,7 @@ def run(trace, scenario, thermal: ThermalConfig | dict | None = None, *, weather
     consts, drive, conditions = prepare(trace, scenario, cfg, weather=weather, initial=initial,
                                         soc_initial=soc_initial)
     time_s = drive.time_seconds
-    out = _OUTPUTS.empty((_N_COLUMNS, time_s.shape[0]))
+    out = _OUTPUTS.empty((time_s.shape[0], _N_COLUMNS))  # a step's record is contiguous (written in one stream)
     pid = np.empty((2, PID_STATE_SIZE))
     integrals, red, totals = np.empty(_N_COLUMNS), np.empty(_N_REDUCTIONS), np.empty(len(RUN_TOTALS))
     key = _reference_key(trace, scenario, weather, consts, conditions)
@@ -788,7 +788,7 @@ def run(trace, scenario, thermal: ThermalConfig | dict | None = None, *, weather
     integral = dict(zip(COLUMNS, integrals.tolist()))
     summary = summary_from_reductions(dict(zip(REDUCTIONS, red.tolist())), integral, time_s,
                                       scenario.thermal_management_on, conditions.humid_air)
-    return ThermalResult(pwr_tms_watts=out[_C_TMS], summary=summary, timeseries=dict(zip(COLUMNS, out)),
+    return ThermalResult(pwr_tms_watts=out[:, _C_TMS], summary=summary, timeseries=dict(zip(COLUMNS, out.T)),
                          soc_no_tms=passive[0], pwr_battery_chemical_no_tms_watts=passive[1], integrals=integral,
                          totals=_totals(totals, integral))
 
@@ -995,6 +995,20 @@ def _integrate_rows(values, time_s, result):
         k += 1
 
 
+@njit
+def _integrate_columns(out, time_s, result):
+    """:func:`time_integrals` of each column of ``out[step, column]`` into ``result`` (no allocation): each column
+    summed in step order, all columns of a step at once (a step's row is contiguous, so the sums of neighbouring
+    columns run side by side in vector registers)."""
+    rows, columns = time_s.shape[0], out.shape[1]
+    for k in range(columns):
+        result[k] = 0.0
+    for i in range(1, rows):
+        dt = time_s[i] - time_s[i - 1]
+        for k in range(columns):
+            result[k] += out[i, k] * dt
+
+
 _MODES = {"idle": MODE_IDLE, "heating": MODE_HEATING, "cooling": MODE_COOLING, "ventilation": MODE_VENTILATION}
 
 
@@ -1068,14 +1082,14 @@ def _reductions_numpy(ts: dict[str, np.ndarray], time_s, ctl: ControlParameters)
 @njit
 def _reductions(out, time_s, setpoint_celsius, band_kelvin, grace_seconds, window_min_celsius, window_max_celsius,
                 red):
-    """:data:`REDUCTIONS` of one run's time series ``out[column, step]`` into ``red`` (the compiled twin of
+    """:data:`REDUCTIONS` of one run's time series ``out[step, column]`` into ``red`` (the compiled twin of
     :func:`_reductions_numpy`: the same sums, in step order)."""
     n = time_s.shape[0]
     t0 = time_s[0]
     red[:] = 0.0
-    red[0] = out[_CAB, n - 1]
-    red[1] = out[_BAT, n - 1]
-    red[2] = out[_MOT, n - 1]
+    red[0] = out[n - 1, _CAB]
+    red[1] = out[n - 1, _BAT]
+    red[2] = out[n - 1, _MOT]
     cab_min = math.inf
     cab_max = -math.inf
     any_after = False
@@ -1084,18 +1098,18 @@ def _reductions(out, time_s, setpoint_celsius, band_kelvin, grace_seconds, windo
     defrost_prev = False
     for i in range(n):
         dt = time_s[i] - time_s[i - 1] if i > 0 else 0.0
-        cab = out[_CAB, i]
-        bat = out[_BAT, i]
+        cab = out[i, _CAB]
+        bat = out[i, _BAT]
         if time_s[i] >= t0 + 10.0:
             any_after = True
             cab_min = min(cab_min, cab)
             cab_max = max(cab_max, cab)
-        mot_max = max(mot_max, out[_MOT, i])
+        mot_max = max(mot_max, out[i, _MOT])
         if near < 0 and abs(cab - setpoint_celsius) <= band_kelvin:
             near = i
-        if out[_REGEN, i] > 0.0:
+        if out[i, _REGEN] > 0.0:
             red[7] += dt
-        if out[_UNMET, i] > 0.0:
+        if out[i, _UNMET] > 0.0:
             red[8] += dt
         if time_s[i] >= t0 + grace_seconds:
             excess = max(abs(cab - setpoint_celsius) - band_kelvin, 0.0)
@@ -1104,7 +1118,7 @@ def _reductions(out, time_s, setpoint_celsius, band_kelvin, grace_seconds, windo
             red[10] += excess * dt
         if bat < window_min_celsius or bat > window_max_celsius:
             red[11] += dt
-        mode = out[_MODE, i]
+        mode = out[i, _MODE]
         if mode == MODE_IDLE:
             red[12] += dt
         elif mode == MODE_HEATING:
@@ -1113,14 +1127,14 @@ def _reductions(out, time_s, setpoint_celsius, band_kelvin, grace_seconds, windo
             red[14] += dt
         elif mode == MODE_VENTILATION:
             red[15] += dt
-        defrost = out[_DEFROST, i] > 0.0
+        defrost = out[i, _DEFROST] > 0.0
         if defrost and (i == 0 or not defrost_prev):
             red[16] += 1.0
         defrost_prev = defrost
     if not any_after:
         for i in range(n):
-            cab_min = min(cab_min, out[_CAB, i])
-            cab_max = max(cab_max, out[_CAB, i])
+            cab_min = min(cab_min, out[i, _CAB])
+            cab_max = max(cab_max, out[i, _CAB])
     red[3] = cab_min
     red[4] = cab_max
     red[5] = mot_max
@@ -1191,7 +1205,7 @@ def _loop_many(runs, offsets, lengths, drive_at, reference, time_s, speed, p_tra
     :class:`RunConditions` are ``initial[j]`` (:class:`InitialState`), ``flags[j]`` (humid, occupants,
     thermal management, WHR strategy) and ``values[j]`` (pressure, WHR on/off temperatures, S2 set point,
     pack energy, initial state of charge).  Its time series go to ``out[offsets[j] * C : (offsets[j] + lengths[j])
-    * C]`` (C-ordered ``(len(COLUMNS), steps)``; the run's own place in a buffer of the whole batch, or 0 in a
+    * C]`` (C-ordered ``(steps, len(COLUMNS))``; the run's own place in a buffer of the whole batch, or 0 in a
     thread's scratch buffer when the time series are not kept), its column integrals to ``integrals[j]``, its
     :data:`REDUCTIONS` to ``red[j]`` and its :data:`RUN_TOTALS` to ``totals[j]`` (the reference without thermal
     management only where ``reference[j]``, see :func:`_run_one`); ``work`` (the calling thread's, at least
@@ -1209,7 +1223,7 @@ def _loop_many(runs, offsets, lengths, drive_at, reference, time_s, speed, p_tra
             InitialState(ini[0], ini[1], ini[2], ini[3], ini[4], ini[5], ini[6], ini[7]), flags[j, 0] != 0,
             values[j, 0], flags[j, 1], flags[j, 2] != 0, flags[j, 3], values[j, 1], values[j, 2], values[j, 3],
             values[j, 4], values[j, 5])
-        o = out[offsets[j] * _N_COLUMNS:(offsets[j] + n) * _N_COLUMNS].reshape((_N_COLUMNS, n))
+        o = out[offsets[j] * _N_COLUMNS:(offsets[j] + n) * _N_COLUMNS].reshape((n, _N_COLUMNS))
         pid = work[2 * n:2 * n + 2 * PID_STATE_SIZE].reshape((2, PID_STATE_SIZE))
         _run_one(drive, conditions, consts, soc_min[j], setpoint_celsius, band_kelvin, grace_seconds,
                  window_min_celsius, window_max_celsius, o, pid, work[:2 * n].reshape((2, n)), integrals[j], red[j],
@@ -1229,14 +1243,14 @@ def _run_one(drive, conditions, consts, soc_min, setpoint_celsius, band_kelvin, 
     """
     n = drive.time_seconds.shape[0]
     _loop(drive, conditions, consts, out, pid)
-    _integrate_rows(out, drive.time_seconds, integrals)
+    _integrate_columns(out, drive.time_seconds, integrals)
     _reductions(out, drive.time_seconds, setpoint_celsius, band_kelvin, grace_seconds, window_min_celsius,
                 window_max_celsius, red)
     totals[0] = _time_integral(drive.pwr_battery_traction_watts, drive.time_seconds)
-    totals[2] = out[_SOC, n - 1]
+    totals[2] = out[n - 1, _SOC]
     totals[3] = -1.0
     for i in range(n):
-        if out[_SOC, i] < soc_min:
+        if out[i, _SOC] < soc_min:
             totals[3] = i
             break
     if reference:
@@ -1452,5 +1466,5 @@ class _BatchGroup:
         ts = None
         if self.out is not None:
             a, b = int(self.starts[row]), int(self.starts[row + 1])
-            ts = dict(zip(COLUMNS, self.out[a * _N_COLUMNS:b * _N_COLUMNS].reshape((_N_COLUMNS, b - a))))
+            ts = dict(zip(COLUMNS, self.out[a * _N_COLUMNS:b * _N_COLUMNS].reshape((b - a, _N_COLUMNS)).T))
         return BatchRun(summary=summary, totals=_totals(self.totals[row], integral), timeseries=ts)

@@ -1,5 +1,5 @@
 """interp_linear: numpy.interp's value for one float, bit for bit; search_sorted_right: numpy.searchsorted's index; borrowed arrays: the same data, no owner;
-references: the fields of the tuple they refer to, passed as one pointer; store_column: a record into one column; functions without reference counts: no
+references: the fields of the tuple they refer to, passed as one pointer; store_row: a record into one row; functions without reference counts: no
 allocation, no array or reference returned."""
 import math
 from typing import NamedTuple
@@ -13,7 +13,7 @@ import evtms
 
 from evtms.components.battery import OCV_CELL_TABLE, RESISTANCE_SOC_FACTOR_TABLE
 from evtms.core.interpolation import interp_linear, search_sorted_right
-from evtms.core.jit import UNCOUNTED, Reference, borrowed, by_reference, njit, referenced_type, store_column
+from evtms.core.jit import UNCOUNTED, Reference, borrowed, by_reference, njit, referenced_type, store_row
 
 TABLES = {"ocv": OCV_CELL_TABLE, "resistance factor": RESISTANCE_SOC_FACTOR_TABLE}
 
@@ -119,23 +119,23 @@ class _Record(NamedTuple):
 
 
 @njit(cache=False)
-def _store_columns(out, values):
+def _store_rows(out, values):
     for i in range(values.shape[0]):
-        store_column(out, i, _Record(values[i, 0], values[i, 1], values[i, 2]))
+        store_row(out, i, _Record(values[i, 0], values[i, 1], values[i, 2]))
 
 
 @njit(cache=False)
 def _store_mixed(out):
-    store_column(out, 0, (1.0, 2))
+    store_row(out, 0, (1.0, 2))
 
 
-def test_store_column_writes_each_field_into_its_row_of_one_column_only():
-    out = np.full((4, 3), -9.0)  # a row more than the record has fields: left alone
+def test_store_row_writes_each_field_into_its_column_of_one_row_only():
+    out = np.full((3, 4), -9.0)  # a column more than the record has fields: left alone
     values = np.array([[1.0, 2.0, 3.0], [4.0, math.nan, -math.inf]])
-    _store_columns(out, values)
-    np.testing.assert_array_equal(out[:3, :2], values.T)
-    assert (out[3] == -9.0).all() and (out[:, 2] == -9.0).all()
-    with pytest.raises(Exception, match="store_column"):  # only tuples of floats
+    _store_rows(out, values)
+    np.testing.assert_array_equal(out[:2, :3], values)
+    assert (out[:, 3] == -9.0).all() and (out[2] == -9.0).all()
+    with pytest.raises(Exception, match="store_row"):  # only tuples of floats
         _store_mixed(out)
 
 

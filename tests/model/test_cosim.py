@@ -564,7 +564,8 @@ def test_the_compiled_reductions_equal_the_numpy_reference(scenario):
     out = np.array([th.timeseries[c] for c in cosim.COLUMNS])
     red = np.empty(len(cosim.REDUCTIONS))
     ctl = cfg.control
-    cosim._reductions(out, drive.time_seconds, ctl.temp_cabin_setpoint_celsius, ctl.temp_cabin_comfort_band_kelvin,
+    cosim._reductions(np.ascontiguousarray(out.T), drive.time_seconds, ctl.temp_cabin_setpoint_celsius,
+                      ctl.temp_cabin_comfort_band_kelvin,
                       ctl.time_comfort_grace_seconds, ctl.temp_battery_window_min_celsius,
                       ctl.temp_battery_window_max_celsius, red)
     reference = cosim._reductions_numpy(dict(zip(cosim.COLUMNS, out)), drive.time_seconds, ctl)
