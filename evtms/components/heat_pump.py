@@ -917,7 +917,7 @@ def _source_heat(prob, t):
     return qa, qm
 
 
-@njit(reference_counts=False)
+@njit(reference_counts=False, inline="always")
 def _source_temperature(prob, q_need):
     """Saturation temperature at which the evaporator side of ``prob`` supplies ``q_need``.
 
