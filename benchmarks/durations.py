@@ -35,7 +35,7 @@ import _measure  # noqa: E402  (the benchmarks' own helpers, next to this file)
 
 #: What README and the Makefile state for each measured command (checked by hand against the text).
 STATED = {
-    "first process (compile, trace, table)": "README: 14.3 s at load 0.6 (103 s at load 2-3.6 on an earlier machine)",
+    "first process (compile, trace, table)": "README: 20.3 s at load 0.9 (103 s at load 2-3.6 on an earlier machine)",
     "second process (loads the compiled code)": "README: 0.2 s at load 0.7 (7 s at load 3-4 earlier)",
     "evtms --version": "README: 0.03 s (0.1-0.2 s earlier)",
     "evtms optimize --whr S1 --t-amb -5": "README: 0.9 s at load 0.7 (48-49 s at load 3.9-6.4 earlier)",
