@@ -40,9 +40,9 @@ STATED = {
     "evtms --version": "README: 0.03 s (0.1-0.2 s earlier)",
     "evtms optimize --whr S1 --t-amb -5": "README: 0.9 s at load 0.7 (48-49 s at load 3.9-6.4 earlier)",
     "evtms reproduce --quick": "README: 38 s at load 0.7; 157 s on two quiet cores of an earlier machine, 251-439 s at load 2.0-7.6",
-    "evtms reproduce (make reproduce)": "README and Makefile: 1.5 min on two quiet cores (25-35 min at load 2-5 on an earlier machine)",
+    "evtms reproduce (make reproduce)": "README: 1.4 min, Makefile: 1.5 min on two quiet cores (25-35 min at load 2-5 on an earlier machine)",
     "install (make install)": "README: 2.4 min on a fresh clone (pip cache cold); Makefile: typically 2 minutes",
-    "make test": "README: 3.3 min (3.9 min with the install, caches warm); 19-21.6 min on an earlier machine",
+    "make test": "README: 3.9 min (4.4 min with the install, caches warm); 19-21.6 min on an earlier machine",
 }
 
 
