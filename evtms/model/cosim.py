@@ -950,10 +950,10 @@ def time_integrals(values, time_s):
 
     The value at a sample holds over the step that ends there (the loop's
     explicit steps); the first sample carries no time.  Each row is summed in
-    step order (eight rows at a time, so that their sums do not wait on one another).
+    step order (all rows of a step at once, :func:`_integrate_columns` of the transpose).
     """
     out = np.zeros(values.shape[0])
-    _integrate_rows(values, time_s, out)
+    _integrate_columns(values.T, time_s, out)
     return out
 
 
@@ -964,35 +964,6 @@ def _time_integral(values, time_s):
     for i in range(1, time_s.shape[0]):
         acc += values[i] * (time_s[i] - time_s[i - 1])
     return acc
-
-
-@njit
-def _integrate_rows(values, time_s, result):
-    """:func:`time_integrals` of ``values`` into ``result`` (no allocation): eight rows at a time, each summed in
-    step order (eight sums in flight hide the latency of each addition; with four the sum of 65 rows of a
-    2 x WLTC run took 61 us, with eight 35 us, the same numbers)."""
-    rows, n = values.shape[0], time_s.shape[0]
-    k = 0
-    while k + 8 <= rows:
-        v0, v1, v2, v3 = values[k], values[k + 1], values[k + 2], values[k + 3]
-        v4, v5, v6, v7 = values[k + 4], values[k + 5], values[k + 6], values[k + 7]
-        a0 = a1 = a2 = a3 = a4 = a5 = a6 = a7 = 0.0
-        for i in range(1, n):
-            dt = time_s[i] - time_s[i - 1]
-            a0 += v0[i] * dt
-            a1 += v1[i] * dt
-            a2 += v2[i] * dt
-            a3 += v3[i] * dt
-            a4 += v4[i] * dt
-            a5 += v5[i] * dt
-            a6 += v6[i] * dt
-            a7 += v7[i] * dt
-        result[k], result[k + 1], result[k + 2], result[k + 3] = a0, a1, a2, a3
-        result[k + 4], result[k + 5], result[k + 6], result[k + 7] = a4, a5, a6, a7
-        k += 8
-    while k < rows:
-        result[k] = _time_integral(values[k], time_s)
-        k += 1
 
 
 @njit
